@@ -2,7 +2,7 @@
 
 Each sub-command lives in its own module under :mod:`rho_bench.commands` and exposes
 ``register(subparsers)``, which adds its parser and sets ``func`` (taking the parsed arguments and
-returning an exit code). A module that is not there yet is skipped, so the CLI always starts.
+returning an exit code. Bad input (a ``ValueError``) ends with one line naming it and exit code 2.
 """
 
 from __future__ import annotations
@@ -23,13 +23,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
-        try:
-            module = importlib.import_module(f"rho_bench.commands.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"rho_bench.commands.{name}":
-                continue
-            raise
-        module.register(sub)
+        importlib.import_module(f"rho_bench.commands.{name}").register(sub)
     return parser
 
 

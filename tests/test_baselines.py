@@ -207,7 +207,7 @@ def test_bad_options_raise(kwargs, match):
 
 @pytest.mark.parametrize("d_safe", [0.3, 0.5])
 def test_baselines_exactly_clear_on_builtin_random_maps(d_safe):
-    from rho_bench.maps import random_world
+    from rho_bench.worlds.random_map import random_world
 
     reached = 0
     for seed in range(5):

@@ -10,7 +10,7 @@ import pytest
 
 from rho_bench.cli import main
 from rho_bench.worlds import load_scenario
-from rho_bench.worlds.memory_eval import memory_errors, rmse
+from rho_bench.evaluation.memory_errors import memory_errors, rmse
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +71,7 @@ def test_cli_json(short_case1, tmp_path, capsys):
 
 def test_real_atc_world():
     from rho_bench.worlds import datasets
-    from rho_bench.worlds.real_atc import evaluate_real_atc_errors, resample
+    from rho_bench.evaluation.real_crowds import evaluate_real_atc_errors, resample
 
     need = [
         datasets.data_dir() / "atc_20121024" / f"atc-1024-{h}_{p}.csv"

@@ -10,7 +10,7 @@ import pytest
 import solvers
 from formulations import Obstacles, is_path_clear
 from memory.grid import DensityMap
-from rho_bench.maps import random_world
+from rho_bench.worlds.random_map import random_world
 from rho_bench.planners import PlanResult, RHOConfig, RHOPlanner, path_cost, plan_rho
 from rho_bench.worlds import World
 

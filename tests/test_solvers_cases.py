@@ -6,7 +6,7 @@ import numpy as np
 
 from formulations import Params, Shape, SubProblem
 from formulations.obstacles import point_segment_distance
-from rho_bench.maps import random_world
+from rho_bench.worlds.random_map import random_world
 
 N = 10
 M = 15

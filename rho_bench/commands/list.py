@@ -1,90 +1,81 @@
-"""``rho-bench list``: what this machine can run.
+"""``rho-bench list``: every registry, i.e. what this machine can run.
 
-Each section is a function returning a list of names; :data:`SECTIONS` maps the section's key (in the
-JSON output) to it, so more sections (experiments, scenarios, planners, memories) are one entry each.
+``--json`` prints ``{"backends": [...], "planners": [...], "memories": [...], "yardsticks": [...],
+"scenarios": [...], "experiments": [...], "tasks": [...]}``; the text form adds a one-line description
+of each entry and the back-end families or plug-ins that failed to load, with the reason.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-from collections.abc import Callable
 
 import solvers
+from rho_bench.evaluation.yardsticks import YARDSTICKS
+from rho_bench.experiments.config import builtin_experiments
+from rho_bench.experiments.tasks import TASKS
+from rho_bench.planners.registry import PLANNERS
+from rho_bench.worlds.catalog import SCENARIOS
+from rho_bench.worlds.memories import MEMORIES
 
-__all__ = ["register", "main", "backends", "experiments", "scenarios", "planners", "memories", "SECTIONS"]
-
-
-def backends() -> list[str]:
-    """Solver back-ends that loaded on this machine (``solvers.available()``)."""
-    return solvers.available()
-
-
-def experiments() -> list[str]:
-    """Built-in experiments for `rho-bench run` (see :mod:`rho_bench.experiments`)."""
-    from rho_bench.experiments import builtin_experiments
-
-    return list(builtin_experiments())
+__all__ = ["register", "main", "collect", "describe"]
 
 
-def scenarios() -> list[str]:
-    """Built-in scenarios (:func:`rho_bench.worlds.scenario.list_scenarios`), plus the real-crowd world."""
-    from rho_bench.worlds.scenario import list_scenarios
-
-    return [*list_scenarios(), "real-atc"]
-
-
-def planners() -> list[str]:
-    """Planners every experiment and `rho-bench plan --scenario` accept."""
-    from rho_bench.evaluation.scenario_plan import PLANNER_NAMES
-
-    return list(PLANNER_NAMES)
-
-
-def memories() -> list[str]:
-    """Crowd memories a planning instance can read (``truth`` = ground truth)."""
-    from rho_bench.worlds.instances import INSTANCE_MEMORIES
-
-    return list(INSTANCE_MEMORIES)
+def collect() -> dict[str, list[str]]:
+    """Every registry's names, by section key."""
+    return {
+        "backends": solvers.available(),
+        "planners": PLANNERS.names(),
+        "memories": MEMORIES.names(),
+        "yardsticks": YARDSTICKS.names(),
+        "scenarios": SCENARIOS.names(),
+        "experiments": list(builtin_experiments()),
+        "tasks": TASKS.names(),
+    }
 
 
-#: Section key → function listing its names, in output order.
-SECTIONS: dict[str, Callable[[], list[str]]] = {
-    "backends": backends,
-    "experiments": experiments,
-    "scenarios": scenarios,
-    "planners": planners,
-    "memories": memories,
-}
+def describe() -> dict[str, dict[str, str]]:
+    """Every registry's names with a one-line description each."""
+    planners = {
+        n: f"{k.description}; plans on {k.memory or 'no memory'}"
+        + (", takes a back-end" if k.takes_backend else "")
+        for n, k in PLANNERS.entries().items()
+    }
+    return {
+        "backends": {n: "" for n in solvers.available()},
+        "planners": planners,
+        "memories": {n: k.description for n, k in MEMORIES.entries().items()},
+        "yardsticks": {n: k.description for n, k in YARDSTICKS.entries().items()},
+        "scenarios": {n: f"{k.kind}: {k.description}" for n, k in SCENARIOS.entries().items()},
+        "experiments": builtin_experiments(),
+        "tasks": {n: k.description for n, k in TASKS.entries().items()},
+    }
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``list`` sub-command."""
     p = subparsers.add_parser(
         "list",
-        help="list the back-ends (and other components) available on this machine",
-        description="List what can be used here: solver back-ends for `rho-bench plan --backend`, ...",
+        help="list back-ends, planners, memories, yardsticks, scenarios, experiments and tasks",
+        description="List what can be used here: every registry of rho-bench, with descriptions.",
     )
-    p.add_argument("--json", action="store_true", help='print JSON, e.g. {"backends": [...]}')
+    p.add_argument("--json", action="store_true", help='print JSON, e.g. {"backends": [...], ...}')
     p.set_defaults(func=main)
 
 
-def collect() -> dict[str, list[str]]:
-    """Every section's names."""
-    return {key: list(fn()) for key, fn in SECTIONS.items()}
-
-
 def main(args: argparse.Namespace) -> int:
-    """Print the sections (text or JSON)."""
-    data = collect()
+    """Print the registries (text or JSON)."""
     if args.json:
-        print(json.dumps(data))
+        print(json.dumps(collect()))
         return 0
-    for key, names in data.items():
+    for key, entries in describe().items():
         print(f"{key}:")
-        for name in names:
-            print(f"  {name}")
-    errors = solvers.load_errors()
+        width = max((len(n) for n in entries), default=0)
+        for name, text in entries.items():
+            print(f"  {name:<{width}}  {text}".rstrip())
+    errors = {**solvers.load_errors()}
+    for reg in (PLANNERS, MEMORIES, YARDSTICKS, SCENARIOS, TASKS):
+        errors.update(reg.load_errors())
     if errors:
         print("not loaded:")
         for where, why in errors.items():

@@ -59,8 +59,8 @@ def _ci95(v: np.ndarray) -> float:
 
 def run(args: argparse.Namespace) -> int:
     """Run the evaluation and print the table (or JSON)."""
+    from rho_bench.evaluation.memory_errors import PAPER_TABLE_I, memory_errors
     from rho_bench.worlds.memories import MEMORY_NAMES
-    from rho_bench.worlds.memory_eval import PAPER_TABLE_I, memory_errors
 
     if args.seeds < 1:
         raise ValueError(f"--seeds: must be >= 1, got {args.seeds}")
@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
     results = []
     for seed in range(args.seed, args.seed + args.seeds):
         if args.scenario == "real-atc":
-            from rho_bench.worlds.real_atc import evaluate_real_atc_errors
+            from rho_bench.evaluation.real_crowds import evaluate_real_atc_errors
 
             try:
                 fit = tuple(int(h) for h in args.fit_hours.split(","))

@@ -1,134 +1,218 @@
-"""``rho-bench plan``: plan one path on a built-in random map and print (or plot) it.
+"""``rho-bench plan``: plan with one or more planners on a scenario instance or a random map, and score.
 
-Structure: :func:`build_world` turns the arguments into a :class:`World`, :func:`run_planner` plans
-on it, :func:`result_dict` makes the JSON, :func:`plot` draws it. Other options (scenarios, crowds,
-planners) slot in by adding arguments in :func:`register` and a branch in the first two functions.
+Every planner's run is one :class:`~rho_bench.experiments.spec.RunSpec` executed by the task road
+(:func:`rho_bench.experiments.tasks.execute`), the very function ``rho-bench run`` calls, and turned
+into a row by :func:`rho_bench.experiments.runner.make_row`: the JSON of a plan is the row an
+experiment would store (:func:`rho_bench.experiments.rows.plan_json`) plus the obstacles and walls
+the path was checked against.
+
+Without ``--scenario`` the planners run on the built-in random 20 m × 20 m map of ``--seed`` (task
+``random-map``; a static crowd field, no closed loop); with one (``--scenario case2 --crowd 100``)
+on that scenario's instance (task ``plan``). Each planner plans on ``--memory`` if given, else on its
+own (RHO + PPUM, CG1 + OLM, CG2 + PUM; A* reads no crowd).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import time
+from pathlib import Path
+from typing import Any
 
-import numpy as np
+from rho_bench.evaluation.yardsticks import DEFAULT_YARDSTICK, YARDSTICKS
+from rho_bench.experiments.config import validate_specs
+from rho_bench.experiments.rows import SNAPSHOT_KEY, plan_json
+from rho_bench.experiments.runner import make_row
+from rho_bench.experiments.spec import RunSpec
+from rho_bench.experiments.tasks import execute
+from rho_bench.planners.registry import PLANNERS, parse_planners
+from rho_bench.planners.rho import RHOConfig
+from rho_bench.report.plots import plot_paths
+from rho_bench.worlds.catalog import scenario_kind
 
-from rho_bench.maps import random_world
-from rho_bench.planners.result import PlanResult
-from rho_bench.planners.rho import RHOConfig, RHOPlanner, path_cost
-from rho_bench.worlds.snapshot import World
+__all__ = ["register", "main", "build_specs", "plan_rows"]
 
-__all__ = ["register", "main", "build_world", "run_planner", "result_dict", "plot"]
+#: Longest simulated time ``--duration`` accepts (s): one day.
+MAX_DURATION_S = 86_400.0
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``plan`` sub-command."""
     p = subparsers.add_parser(
         "plan",
-        help="plan one path with the RHO planner on a built-in random 20 m map",
+        help="plan with RHO and/or the baselines on a random map or a scenario instance, and score",
         description=(
-            "Plan a crowd-aware path with the receding-horizon planner on a random 20 m × 20 m map "
-            "(15 circular obstacles, a smooth crowd field, start (1, 1), goal (19, 19)) and print the "
-            "status, length, cost and timings. Back-ends: see `rho-bench list`."
+            "Plan a crowd-aware path and score it (length, eq. 31 cost, travel time under a yardstick, "
+            "the ORCA closed loop on scenarios). Default: RHO on the built-in random 20 m x 20 m map "
+            "(15 circular obstacles, a smooth crowd field, start (1, 1), goal (19, 19)). Back-ends, "
+            "planners, memories, scenarios and yardsticks: see `rho-bench list`."
         ),
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    p.add_argument("--backend", default="qp-daqp", help="solver back-end name")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random map")
-    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
-    p.add_argument("--plot", metavar="FILE", default=None, help="also draw the map and path to FILE (PNG)")
-    from rho_bench.evaluation import plan_cli  # --scenario/--crowd/--planner … (H6)
-
-    plan_cli.add_arguments(p)
+    p.add_argument("--backend", default="qp-daqp", help="RHO's solver back-end")
+    p.add_argument("--seed", type=_nonneg_int, default=0, help="seed of the map / scenario test")
+    p.add_argument("--json", action="store_true", help="print JSON (an object; a list for several planners)")
+    p.add_argument("--plot", metavar="FILE", default=None, help="also draw the map and paths to FILE (PNG)")
+    p.add_argument(
+        "--planner",
+        action="append",
+        default=None,
+        metavar="NAME",
+        help="rho, astar, cg1, cg2 (`rho-bench list`); repeat or comma-separate for several (default rho)",
+    )
+    p.add_argument(
+        "--scenario",
+        default=None,
+        help="plan on a scenario instance (e.g. case2; `rho-bench list`) instead of the random map",
+    )
+    p.add_argument("--crowd", type=_nonneg_int, default=None, help="Case 2 crowd size: 30, 60 or 100")
+    p.add_argument(
+        "--memory",
+        default=None,
+        help="memory every planner plans on (scenarios); default each planner's own: rho ppum, cg1 olm, cg2 pum",
+    )
+    p.add_argument("--t-plan", type=float, default=None, help="planning time (s); scenario default")
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        help="simulated time (s, at most one day); scenario default (case2: 75 s). The closed loop needs "
+        "the crowd table to outlast the drive: e.g. 120 for case2 at t_plan = 30 s",
+    )
+    p.add_argument(
+        "--yardstick", default=DEFAULT_YARDSTICK, help="travel-time model (`rho-bench list` names them)"
+    )
+    p.add_argument("--no-closed-loop", action="store_true", help="skip the ORCA closed-loop check")
     p.set_defaults(func=main)
 
 
-def build_world(args: argparse.Namespace) -> World:
-    """The world to plan in (the built-in random map of ``args.seed``)."""
-    return random_world(seed=args.seed)
+def _nonneg_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
+    return v
 
 
-def run_planner(world: World, args: argparse.Namespace) -> tuple[PlanResult, dict]:
-    """Plan in ``world``; returns the result and the settings the output reports (``d_s``, ``alpha``)."""
-    config = RHOConfig()
-    result = RHOPlanner(args.backend, config).plan(world)
-    return result, {"d_s": config.d_s, "alpha": config.alpha}
+def build_specs(args: argparse.Namespace) -> list[RunSpec]:
+    """One run spec per requested planner, validated against the registries before anything runs.
+
+    Raises
+    ------
+    ValueError
+        Naming the first bad argument.
+    """
+    planners = parse_planners(args.planner)
+    if args.scenario is None:
+        for name in ("crowd", "memory", "t_plan", "duration"):
+            if getattr(args, name) is not None:
+                raise ValueError(f"--{name.replace('_', '-')}: applies to --scenario runs only")
+        task, scenario = "random-map", "random"
+    else:
+        kind = scenario_kind(args.scenario)
+        if kind != "simulated":
+            raise ValueError(f"--scenario: {args.scenario!r} is {kind}; plan takes a simulated scenario")
+        task, scenario = "plan", args.scenario
+    YARDSTICKS.get(args.yardstick)
+    options: dict[str, Any] = {"yardstick": args.yardstick}
+    if args.no_closed_loop or task == "random-map":
+        options["closed_loop"] = False
+    if args.duration is not None:
+        if not (math.isfinite(args.duration) and 0 < args.duration <= MAX_DURATION_S):
+            raise ValueError(f"--duration: must be in (0, {MAX_DURATION_S:g}] s, got {args.duration}")
+        options["duration"] = float(args.duration)
+    if args.t_plan is not None and not (math.isfinite(args.t_plan) and args.t_plan >= 0):
+        raise ValueError(f"--t-plan: must be a finite time >= 0 s, got {args.t_plan}")
+    specs = [
+        RunSpec(
+            experiment="plan",
+            task=task,
+            scenario=scenario,
+            crowd=args.crowd,
+            t_plan_s=args.t_plan,
+            memory=args.memory,
+            planner=name,
+            backend=args.backend if PLANNERS.get(name).takes_backend else None,
+            seed=int(args.seed),
+            options=tuple(sorted(options.items())),
+        )
+        for name in planners
+    ]
+    validate_specs(specs)
+    return specs
 
 
-def result_dict(world: World, result: PlanResult, settings: dict) -> dict:
-    """The JSON object of ``rho-bench plan --json``."""
-    return {
-        "status": result.status,
-        "path": result.path.tolist(),
-        "start": world.start.tolist(),
-        "goal": world.goal.tolist(),
-        "obstacles": world.obstacles.circles.tolist(),
-        "d_safe": world.d_safe,
-        "d_s": settings["d_s"],
-        "length_m": result.length_m,
-        "cost": path_cost(result.path, world.density, settings["alpha"]),
-        "plan_time_s": result.plan_time_s,
-        "iterations": result.n_iterations,
-    }
+def plan_rows(specs: list[RunSpec]) -> list[dict[str, Any]]:
+    """Execute every spec on the task road; each row is what ``rho-bench run`` would store (+ snapshot)."""
+    rows = []
+    for spec in specs:
+        started = time.time()
+        partial = execute(spec, catch=False)
+        row = make_row(spec, partial, started, time.time(), {})
+        row[SNAPSHOT_KEY] = partial.get(SNAPSHOT_KEY)
+        rows.append(row)
+    return rows
 
 
-def plot(world: World, result: PlanResult, file: str) -> None:
-    """Draw the crowd field, the inflated obstacles and the path to ``file`` (matplotlib, Agg)."""
-    import matplotlib
+def _print_table(outs: list[dict[str, Any]], title: str) -> None:
+    print(title)
+    print(
+        f"{'planner':<18} {'memory':<7} {'status':<10} {'length':>7} {'eq31':>7} {'plan':>8} "
+        f"{'T':>7} {'T_static':>8} {'closed':>7} {'clear':>6}"
+    )
+    units = ("m", "m", "ms", "s", "s", "s", "m")
+    widths = (7, 7, 8, 7, 8, 7, 6)
+    print(" " * 37 + " ".join(f"{u:>{w}}" for u, w in zip(units, widths, strict=True)))
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.patches import Circle
+    def num(v: Any, w: int, d: int, scale: float = 1.0) -> str:
+        return f"{v * scale:{w}.{d}f}" if isinstance(v, int | float) and math.isfinite(v) else f"{'–':>{w}}"
 
-    fig, ax = plt.subplots(figsize=(6, 6), dpi=110)
-    g = world.density.grid
-    im = ax.imshow(world.density.values, origin="lower", extent=g.extent, cmap="Reds")
-    fig.colorbar(im, ax=ax, fraction=0.046, pad=0.04, label="crowd density")
-    for x, y, r in world.obstacles.circles:
-        ax.add_patch(Circle((x, y), r + world.d_safe, fill=False, ls="--", ec="0.4", lw=0.8))
-        ax.add_patch(Circle((x, y), r, color="tab:orange"))
-    for x1, y1, x2, y2 in world.obstacles.segments:
-        ax.plot([x1, x2], [y1, y2], color="k", lw=2)
-    p = result.path
-    ax.plot(p[:, 0], p[:, 1], "-", color="tab:blue", lw=1.5, label=f"{result.backend or result.planner}")
-    ax.plot(*world.start, "go", label="start")
-    ax.plot(*world.goal, "b*", ms=12, label="goal")
-    ax.set_xlim(g.bounds[0], g.bounds[1])
-    ax.set_ylim(g.bounds[2], g.bounds[3])
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_title(f"{result.status}: {result.length_m:.2f} m, {result.plan_time_s * 1e3:.0f} ms")
-    ax.legend(loc="upper left", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(file)
-    plt.close(fig)
+    for o in outs:
+        note = f"  ({o['message']})" if o.get("message") else ""
+        if o.get("closed_loop_status"):
+            note += f"  closed loop: {o['closed_loop_status']}, {o.get('closed_loop_collisions')} collisions"
+            if o.get("closed_loop_crowd_ended"):
+                note += " (outlasted the crowd table: pass a longer --duration)"
+        print(
+            f"{o['label']:<18} {str(o.get('memory')):<7} {o['status']:<10} {num(o['path_length_m'], 7, 2)} "
+            f"{num(o.get('eq31_cost'), 7, 2)} {num(o['plan_time_s'], 8, 1, 1e3)} "
+            f"{num(o.get('travel_time_s'), 7, 2)} {num(o.get('travel_time_static_s'), 8, 2)} "
+            f"{num(o.get('closed_loop_time_s'), 7, 1)} {num(o.get('min_clearance_m'), 6, 2)}{note}"
+        )
 
 
 def main(args: argparse.Namespace) -> int:
-    """Plan and print; exit code 0 if the goal was reached, 1 otherwise."""
-    from rho_bench.evaluation import plan_cli
-
-    if plan_cli.wants_scenario(args):  # a scenario, or baselines: scored by rho_bench.evaluation (H6)
-        return plan_cli.main(args)
-    world = build_world(args)
-    result, settings = run_planner(world, args)
-    out = result_dict(world, result, settings)
-    if args.json:
-        print(json.dumps(out))
+    """Plan, print (text or JSON), optionally plot; exit code 0 if every planner reached the goal."""
+    if args.plot and not Path(args.plot).resolve().parent.is_dir():
+        raise ValueError(f"--plot: folder {str(Path(args.plot).parent)!r} does not exist")
+    specs = build_specs(args)
+    rows = plan_rows(specs)
+    outs = []
+    for row in rows:
+        o = plan_json(row)
+        if row["planner"] == "rho":
+            o["d_s"] = RHOConfig().d_s
+        outs.append(o)
+    if args.scenario:
+        crowd = f", crowd {args.crowd}" if args.crowd is not None else ""
+        title = f"{args.scenario}{crowd}, seed {args.seed}, yardstick {args.yardstick}"
     else:
-        print(f"backend     {result.backend}")
-        print(f"status      {result.status}" + (f" ({result.message})" if result.message else ""))
-        print(f"length      {out['length_m']:.3f} m")
-        print(f"cost        {out['cost']:.3f}")
-        print(
-            f"plan time   {result.plan_time_s * 1e3:.1f} ms over {result.n_iterations} iterations "
-            f"({result.inner_iterations} inner); compile {result.build_time_s * 1e3:.1f} ms"
-        )
-        if result.iterations:
-            med = float(np.median([r.solve_time_s for r in result.iterations]))
-            print(f"sub-problem median {med * 1e3:.2f} ms")
+        title = f"random map, seed {args.seed}, yardstick {args.yardstick}"
+    if args.json:
+        print(json.dumps(outs[0] if len(outs) == 1 else outs))
+    else:
+        _print_table(outs, title)
     if args.plot:
-        plot(world, result, args.plot)
+        snap = rows[0].get(SNAPSHOT_KEY)
+        paths = {
+            f"{o['label']} ({o['travel_time_s']:.1f} s)" if o.get("travel_time_s") else o["label"]: o["path"]
+            for o in outs
+        }
+        plot_paths(args.plot, snap, paths, title=title)
         if not args.json:
-            print(f"plot        {args.plot}")
-    return 0 if result.success else 1
+            print(f"plot     {args.plot}")
+    return 0 if all(o["status"] == "reached" for o in outs) else 1

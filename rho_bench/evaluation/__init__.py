@@ -1,30 +1,13 @@
-"""Path evaluation: the travel-time estimator (the paper's yardstick), path metrics, closed-loop check.
+"""Evaluation, the third floor of :mod:`rho_bench`: how a plan and a memory are scored.
 
-Names are imported lazily (on first use; ``rho_bench.evaluation.travel_time`` is the module, its function
-of the same name lives there), so ``import rho_bench.evaluation.plan_cli`` in the CLI does not
-load the ORCA bindings, pandas or matplotlib.
+- :mod:`~rho_bench.evaluation.scoring` — the one place a plan becomes scored columns and its final
+  status (:func:`~rho_bench.evaluation.scoring.score_plan`);
+- :mod:`~rho_bench.evaluation.yardsticks` — the yardstick registry (travel-time models);
+- :mod:`~rho_bench.evaluation.travel_time` — the corridor travel-time estimator;
+- :mod:`~rho_bench.evaluation.metrics` — path metrics (length, eq. 31 cost, clearance, ...);
+- :mod:`~rho_bench.evaluation.closed_loop` — the ORCA closed loop through a replayed crowd;
+- :mod:`~rho_bench.evaluation.memory_errors` and :mod:`~rho_bench.evaluation.real_crowds` — memory
+  errors against ground truth (Case 1, the recorded ATC crowd).
+
+A new yardstick is one model plus one ``YARDSTICKS.add`` line. Imports worlds and planners only.
 """
-
-from __future__ import annotations
-
-import importlib
-from typing import Any
-
-_EXPORTS = {
-    "ClosedLoopConfig": "closed_loop",
-    "ClosedLoopResult": "closed_loop",
-    "run_closed_loop": "closed_loop",
-    "path_metrics": "metrics",
-    "TravelTime": "travel_time",
-    "TravelTimeModel": "travel_time",
-    "time_saving": "travel_time",
-    "travel_time_static": "travel_time",
-}
-
-__all__ = list(_EXPORTS)
-
-
-def __getattr__(name: str) -> Any:
-    if name in _EXPORTS:
-        return getattr(importlib.import_module(f"rho_bench.evaluation.{_EXPORTS[name]}"), name)
-    raise AttributeError(f"module 'rho_bench.evaluation' has no attribute {name!r}")

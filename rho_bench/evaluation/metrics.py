@@ -1,4 +1,7 @@
-"""Path metrics: length, the paper's cost, density integral, clearance, turn angle, success.
+"""Path metrics: length, eq. 31 cost, crowd-weighted length, density integral, clearance, turn, success.
+
+Two costs, two names: :func:`eq31_cost` (column ``eq31_cost``, m) is the paper's eq. 31 summed
+along the path; :func:`weighted_length` (column ``weighted_length_m``, m) is ``∫ (1 + α P̂) ds``.
 
 Every metric takes the path as an ``(N, 2)`` array of waypoints (m) and is defined the same for every
 planner, so the numbers compare paths and not planners' own bookkeeping.
@@ -24,7 +27,8 @@ from rho_bench.evaluation.travel_time import as_path as _as_path
 __all__ = [
     "resample",
     "path_length",
-    "paper_cost",
+    "eq31_cost",
+    "weighted_length",
     "density_integral",
     "min_clearance",
     "max_turn_angle",
@@ -55,7 +59,7 @@ def path_length(path: ArrayLike) -> float:
     return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
 
 
-def paper_cost(
+def eq31_cost(
     path: ArrayLike, goal: ArrayLike, density: DensityMap, alpha: float = 1.0, spacing: float = 0.5
 ) -> float:
     """Eq. 31 summed along the path (module docstring), in m.
@@ -145,15 +149,45 @@ def path_metrics(
 ) -> dict[str, float | bool]:
     """All path metrics as a dict.
 
-    Keys: ``length_m``, ``paper_cost``, ``density_integral`` (of ``density``), ``min_clearance_m``,
+    Keys: ``length_m``, ``eq31_cost``, ``density_integral`` (of ``density``), ``min_clearance_m``,
     ``max_turn_deg``, ``success``.
     """
     p = _as_path(path)
     return {
         "length_m": path_length(p),
-        "paper_cost": paper_cost(p, goal, density, alpha),
+        "eq31_cost": eq31_cost(p, goal, density, alpha),
         "density_integral": density_integral(p, density),
         "min_clearance_m": min_clearance(p, obstacles),
         "max_turn_deg": max_turn_angle(p),
         "success": is_success(p, status, goal, obstacles, d_safe),
     }
+
+
+def weighted_length(path: ArrayLike, density: DensityMap, alpha: float = 0.3, spacing: float = 0.1) -> float:
+    """Crowd-weighted length of a path (m): ``∫ (1 + α P̂(s)) ds``, ``P̂`` the density over its maximum.
+
+    Stored as ``weighted_length_m``; not eq. 31 (that is :func:`eq31_cost`).
+
+    Sampled every ``spacing`` (m) along each segment (midpoint rule). The same figure for every planner,
+    so paths from different planners and back-ends compare on one scale.
+    """
+    P = np.asarray(path, dtype=float).reshape(-1, 2)
+    if P.shape[0] < 2:
+        return 0.0
+    if not spacing > 0:
+        raise ValueError(f"spacing: must be > 0 m, got {spacing}")
+    vmax = float(density.values.max())
+    seg = np.diff(P, axis=0)
+    L = np.linalg.norm(seg, axis=1)
+    total = float(L.sum())
+    if vmax <= 0 or alpha == 0:
+        return total
+    pts, w = [], []
+    for a, d, ell in zip(P[:-1], seg, L, strict=True):
+        k = max(int(np.ceil(ell / spacing)), 1)
+        t = (np.arange(k) + 0.5) / k
+        pts.append(a + t[:, None] * d)
+        w.append(np.full(k, ell / k))
+    q = np.concatenate(pts)
+    wt = np.concatenate(w)
+    return total + alpha * float(np.sum(wt * density.value(q))) / vmax

@@ -1,4 +1,6 @@
-"""Experiments: TOML definitions, run specs, the runner with its executors, and the result store.
+"""Experiments, the fourth floor of :mod:`rho_bench`: the task registry (the one road from a run spec
+to a scored row, :mod:`~rho_bench.experiments.tasks`), TOML definitions, run specs, the runner with its
+executors, the result store and the map snapshots figures draw. Imports worlds, planners, evaluation.
 
 >>> from rho_bench.experiments import load_experiment, run_experiment
 >>> exp = load_experiment("quick")            # or a path to a .toml file
@@ -7,7 +9,6 @@
 """
 
 from rho_bench.experiments.config import (
-    BUILTIN_TASKS,
     Block,
     Experiment,
     builtin_experiments,
@@ -17,10 +18,10 @@ from rho_bench.experiments.config import (
 from rho_bench.experiments.runner import EXECUTORS, RunSummary, run_experiment, run_specs
 from rho_bench.experiments.spec import AXES, RunSpec
 from rho_bench.experiments.store import COLUMNS, ResultStore, read_results
+from rho_bench.experiments.tasks import TASKS, TaskKind, execute
 
 __all__ = [
     "AXES",
-    "BUILTIN_TASKS",
     "Block",
     "COLUMNS",
     "EXECUTORS",
@@ -28,7 +29,10 @@ __all__ = [
     "ResultStore",
     "RunSpec",
     "RunSummary",
+    "TASKS",
+    "TaskKind",
     "builtin_experiments",
+    "execute",
     "load_experiment",
     "parse_experiment",
     "read_results",

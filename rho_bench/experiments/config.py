@@ -9,13 +9,13 @@ An experiment is a union of blocks; each block is the Cartesian product of its a
     seed_start = 0
 
     [[runs]]
-    task = "plan"                  # plan | random-map | memory-eval | "package.module:function"
+    task = "plan"                  # a registered task: plan | random-map | memory-eval (rho-bench list)
     scenario = "case2"
     crowd = [30, 60, 100]
     memory = "ppum"
     planner = ["rho", "astar", "cg1", "cg2"]
     backend = ["qp-daqp", "casadi-ipopt"]   # applies to rho only; "all" = every available back-end
-    options = { alpha = 1.0 }      # extra keyword options of the run function
+    options = { alpha = 1.0 }      # task options (closed_loop, duration, yardstick, ...) and planner options
 
 Every value of an axis may be a scalar or a list. The back-end axis only multiplies planners that take
 one (RHO); the others get ``backend = None``. Unknown keys are a ``ValueError`` that names the key and
@@ -31,30 +31,23 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import solvers
+from rho_bench.evaluation.yardsticks import YARDSTICKS
 from rho_bench.experiments.spec import RunSpec
+from rho_bench.experiments.tasks import TASKS
+from rho_bench.planners.registry import PLANNERS
+from rho_bench.worlds.catalog import SCENARIOS, scenario_kind
+from rho_bench.worlds.memories import MEMORIES
 
 __all__ = [
     "Block",
     "Experiment",
-    "BUILTIN_TASKS",
-    "BACKEND_PLANNERS",
-    "KNOWN_PLANNERS",
     "builtin_experiments",
     "load_experiment",
     "parse_experiment",
     "validate_specs",
 ]
 
-#: Built-in run functions, by kind (see :mod:`rho_bench.experiments.tasks`).
-BUILTIN_TASKS: dict[str, str] = {
-    "plan": "rho_bench.experiments.tasks:run_plan",
-    "random-map": "rho_bench.experiments.tasks:run_random_map",
-    "memory-eval": "rho_bench.experiments.tasks:run_memory_eval",
-}
-#: Planners that take a solver back-end.
-BACKEND_PLANNERS: frozenset[str] = frozenset({"rho"})
-#: Planners the built-in tasks know.
-KNOWN_PLANNERS: tuple[str, ...] = ("rho", "astar", "cg1", "cg2")
 
 _TOP_KEYS = ("name", "description", "time_limit_s", "seeds", "seed_start", "runs")
 _BLOCK_KEYS = (
@@ -137,8 +130,9 @@ class Experiment:
             names = ("scenario", "crowd", "n_a", "t_plan_s", "memory", "planner")
             for values in itertools.product(*(block.axes[n] for n in names)):
                 combo = dict(zip(names, values, strict=True))
-                blist = backends if combo["planner"] in BACKEND_PLANNERS else (None,)
-                if combo["planner"] in BACKEND_PLANNERS and blist == (None,):
+                takes = combo["planner"] is not None and PLANNERS.get(combo["planner"]).takes_backend
+                blist = backends if takes else (None,)
+                if takes and blist == (None,):
                     raise ValueError(
                         f"backend: planner {combo['planner']!r} needs a back-end in experiment {self.name!r}"
                     )
@@ -160,55 +154,52 @@ class Experiment:
 
 
 def validate_specs(specs: list[RunSpec]) -> None:
-    """Check the names of built-in runs against what this machine has, before anything runs.
+    """Check every run's names against the registries and this machine, before anything runs.
 
-    Back-ends must be in ``solvers.available()``; scenarios of ``plan`` runs in the built-in
-    scenarios, ``random-map`` runs use ``"random"``, ``memory-eval`` runs a Case 1 scenario or
-    ``"real-atc"``; memories in the instance memories. Custom tasks are not checked.
+    Tasks, planners, memories, scenarios and yardsticks must be registered; back-ends in
+    ``solvers.available()``; ``random-map`` runs use ``"random"``, ``plan`` runs a simulated
+    scenario, ``memory-eval`` runs a simulated scenario or ``"real-atc"``.
 
     Raises
     ------
     ValueError
         Naming the first unknown value, the run and the allowed values.
     """
-    builtin = [s for s in specs if s.task in BUILTIN_TASKS]
-    if not builtin:
-        return
-    backends = {s.backend for s in builtin if s.backend is not None}
+    backends = {s.backend for s in specs if s.backend is not None}
     if backends:
-        import solvers  # noqa: PLC0415
-
         ok = solvers.available()
-        for s in builtin:
+        for s in specs:
             if s.backend is not None and s.backend not in ok:
                 raise ValueError(
                     f"backend: {s.backend!r} (run {s.key}) is not available here; available: {', '.join(ok)}"
                 )
-    from rho_bench.worlds.instances import INSTANCE_MEMORIES  # noqa: PLC0415
-    from rho_bench.worlds.scenario import list_scenarios  # noqa: PLC0415
-
-    allowed = {
-        "plan": list(list_scenarios()),
-        "random-map": ["random"],
-        "memory-eval": [n for n in list_scenarios() if n.startswith("case1")] + ["real-atc"],
+    allowed_kinds = {
+        "plan": ("simulated",),
+        "random-map": ("random-map",),
+        "memory-eval": ("simulated", "recorded"),
     }
-    for s in builtin:
-        names = allowed[s.task]
-        if s.scenario not in names:
+    for s in specs:
+        task = TASKS.get(s.task)
+        if s.scenario is None:
+            raise ValueError(f"scenario: run {s.key} needs one of {', '.join(SCENARIOS.names())}")
+        kind = scenario_kind(s.scenario)
+        if s.task in allowed_kinds and kind not in allowed_kinds[s.task]:
+            names = [n for n in SCENARIOS.names() if SCENARIOS.get(n).kind in allowed_kinds[s.task]]
             raise ValueError(f"scenario: {s.scenario!r} (run {s.key}) is not one of {', '.join(names)}")
-        if s.task == "plan" and s.memory is not None and s.memory not in INSTANCE_MEMORIES:
-            raise ValueError(
-                f"memory: {s.memory!r} (run {s.key}) is not one of {', '.join(INSTANCE_MEMORIES)}"
-            )
-        if s.task != "memory-eval" and s.planner is None:
-            raise ValueError(f"planner: run {s.key} needs one of {', '.join(KNOWN_PLANNERS)}")
+        if s.memory is not None:
+            MEMORIES.get(s.memory)
+        if task.plans and s.planner is None:
+            raise ValueError(f"planner: run {s.key} needs one of {', '.join(PLANNERS.names())}")
+        if s.planner is not None:
+            PLANNERS.get(s.planner)
+        y = s.options_dict().get("yardstick")
+        if y is not None:
+            YARDSTICKS.get(str(y))
 
 
 def _resolve_backends(values: tuple[Any, ...]) -> tuple[Any, ...]:
     if "all" not in values:
         return values
-    import solvers  # noqa: PLC0415 - only needed for "all"
-
     out: list[Any] = []
     for v in values:
         for name in solvers.available() if v == "all" else [v]:
@@ -288,17 +279,14 @@ def parse_experiment(data: dict[str, Any], default_name: str = "experiment", sou
             raise ValueError(f"{bw}: must be a table")
         _check_keys(raw, _BLOCK_KEYS, bw)
         task = raw.get("task", "plan")
-        if not isinstance(task, str) or (task not in BUILTIN_TASKS and ":" not in task):
-            raise ValueError(
-                f"{bw}: task: must be one of {', '.join(BUILTIN_TASKS)} or "
-                f"'package.module:function', got {task!r}"
-            )
+        if not isinstance(task, str) or task not in TASKS:
+            raise ValueError(f"{bw}: task: must be one of {', '.join(TASKS.names())}, got {task!r}")
         axes: dict[str, tuple[Any, ...]] = {}
         for axis, types in _AXIS_TYPES.items():
             axes[axis] = _axis(raw.get(axis), axis, types, bw)
         for p in axes["planner"]:
-            if p is not None and task in BUILTIN_TASKS and p not in KNOWN_PLANNERS:
-                raise ValueError(f"{bw}: planner: unknown {p!r}; allowed: {', '.join(KNOWN_PLANNERS)}")
+            if p is not None and p not in PLANNERS:
+                raise ValueError(f"{bw}: planner: unknown {p!r}; allowed: {', '.join(PLANNERS.names())}")
         for c in axes["crowd"]:
             if c is not None and c < 0:
                 raise ValueError(f"{bw}: crowd: must be >= 0 people, got {c}")

@@ -1,7 +1,7 @@
 """Run one spec at a time in a child process with a deadline.
 
 :class:`IsolatedWorker` owns a long-lived child Python process (``python -m
-rho_bench.experiments._child``) started with ``subprocess`` (so it also works inside daemonic Dask
+rho_bench.experiments.worker_process``) started with ``subprocess`` (so it also works inside daemonic Dask
 worker processes) and with the BLAS thread counts pinned to 1 in its environment, i.e. before numpy is
 imported there. Specs go in and rows come back as pickles over the child's stdin/stdout; the child moves
 C-level output (solver banners) off its stdout so nothing corrupts the protocol. A run past its time
@@ -22,8 +22,8 @@ import time
 from pathlib import Path
 from typing import IO, Any
 
-from rho_bench.experiments._child import STARTED, recv
 from rho_bench.experiments.spec import RunSpec
+from rho_bench.experiments.worker_process import STARTED, recv
 
 #: Extra time (s) a fresh child gets to start and import the run function before a run's limit counts.
 STARTUP_GRACE_S = 120.0
@@ -93,7 +93,7 @@ class IsolatedWorker:
             self.log.parent.mkdir(parents=True, exist_ok=True)
             self._log_file = open(self.log, "ab")  # noqa: SIM115 - kept open for the child's life
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "rho_bench.experiments._child"],
+            [sys.executable, "-m", "rho_bench.experiments.worker_process"],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             stderr=self._log_file if self._log_file is not None else subprocess.DEVNULL,

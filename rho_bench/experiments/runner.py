@@ -41,8 +41,7 @@ from rho_bench.experiments.environment import environment_info
 from rho_bench.experiments.isolation import IsolatedWorker, timeout_row
 from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.store import SUCCESS_STATUSES, ResultStore
-from rho_bench.experiments.tasks import RunTimeout, execute
-from rho_bench.experiments.wiring import affinity_key
+from rho_bench.experiments.tasks import RunTimeout, affinity_key, execute
 
 __all__ = ["EXECUTORS", "RunSummary", "make_row", "run_experiment", "run_specs"]
 
@@ -103,6 +102,8 @@ def make_row(
     for k, v in partial.items():
         if k not in reserved:
             row[k] = v
+    if spec.memory is None and partial.get("memory"):  # the memory the task resolved (planner's own)
+        row["memory"] = partial["memory"]
     row["status"] = str(partial.get("status", "error"))
     row["success"] = row["status"] in SUCCESS_STATUSES
     row["message"] = str(partial.get("message") or "")

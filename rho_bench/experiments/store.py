@@ -5,6 +5,7 @@ Layout of a store directory::
     DIR/parts/<sha1 of run key>.parquet   one part per finished run (written to a temp name, then
                                           ``os.replace``: a part is either whole or absent)
     DIR/results.parquet                   compacted table (optional; :meth:`ResultStore.compact`)
+    DIR/maps/<id>.npz                     map snapshots the figures draw (one per instance and memory)
 
 The part name depends only on the run key, so a run appears at most once among the parts; a row in both
 ``results.parquet`` and a part (a crash during compaction, or a ``--rerun``) is resolved on read by
@@ -25,6 +26,8 @@ from typing import Any
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
+
+from rho_bench.experiments.snapshots import write_snapshot
 
 __all__ = ["COLUMNS", "ResultStore", "read_results", "HARNESS_STATUSES", "SUCCESS_STATUSES"]
 
@@ -59,12 +62,15 @@ COLUMNS: dict[str, pa.DataType] = {
     "iterations": pa.int64(),
     "inner_iterations": pa.int64(),
     "path_length_m": pa.float64(),
-    "path_cost": pa.float64(),
+    "eq31_cost": pa.float64(),
+    "weighted_length_m": pa.float64(),
+    "yardstick": pa.string(),
     "travel_time_s": pa.float64(),
     "travel_time_static_s": pa.float64(),
     "closed_loop_time_s": pa.float64(),
     "min_clearance_m": pa.float64(),
     "path": pa.string(),
+    "map_file": pa.string(),
     "options": pa.string(),
     "started_at": pa.float64(),
     "finished_at": pa.float64(),
@@ -134,10 +140,18 @@ class ResultStore:
         return self.parts / f"{_key_hash(run_key)}.parquet"
 
     def write(self, row: dict[str, Any]) -> Path:
-        """Atomically write one finished run's row (replaces an earlier row of the same run key)."""
+        """Atomically write one finished run's row (replaces an earlier row of the same run key).
+
+        A :class:`~rho_bench.experiments.snapshots.MapSnapshot` under ``"_snapshot"`` is written to
+        ``maps/`` first and the row gets its ``map_file``.
+        """
         key = row.get("run_key")
         if not isinstance(key, str) or not key:
             raise ValueError("row: needs a non-empty 'run_key'")
+        snap = row.get("_snapshot")
+        if snap is not None:  # the run's map, written once beside the table (rho_bench.experiments.snapshots)
+            row = {k: v for k, v in row.items() if k != "_snapshot"}
+            row["map_file"] = write_snapshot(self.root, snap)
         self.parts.mkdir(parents=True, exist_ok=True)
         target = self.part_path(key)
         fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".parquet", dir=self.parts)

@@ -1,35 +1,74 @@
-"""Run functions: what one run of an experiment does.
+"""The task registry: what one run of an experiment does, the one road from a run spec to a scored row.
 
-The interface is one callable per task::
+``rho-bench plan``, ``rho-bench run``, ``rho-bench memory-eval`` and the benchmarks all call
+:func:`execute` on a :class:`~rho_bench.experiments.spec.RunSpec`; it looks the spec's task up in
+:data:`TASKS` and returns the run's columns. Built-in tasks:
 
-    def run_something(spec: RunSpec) -> dict[str, object]
+- ``plan`` — plan on a simulated scenario instance (Case 2, Case 3) and score the path;
+- ``random-map`` — plan on the built-in random 20 m × 20 m map (static crowd field) and score it;
+- ``memory-eval`` — score the crowd memories against ground truth (Case 1, the recorded ATC crowd).
 
-It returns the run's measured columns (see :data:`rho_bench.experiments.store.COLUMNS`, e.g.
-``status``, ``plan_time_s``, ``path_length_m``; extra numeric columns are kept) and must set
-``status`` (a :data:`rho_bench.planners.result.STATUSES` value for plans, ``"ok"`` for evaluations).
-It may raise: :func:`execute` turns any exception into an ``error`` row with the message, and the
-runner turns a run past ``spec.time_limit_s`` into a ``timeout`` row. Built-in kinds are listed in
-:data:`rho_bench.experiments.config.BUILTIN_TASKS`; any ``"package.module:function"`` works too.
+A task is ``run(spec) -> dict`` returning its measured columns (see
+:data:`rho_bench.experiments.store.COLUMNS`) with ``status`` set (a
+:data:`rho_bench.planners.result.STATUSES` value for plans, ``"ok"`` for evaluations) and, under
+``"_snapshot"``, the :class:`~rho_bench.experiments.snapshots.MapSnapshot` figures draw. It may raise:
+:func:`execute` turns an exception into an ``error`` row with the message, and the runner turns a run
+past ``spec.time_limit_s`` into a ``timeout`` row. Plug-ins add tasks through the entry-point group
+``rho_bench.tasks`` (a callable returning ``{name: TaskKind}``); an experiment file can name only a
+registered task, never an import path.
+
+**Memory rule.** A plan run plans on ``spec.memory`` when the spec names one (the paper's Case 2:
+every planner on the same memory), else on the planner's own memory
+(:func:`rho_bench.planners.registry.planner_memory`: RHO + PPUM, CG1 + OLM, CG2 + PUM, A* on none);
+the row's ``memory`` column is the memory used.
+
+Options a spec may carry (``options = {...}`` in an experiment block), all others go to the planner:
+
+- ``closed_loop`` (bool, default True): also run the ORCA closed loop of a successful path;
+- ``duration`` (float, s): simulated time of the scenario (its default otherwise);
+- ``yardstick`` (str, default ``weidmann``): the travel-time model (``rho-bench list``);
+- memory evaluations: ``train_runs`` (int), ``memories`` (comma-separated names), and for ``real-atc``
+  ``fit_hours`` ("13,14"), ``eval_hour`` (15), ``minutes`` (20.0).
+
+Per-process caches keep the last few instances, so the runs of one instance (every planner and
+back-end on one seed) that land on the same worker build it once (see :func:`affinity_key`).
 """
 
 from __future__ import annotations
 
-import importlib
+import functools
 import json
-import math
+import time
 import traceback
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
-from rho_bench.experiments.config import BUILTIN_TASKS
+import numpy as np
+
+from rho_bench.evaluation.memory_errors import MemoryErrors, memory_errors
+from rho_bench.evaluation.real_crowds import evaluate_real_atc_errors
+from rho_bench.evaluation.scoring import score_plan, scoring_for_instance, scoring_for_static
+from rho_bench.evaluation.yardsticks import DEFAULT_YARDSTICK, YARDSTICKS
+from rho_bench.experiments.rows import SNAPSHOT_KEY, clean_row, plan_columns
+from rho_bench.experiments.snapshots import snapshot_id, snapshot_of_maps, snapshot_of_world
 from rho_bench.experiments.spec import RunSpec
+from rho_bench.planners.registry import PLANNERS, planner_memory, run_planner
+from rho_bench.registry import Registry
+from rho_bench.worlds.instances import Instance, corridor_endpoints, make_instance
+from rho_bench.worlds.random_map import random_world
+from rho_bench.worlds.scenario import load_scenario
 
 __all__ = [
+    "TASKS",
+    "TaskKind",
     "RunTimeout",
     "RunFunction",
+    "RESERVED_OPTIONS",
+    "affinity_key",
     "resolve_task",
     "execute",
-    "plan_metrics",
+    "instance_for",
     "run_plan",
     "run_random_map",
     "run_memory_eval",
@@ -37,49 +76,72 @@ __all__ = [
 
 RunFunction = Callable[[RunSpec], dict[str, Any]]
 
+#: Options the tasks read themselves (the module docstring); the others go to the planner.
+RESERVED_OPTIONS: frozenset[str] = frozenset(
+    {"closed_loop", "duration", "yardstick", "train_runs", "memories", "fit_hours", "eval_hour", "minutes"}
+)
+
+
+@dataclass(frozen=True)
+class TaskKind:
+    """One registered task.
+
+    Attributes
+    ----------
+    name : str
+    run : callable
+        ``run(spec) -> dict`` (the module docstring).
+    plans : bool
+        Whether a run needs a planner (``spec.planner``).
+    description : str
+    """
+
+    name: str
+    run: RunFunction
+    plans: bool
+    description: str
+
 
 class RunTimeout(BaseException):
     """Raised into a run by the serial executor's alarm at its time limit; :func:`execute` lets it pass."""
 
 
+def affinity_key(spec: RunSpec) -> tuple[Any, ...]:
+    """Runs with the same key share a simulated run (and usually an instance) in a worker's cache."""
+    return (spec.task, spec.scenario, spec.crowd, spec.n_a, spec.seed)
+
+
 def resolve_task(task: str) -> RunFunction:
-    """The run function of a built-in kind or of an import path ``"package.module:function"``.
+    """The run function of a registered task.
 
     Raises
     ------
     ValueError
-        If the kind is unknown or the path does not name a callable.
+        If ``task`` is not registered (the message lists the registered tasks).
     """
-    target = BUILTIN_TASKS.get(task, task)
-    if ":" not in target:
-        raise ValueError(f"task: unknown {task!r}; built-in tasks are {', '.join(BUILTIN_TASKS)}")
-    mod_name, _, attr = target.partition(":")
-    module = importlib.import_module(mod_name)
-    fn = module
-    for part in attr.split("."):
-        fn = getattr(fn, part, None)
-        if fn is None:
-            raise ValueError(f"task: {target!r} has no attribute {part!r}")
-    if not callable(fn):
-        raise ValueError(f"task: {target!r} is not callable")
-    return fn  # type: ignore[return-value]
+    return TASKS.get(task).run
 
 
-def execute(spec: RunSpec) -> dict[str, Any]:
-    """Run one spec in this process and return its partial row; never raises (except interrupts).
+def execute(spec: RunSpec, catch: bool = True) -> dict[str, Any]:
+    """Run one spec in this process and return its partial row.
+
+    With ``catch`` (the runner's way) it never raises (except interrupts): an exception becomes an
+    ``error`` row. ``catch=False`` (the ``plan`` command's way) lets it through, so bad input ends
+    the command with one line naming it.
 
     Returns
     -------
     dict
-        The run function's columns, or ``{"status": "error", "message": ...}`` if it raised or
-        returned something that is not a dict with a ``status``.
+        The task's columns, or ``{"status": "error", "message": ...}`` if it raised or returned
+        something that is not a dict with a ``status``.
     """
+    if not catch:
+        return clean_row(resolve_task(spec.task)(spec))
     try:
-        fn = resolve_task(spec.task)
-        out = fn(spec)
+        out = resolve_task(spec.task)(spec)
         if not isinstance(out, dict) or not isinstance(out.get("status"), str):
             return {"status": "error", "message": f"task {spec.task!r} returned no dict with a 'status'"}
-        return _clean(out)
+        return clean_row(out)
     except (KeyboardInterrupt, SystemExit, RunTimeout):
         raise
     except BaseException as exc:  # isolation: every failure becomes a row
@@ -88,60 +150,176 @@ def execute(spec: RunSpec) -> dict[str, Any]:
         return {"status": "error", "message": f"{type(exc).__name__}: {exc}{where}"[:2000]}
 
 
-def _clean(out: dict[str, Any]) -> dict[str, Any]:
-    """Plain Python scalars only (numpy scalars converted, non-finite floats to None)."""
-    clean: dict[str, Any] = {}
-    for k, v in out.items():
-        if hasattr(v, "item") and not isinstance(v, str | bytes):
-            try:
-                v = v.item()
-            except (ValueError, TypeError):
-                v = json.dumps(v.tolist()) if hasattr(v, "tolist") else str(v)
-        if isinstance(v, float) and not math.isfinite(v):
-            v = None
-        clean[k] = v
-    return clean
+# ----------------------------------------------------------------------------------------------------
+# plans
+# ----------------------------------------------------------------------------------------------------
 
 
-def plan_metrics(result: Any) -> dict[str, Any]:
-    """Columns of a :class:`rho_bench.planners.result.PlanResult`: status, timings, iterations, path.
+@functools.lru_cache(maxsize=6)
+def _instance(
+    scenario: str,
+    seed: int,
+    crowd: int | None,
+    t_plan: float | None,
+    memory: str,
+    n_a: int | None,
+    duration: float | None,
+) -> tuple[Instance, float]:
+    t0 = time.perf_counter()
+    start = goal = None
+    if scenario == "case3-corridor":
+        scn = load_scenario(scenario)
+        tp = float(scn.evaluation.t_plan if t_plan is None else t_plan)
+        start, goal = corridor_endpoints(seed, tp, scn.make_grid().bounds)
+    inst = make_instance(
+        scenario,
+        seed,
+        crowd=crowd,
+        t_plan=t_plan,
+        memory=memory,
+        n_anomaly_events=n_a,
+        duration=duration,
+        start=start,
+        goal=goal,
+    )
+    return inst, time.perf_counter() - t0
 
-    The path is stored as JSON ``[[x, y], ...]`` (m, 4 decimals) so reports can draw it.
-    """
-    path = result.path
-    return {
-        "status": result.status,
-        "message": result.message or "",
-        "plan_time_s": float(result.plan_time_s),
-        "build_time_s": float(result.build_time_s),
-        "solve_time_s": float(result.solve_time_s),
-        "iterations": int(result.n_iterations),
-        "inner_iterations": int(result.inner_iterations),
-        "path_length_m": float(result.length_m),
-        "path": json.dumps([[round(float(x), 4), round(float(y), 4)] for x, y in path]),
-    }
+
+def _options(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(task options, planner options) of a spec."""
+    opts = spec.options_dict()
+    task = {k: v for k, v in opts.items() if k in RESERVED_OPTIONS}
+    planner = {k: v for k, v in opts.items() if k not in RESERVED_OPTIONS}
+    y = task.get("yardstick", DEFAULT_YARDSTICK)
+    YARDSTICKS.get(str(y))  # ValueError naming the yardstick and the known ones
+    return task, planner
+
+
+def _planner_of(spec: RunSpec) -> str:
+    if not spec.planner:
+        raise ValueError(f"planner: run {spec.key!r} needs one of {', '.join(PLANNERS.names())}")
+    PLANNERS.get(spec.planner)
+    return spec.planner
+
+
+def instance_for(spec: RunSpec) -> tuple[Instance, float]:
+    """The scenario instance of a ``plan`` spec and the time (s) it took to build (0 when cached)."""
+    if not spec.scenario:
+        raise ValueError(f"scenario: run {spec.key!r} needs one")
+    duration = spec.options_dict().get("duration")
+    hits = _instance.cache_info().hits
+    inst, took = _instance(
+        spec.scenario,
+        int(spec.seed),
+        spec.crowd,
+        spec.t_plan_s,
+        planner_memory(_planner_of(spec), spec.memory),
+        spec.n_a,
+        None if duration is None else float(duration),
+    )
+    return inst, (0.0 if _instance.cache_info().hits > hits else took)
 
 
 def run_plan(spec: RunSpec) -> dict[str, Any]:
-    """Plan on a scenario snapshot and evaluate the path (Case 2, Case 3, real crowds).
+    """Plan on the spec's scenario instance (built or reused) and score the path.
 
-    Needs ``spec.scenario``, ``spec.planner`` (and ``spec.backend`` for RHO), ``spec.memory``; uses
-    ``spec.crowd``, ``spec.n_a``, ``spec.t_plan_s`` when set. See :mod:`rho_bench.experiments.wiring`.
+    Needs ``spec.scenario`` and ``spec.planner`` (``spec.backend`` for RHO); uses ``spec.memory``,
+    ``spec.crowd``, ``spec.n_a``, ``spec.t_plan_s`` when set.
     """
-    from rho_bench.experiments.wiring import plan_on_scenario  # noqa: PLC0415
-
-    return plan_on_scenario(spec)
+    planner = _planner_of(spec)
+    task_opts, planner_opts = _options(spec)
+    inst, t_inst = instance_for(spec)
+    result = run_planner(planner, inst.world, spec.backend, **planner_opts)
+    t_eval = time.perf_counter()
+    scoring = scoring_for_instance(inst, str(task_opts.get("yardstick", DEFAULT_YARDSTICK)))
+    out = plan_columns(result)
+    out.update(score_plan(result, inst.world, scoring, closed_loop=bool(task_opts.get("closed_loop", True))))
+    out.update(
+        memory=inst.memory_name,
+        backend=result.backend,
+        instance_time_s=t_inst,
+        evaluation_time_s=time.perf_counter() - t_eval,
+    )
+    sid = snapshot_id(spec.scenario, spec.crowd, spec.n_a, inst.t_plan, spec.seed, inst.memory_name,
+                      task_opts.get("duration"))
+    out[SNAPSHOT_KEY] = snapshot_of_world(
+        sid, inst.world, {"estimate": inst.world.density, "truth": scoring.truth(inst.t_plan)}
+    )
+    return out
 
 
 def run_random_map(spec: RunSpec) -> dict[str, Any]:
-    """Plan on the built-in random 20 m x 20 m map of ``rho-bench plan`` (seeded by ``spec.seed``)."""
-    from rho_bench.experiments.wiring import plan_on_random_map  # noqa: PLC0415
+    """Plan on :func:`rho_bench.worlds.random_map.random_world` (seed ``spec.seed``) and score the path.
 
-    return plan_on_random_map(spec)
+    The crowd field of a random map is static (people/m²): it is the planner's map and the truth at
+    every time, so the space–time and static travel times agree and there is no closed loop.
+    """
+    planner = _planner_of(spec)
+    task_opts, planner_opts = _options(spec)
+    world = random_world(int(spec.seed))
+    result = run_planner(planner, world, spec.backend, **planner_opts)
+    scoring = scoring_for_static(world, str(task_opts.get("yardstick", DEFAULT_YARDSTICK)))
+    out = plan_columns(result)
+    out.update(score_plan(result, world, scoring, closed_loop=False))
+    out.update(memory="map", backend=result.backend)
+    out[SNAPSHOT_KEY] = snapshot_of_world(
+        snapshot_id("random", spec.seed), world, {"estimate": world.density, "truth": world.density}
+    )
+    return out
+
+
+# ----------------------------------------------------------------------------------------------------
+# memory evaluations
+# ----------------------------------------------------------------------------------------------------
+
+
+def _memory_errors(spec: RunSpec) -> MemoryErrors:
+    opts = spec.options_dict()
+    names = tuple(s.strip() for s in str(opts["memories"]).split(",")) if "memories" in opts else None
+    kw: dict[str, Any] = {"memories": names} if names else {}
+    if spec.scenario == "real-atc":
+        if "fit_hours" in opts:
+            try:
+                kw["fit_hours"] = tuple(int(h) for h in str(opts["fit_hours"]).split(","))
+            except ValueError:
+                got = opts["fit_hours"]
+                raise ValueError(f"fit_hours: expected comma-separated hours, got {got!r}") from None
+        if "eval_hour" in opts:
+            kw["eval_hour"] = int(opts["eval_hour"])
+        if "minutes" in opts:
+            kw["minutes"] = float(opts["minutes"])
+        return evaluate_real_atc_errors(seed=int(spec.seed), **kw)
+    if not spec.scenario:
+        raise ValueError(f"scenario: run {spec.key!r} needs one")
+    if "train_runs" in opts:
+        kw["train_runs"] = int(opts["train_runs"])
+    return memory_errors(spec.scenario, int(spec.seed), **kw)
 
 
 def run_memory_eval(spec: RunSpec) -> dict[str, Any]:
-    """Score the crowd memories against ground truth (Case 1, real crowds): ``rmse_<memory>`` columns."""
-    from rho_bench.experiments.wiring import memory_eval  # noqa: PLC0415
+    """Memory errors of the line-up on a simulated (Case 1) or recorded (``real-atc``) world.
 
-    return memory_eval(spec)
+    Columns: ``rmse_<memory>`` (average RMSE), ``curve_t`` (JSON list of s since the anomaly was
+    observed), ``curve_rmse_<memory>`` (JSON lists), ``status = "ok"``; the snapshot holds the truth
+    and every memory's normalised map at one instant (paper Fig. 4) when the evaluation kept them.
+    """
+    errs = _memory_errors(spec)
+    out: dict[str, Any] = {"status": "ok"}
+    t = np.asarray(errs.times, dtype=float) - float(errs.observe_at)
+    out["curve_t"] = json.dumps([round(float(v), 3) for v in t])
+    for name, values in errs.errors.items():
+        v = np.asarray(values, dtype=float)
+        out[f"rmse_{name}"] = float(np.mean(v))
+        out[f"curve_rmse_{name}"] = json.dumps([float(f"{x:.6g}") for x in v])
+    if errs.maps and spec.scenario != "real-atc":
+        grid = load_scenario(spec.scenario).make_grid()
+        sid = snapshot_id("memory-eval", spec.scenario, spec.seed, errs.maps_t)
+        out[SNAPSHOT_KEY] = snapshot_of_maps(sid, grid, errs.maps, t=float(errs.maps_t or 0.0))
+    return out
+
+
+#: Every task, built-ins first.
+TASKS: Registry[TaskKind] = Registry("task", "rho_bench.tasks")
+TASKS.add("plan", TaskKind("plan", run_plan, True, "plan on a simulated scenario instance and score it"))
+TASKS.add("random-map", TaskKind("random-map", run_random_map, True, "plan on the built-in random map"))
+TASKS.add("memory-eval", TaskKind("memory-eval", run_memory_eval, False, "score memories against the truth"))

@@ -2,10 +2,9 @@
 
 CG2 *is* CG1's search (:func:`rho_bench.planners.cg1.plan`, edge cost ``d·(1 + β·ρ)``) run on the PUM
 estimate: the difference between the two baselines lies only in the memory that fills
-``world.density``. The planner cannot change the memory of a snapshot, so the caller (the harness)
-builds the World with :data:`MEMORY` (``"pum"``) — see
-:data:`rho_bench.planners.grid_search.PLANNER_MEMORY` — or with any memory it is told to use (in the
-paper's Case 2 every planner gets the same memory).
+``world.density``. The planner registry (:data:`rho_bench.planners.registry.PLANNERS`) records PUM as
+CG2's memory; a run that names one memory for every planner (the paper's Case 2) makes CG1 and CG2
+plan the same path.
 """
 
 from __future__ import annotations
@@ -15,11 +14,9 @@ from rho_bench.planners.grid_search import DEFAULT_CELL
 from rho_bench.planners.result import PlanResult
 from rho_bench.worlds.snapshot import World
 
-__all__ = ["NAME", "MEMORY", "plan"]
+__all__ = ["NAME", "plan"]
 
 NAME = "cg2"
-#: The memory CG2 plans on in the paper (Case 3): PUM.
-MEMORY = "pum"
 
 
 def plan(

@@ -45,7 +45,6 @@ from rho_bench.worlds.snapshot import World
 __all__ = [
     "DEFAULT_CELL",
     "DENSITY_SCALES",
-    "PLANNER_MEMORY",
     "GridProblem",
     "build_grid_problem",
     "grid_shortest_path",
@@ -57,9 +56,6 @@ DEFAULT_CELL: float = 0.1
 #: How ρ is taken from the world's map: ``"max"`` divides by the map maximum (ρ ∈ [0, 1]),
 #: ``"none"`` uses the values as they are (people/m² for ground truth, a mass for a memory).
 DENSITY_SCALES: tuple[str, ...] = ("max", "none")
-#: The memory each baseline plans on in the paper's Case 3 (Case 2 gives all planners the same
-#: memory). The harness reads this to build the World; a planner itself only sees ``world.density``.
-PLANNER_MEMORY: dict[str, str | None] = {"astar": None, "cg1": "olm", "cg2": "pum"}
 
 
 @dataclass(frozen=True, eq=False)

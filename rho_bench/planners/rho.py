@@ -25,12 +25,11 @@ from numpy.typing import NDArray
 import solvers
 from formulations.obstacles import is_path_clear, path_clearance
 from formulations.subproblem import Params, Shape, SubProblem
-from memory.grid import DensityMap
 from rho_bench.planners.result import IterationRecord, PlanResult
 from rho_bench.worlds.snapshot import World
 from solvers.base import Backend, Compiled, SubSolution
 
-__all__ = ["RHOConfig", "RHOPlanner", "plan_rho", "path_cost"]
+__all__ = ["RHOConfig", "RHOPlanner", "plan_rho"]
 
 
 @dataclass(frozen=True)
@@ -310,31 +309,3 @@ def plan_rho(
 ) -> PlanResult:
     """Plan once with a fresh :class:`RHOPlanner` (compile time goes to ``build_time_s``)."""
     return RHOPlanner(backend, config, **backend_options).plan(world)
-
-
-def path_cost(path: NDArray, density: DensityMap, alpha: float = 0.3, spacing: float = 0.1) -> float:
-    """Crowd-weighted length of a path (m): ``∫ (1 + α P̂(s)) ds``, ``P̂`` the density over its maximum.
-
-    Sampled every ``spacing`` (m) along each segment (midpoint rule). The same figure for every planner,
-    so paths from different planners and back-ends compare on one scale.
-    """
-    P = np.asarray(path, dtype=float).reshape(-1, 2)
-    if P.shape[0] < 2:
-        return 0.0
-    if not spacing > 0:
-        raise ValueError(f"spacing: must be > 0 m, got {spacing}")
-    vmax = float(density.values.max())
-    seg = np.diff(P, axis=0)
-    L = np.linalg.norm(seg, axis=1)
-    total = float(L.sum())
-    if vmax <= 0 or alpha == 0:
-        return total
-    pts, w = [], []
-    for a, d, ell in zip(P[:-1], seg, L, strict=True):
-        k = max(int(np.ceil(ell / spacing)), 1)
-        t = (np.arange(k) + 0.5) / k
-        pts.append(a + t[:, None] * d)
-        w.append(np.full(k, ell / k))
-    q = np.concatenate(pts)
-    wt = np.concatenate(w)
-    return total + alpha * float(np.sum(wt * density.value(q))) / vmax

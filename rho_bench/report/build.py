@@ -120,6 +120,8 @@ def write_report(
     else:
         src = Path(results)
         df = read_results(src)
+        if src.is_dir():  # figures read the map snapshots stored beside the table
+            df.attrs["results_root"] = str(src)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     now = now or _dt.datetime.now(_dt.UTC)
@@ -173,7 +175,7 @@ def _figures(df: pd.DataFrame, out: Path) -> list[str]:
     _figure(
         lines,
         "Fig. 4: fused memory map",
-        lambda: F.memory_map_example(out / "fig4_memory_maps.png"),
+        lambda: F.memory_map_example(df, out / "fig4_memory_maps.png"),
         "the memory example is not available.",
         out,
     )

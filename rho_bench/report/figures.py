@@ -15,6 +15,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from rho_bench.experiments.snapshots import read_snapshot  # noqa: E402
+from rho_bench.report.plots import plot_paths  # noqa: E402
 from rho_bench.report.stats import charged_times  # noqa: E402
 from rho_bench.report.tables import plan_runs, rmse_columns  # noqa: E402
 
@@ -119,14 +121,19 @@ def case1_error_curves(df: pd.DataFrame, path: Path) -> Path | None:
     return _save(fig, path)
 
 
+def _results_root(df: pd.DataFrame) -> Path | None:
+    root = df.attrs.get("results_root")
+    return Path(root) if root else None
+
+
 def path_example(
     df: pd.DataFrame, path: Path, scenario: str, title: str, crowd: int | None = None, n_a: int | None = None
 ) -> Path | None:
-    """Every stored path of one scenario instance (lowest seed, given crowd / N_a) over its map.
+    """Every stored path of one scenario instance (lowest seed, given crowd / N_a) over its stored map.
 
-    The map (obstacles, ground-truth density at planning time) is rebuilt from the run's spec with
-    :func:`rho_bench.experiments.wiring.world_for` and ``truth_for``; if that is not possible the
-    paths are drawn alone.
+    The map (obstacles, ground-truth density at planning time) is the run's map snapshot
+    (``map_file`` beside the result table, :mod:`rho_bench.experiments.snapshots`); without one the
+    paths are drawn alone and the title says so.
     """
     runs = plan_runs(df)
     if not len(runs):
@@ -142,29 +149,27 @@ def path_example(
         return None
     first = runs.sort_values(["seed", "run_key"]).iloc[0]
     same = runs[(runs["seed"] == first["seed"]) & _same(runs, first, ("crowd", "n_a", "t_plan_s"))]
-    fig, ax = plt.subplots(figsize=(6.0, 6.0), layout="tight")
-    note = ""
-    try:
-        from rho_bench.experiments.spec import RunSpec  # noqa: PLC0415
-        from rho_bench.experiments.wiring import truth_for, world_for  # noqa: PLC0415
-
-        spec = RunSpec.from_dict(_spec_dict(first))
-        _draw_world(fig, ax, world_for(spec), truth_for(spec))
-    except Exception as exc:  # the map could not be rebuilt: draw the paths alone
-        note = f" (map not drawn: {type(exc).__name__})"
+    snap = None
+    root = _results_root(df)
+    if root is not None and "map_file" in same:
+        for rel in same["map_file"].dropna():
+            snap = read_snapshot(root, str(rel))
+            if snap is not None:
+                break
+    paths = {}
     for _, row in same.sort_values("label").iterrows():
         p = np.asarray(json.loads(row["path"]), dtype=float).reshape(-1, 2)
         if p.shape[0] >= 2:
-            ax.plot(p[:, 0], p[:, 1], lw=1.6, label=f"{row['label']} ({row['status']})")
-    ax.set_aspect("equal")
-    ax.legend(fontsize=7, loc="best")
+            mem = row.get("memory")
+            mem = f" + {mem}" if isinstance(mem, str) and mem not in ("map", "truth") else ""
+            paths[f"{row['label']}{mem} ({row['status']})"] = p
     desc = f"seed {int(first['seed'])}"
     for k in ("crowd", "n_a", "t_plan_s"):
         v = first.get(k)
         if v is not None and not (isinstance(v, float) and math.isnan(v)):
             desc += f", {k} {v:g}"
-    ax.set_title(f"{title}: {scenario}, {desc}{note}", fontsize=9)
-    return _save(fig, path)
+    note = "" if snap is not None else " (no stored map)"
+    return plot_paths(path, snap, paths, title=f"{title}: {scenario}, {desc}{note}", dpi=90)
 
 
 def _same(runs: pd.DataFrame, first: pd.Series, cols: tuple[str, ...]) -> pd.Series:
@@ -178,71 +183,35 @@ def _same(runs: pd.DataFrame, first: pd.Series, cols: tuple[str, ...]) -> pd.Ser
     return mask
 
 
-def _spec_dict(row: pd.Series) -> dict[str, Any]:
-    def val(k: str, cast: Any) -> Any:
-        v = row.get(k)
-        if v is None or (isinstance(v, float) and math.isnan(v)):
-            return None
-        return cast(v)
+def memory_map_example(df: pd.DataFrame, path: Path) -> Path | None:
+    """Paper Fig. 4: ground truth and each memory's map at one Case 1 instant, side by side.
 
-    return {
-        "experiment": str(row["experiment"]),
-        "task": str(row["task"]),
-        "scenario": val("scenario", str),
-        "crowd": val("crowd", int),
-        "n_a": val("n_a", int),
-        "t_plan_s": val("t_plan_s", float),
-        "memory": val("memory", str),
-        "planner": val("planner", str),
-        "backend": val("backend", str),
-        "seed": int(row["seed"]),
-        "time_limit_s": float(row["time_limit_s"]),
-        "options": json.loads(row["options"]) if isinstance(row.get("options"), str) else {},
-    }
-
-
-def _draw_world(fig: Any, ax: Any, world: Any, density: Any) -> None:
-    g = density.grid
-    xmin, xmax, ymin, ymax = g.bounds
-    im = ax.imshow(density.values, origin="lower", extent=(xmin, xmax, ymin, ymax), cmap="Blues")
-    fig.colorbar(im, ax=ax, shrink=0.7, label="crowd density at planning time (people/m²)")
-    for x, y, r in np.asarray(world.obstacles.circles).reshape(-1, 3):
-        ax.add_patch(plt.Circle((x, y), r, color="tab:orange", alpha=0.9))
-    for x0, y0, x1, y1 in np.asarray(world.obstacles.segments).reshape(-1, 4):
-        ax.plot([x0, x1], [y0, y1], color="k", lw=2)
-    ax.plot(*world.start, "go", ms=8)
-    ax.plot(*world.goal, "b*", ms=12)
-    ax.set_xlim(xmin, xmax)
-    ax.set_ylim(ymin, ymax)
-
-
-def memory_map_example(path: Path) -> Path | None:
-    """Paper Fig. 4: ground truth, OLM and fused PPUM maps of one Case 1 instant side by side.
-
-    Uses :func:`rho_bench.experiments.wiring.memory_maps`; None if that is not available.
+    Drawn from the map snapshot a Case 1 memory evaluation stored (lowest seed of
+    ``case1-anomaly1``, else of any Case 1 scenario); None when there is none.
     """
-    try:
-        from rho_bench.experiments.wiring import memory_maps  # noqa: PLC0415
-
-        maps = memory_maps()
-    except Exception:
+    root = _results_root(df)
+    if root is None or "map_file" not in df or "task" not in df:
         return None
-    if not maps:
+    runs = df[(df["task"] == "memory-eval") & df["map_file"].notna()]
+    runs = runs[runs["scenario"].astype(str).str.startswith("case1")]
+    if not len(runs):
         return None
-    first = next(iter(maps.values())).grid
-    x0, x1, y0, y1 = first.bounds
+    first = runs.sort_values(["scenario", "seed"]).iloc[0]
+    snap = read_snapshot(root, str(first["map_file"]))
+    if snap is None or not snap.layers:
+        return None
+    maps = snap.layers
+    x0, x1, y0, y1 = snap.extent
     wide = (x1 - x0) > 2.0 * (y1 - y0)
     n = len(maps)
     shape, size = ((n, 1), (8.0, 1.2 + 1.6 * n)) if wide else ((1, n), (4.5 * n, 3.6))
     fig, axes = plt.subplots(*shape, figsize=size, squeeze=False, layout="constrained")
-    vmax = max(float(np.max(m.values)) for m in maps.values()) or 1.0
+    vmax = max(float(np.max(m)) for m in maps.values()) or 1.0
+    im = None
     for ax, (name, m) in zip(axes.ravel(), maps.items(), strict=True):
-        xmin, xmax, ymin, ymax = m.grid.bounds
-        im = ax.imshow(
-            m.values, origin="lower", extent=(xmin, xmax, ymin, ymax), cmap="viridis", vmin=0, vmax=vmax
-        )
+        im = ax.imshow(m, origin="lower", extent=tuple(snap.extent), cmap="viridis", vmin=0, vmax=vmax)
         ax.set_title(name, fontsize=9)
         ax.set_aspect("equal")
     fig.colorbar(im, ax=axes.ravel().tolist(), shrink=0.8, label="share of the crowd per cell")
-    fig.suptitle("Crowd maps at one instant of Case 1 (Anomaly 1)")
+    fig.suptitle(f"Crowd maps at t = {snap.t:g} s of {first['scenario']}, seed {int(first['seed'])}")
     return _save(fig, path)

@@ -1,10 +1,19 @@
-"""Worlds: scenarios, crowd simulation, the robot's sensor, ground truth, recorded crowds."""
+"""Worlds, the lowest floor of :mod:`rho_bench`: scenarios, crowd simulation, the robot's sensor,
+ground truth, the memories a world feeds, recorded crowds, and the snapshot every planner gets.
 
-from rho_bench.worlds.crowd_sim import ActiveInterval, attractor_schedule, measure_speed, simulate
+Registries here: :data:`~rho_bench.worlds.catalog.SCENARIOS` (every world a run can be set in) and
+:data:`~rho_bench.worlds.memories.MEMORIES` (every crowd memory, ``truth`` included). A new memory is
+one ``MEMORIES.add`` line in :mod:`rho_bench.worlds.memories` (or an entry point). This floor imports
+nothing above it (planners, evaluation, experiments, report, commands).
+"""
+
+from rho_bench.worlds.catalog import SCENARIOS, ScenarioKind, scenario_kind
+from rho_bench.worlds.crowd_sim import ActiveInterval, attractor_schedule, simulate
 from rho_bench.worlds.datasets import data_dir, load_atc, load_atc_hours, load_edinburgh, load_eth_ucy
 from rho_bench.worlds.geometry import obstacle_circles, scenario_obstacles, walkable_polygon
-from rho_bench.worlds.instances import INSTANCE_MEMORIES, Instance, make_instance
-from rho_bench.worlds.memory_eval import MemoryErrors, evaluate_memories, memory_errors
+from rho_bench.worlds.instances import Instance, corridor_endpoints, make_instance
+from rho_bench.worlds.memories import MEMORIES, MemoryKind
+from rho_bench.worlds.random_map import random_world
 from rho_bench.worlds.scenario import Scenario, list_scenarios, load_scenario, parse_scenario
 from rho_bench.worlds.sensor import Sensor, line_of_sight
 from rho_bench.worlds.snapshot import World
@@ -13,33 +22,35 @@ from rho_bench.worlds.truth import count_series, density_from_points, normalized
 
 __all__ = [
     "COLUMNS",
-    "INSTANCE_MEMORIES",
+    "MEMORIES",
+    "SCENARIOS",
     "ActiveInterval",
     "Instance",
-    "MemoryErrors",
-    "data_dir",
-    "evaluate_memories",
-    "load_atc",
-    "load_atc_hours",
-    "load_edinburgh",
-    "load_eth_ucy",
-    "make_instance",
-    "measure_speed",
-    "memory_errors",
+    "MemoryKind",
     "Scenario",
+    "ScenarioKind",
     "Sensor",
     "World",
     "add_velocities",
     "attractor_schedule",
+    "corridor_endpoints",
     "count_series",
+    "data_dir",
     "density_from_points",
     "line_of_sight",
     "list_scenarios",
+    "load_atc",
+    "load_atc_hours",
+    "load_edinburgh",
+    "load_eth_ucy",
     "load_scenario",
+    "make_instance",
     "normalized",
     "obstacle_circles",
     "parse_scenario",
     "positions_at",
+    "random_world",
+    "scenario_kind",
     "scenario_obstacles",
     "simulate",
     "truth_function",

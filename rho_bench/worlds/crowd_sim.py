@@ -35,7 +35,7 @@ from rho_bench.worlds.geometry import random_free_point, walkable_polygon
 from rho_bench.worlds.scenario import Attractor, Scenario
 from rho_bench.worlds.trajectories import add_velocities
 
-__all__ = ["simulate", "attractor_schedule", "measure_speed", "ActiveInterval"]
+__all__ = ["simulate", "attractor_schedule", "ActiveInterval"]
 
 _SPOTS_PER_ATTRACTOR = 16
 _MIN_SPEED, _MAX_SPEED = 0.3, 2.5
@@ -354,36 +354,3 @@ def simulate(
         {"scenario": scenario.name, "seed": int(seed), "anomaly": bool(anomaly), "schedule": schedule}
     )
     return df
-
-
-def measure_speed(
-    scenario: Scenario | str, seed: int = 0, duration: float | None = None, crowd: int | None = None
-) -> dict:
-    """Simulated seconds per wall-clock second of one :func:`simulate` run.
-
-    Returns
-    -------
-    dict
-        ``scenario``, ``crowd``, ``duration`` (s), ``wall_s``, ``sim_s_per_wall_s``, ``people_mean``,
-        ``people_max`` (people in the map per sample).
-    """
-    import time
-
-    from rho_bench.worlds.scenario import load_scenario
-
-    scn = load_scenario(scenario) if isinstance(scenario, str) else scenario
-    scn = scn.with_crowd(crowd)
-    T = float(scn.duration if duration is None else duration)
-    t0 = time.perf_counter()
-    df = simulate(scn, seed, duration=T)
-    wall = time.perf_counter() - t0
-    n = df.groupby("t").size()
-    return {
-        "scenario": scn.name,
-        "crowd": crowd,
-        "duration": T,
-        "wall_s": wall,
-        "sim_s_per_wall_s": T / wall,
-        "people_mean": float(n.mean()),
-        "people_max": int(n.max()),
-    }

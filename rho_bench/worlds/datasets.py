@@ -14,16 +14,18 @@ README describes the files). Velocities come from finite differences per id
 
 from __future__ import annotations
 
-import os
 import re
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from memory import atc
 from rho_bench.worlds.trajectories import add_velocities
 
 __all__ = [
+    "DataMissing",
     "data_dir",
     "load_atc",
     "load_atc_hours",
@@ -40,20 +42,20 @@ EDINBURGH_IMAGE_HEIGHT = 480
 ETH_UCY_S_PER_FRAME = 0.04
 
 
+class DataMissing(FileNotFoundError, ValueError):
+    """A recorded-crowd file is not where the loaders look (the message says which file and where)."""
+
+
 def data_dir() -> Path:
     """The crowd-data folder: ``$RHO_BENCH_DATA`` or ``<project root>/../shared/data/crowds``."""
-    env = os.environ.get("RHO_BENCH_DATA")
-    if env:
-        return Path(env)
-    root = Path(__file__).resolve().parents[2]
-    return root.parent / "shared" / "data" / "crowds"
+    return atc.data_root()
 
 
 def _file(sub: str, name: str) -> Path:
     base = data_dir()
     p = base / sub / name
     if not p.is_file():
-        raise FileNotFoundError(
+        raise DataMissing(
             f"{name}: not found at {p}. Put the crowd data folder (with {sub}/{name}) at {base}, "
             "or set RHO_BENCH_DATA to the folder that holds it (see its README.md)."
         )
@@ -62,6 +64,9 @@ def _file(sub: str, name: str) -> Path:
 
 def load_atc(hour: int, part: str = "both") -> pd.DataFrame:
     """One hour of the ATC day (24 Oct 2012), ``hour`` 9–20 (JST), as a trajectory table.
+
+    The files are read by :func:`memory.atc.load_atc` (the one ATC reader; its error names any
+    missing file and where to put it).
 
     Parameters
     ----------
@@ -76,24 +81,22 @@ def load_atc(hour: int, part: str = "both") -> pd.DataFrame:
     DataFrame
         ``t`` Unix time (s), ``id`` the ATC track id, ``x, y`` (m), ``vx, vy`` (m/s).
     """
+    return load_atc_hours([hour], part)
+
+
+def load_atc_hours(hours: Sequence[int], part: str = "both") -> pd.DataFrame:
+    """Several ATC hours in one trajectory table (a track crossing an hour boundary is merged by id).
+
+    Parameters are those of :func:`load_atc`, with ``hours`` a sequence of hours (JST).
+    """
     if part not in ("test", "train", "both"):
         raise ValueError(f"part: must be 'test', 'train' or 'both', got {part!r}")
     parts = ("test", "train") if part == "both" else (part,)
-    frames = []
-    for p in parts:
-        f = _file("atc_20121024", f"atc-1024-{int(hour)}_{p}.csv")
-        d = pd.read_csv(f, header=None, names=["t", "id", "x", "y", "v", "angle"])
-        frames.append(d[["t", "id", "x", "y"]])
-    d = pd.concat(frames, ignore_index=True)
+    d = atc.load_atc([int(h) for h in hours], parts)
+    d = d.rename(columns={"time": "t", "person_id": "id"})[["t", "id", "x", "y"]]
     d["id"] = d["id"].astype(np.int64)
-    d = d.drop_duplicates(["t", "id"])
+    d = d.drop_duplicates(["t", "id"]).sort_values(["t", "id"], kind="stable").reset_index(drop=True)
     return add_velocities(d)
-
-
-def load_atc_hours(hours, part: str = "both") -> pd.DataFrame:
-    """Several ATC hours in one table (a track crossing an hour boundary is merged by id)."""
-    d = pd.concat([load_atc(h, part)[["t", "id", "x", "y"]] for h in hours], ignore_index=True)
-    return add_velocities(d.drop_duplicates(["t", "id"]))
 
 
 def load_eth_ucy(name: str) -> pd.DataFrame:

@@ -10,7 +10,7 @@ Memories (``memory=``):
 
 - ``"ppum"`` (default): PPUM, normalized BPA, on an OLM fitted on regular runs of the same layout
   (:func:`~rho_bench.worlds.memories.fit_olm`); ``world.density`` is ``estimate(t_plan)``, the
-  mass of "crowded" per cell. Also ``"olm"``, ``"pum"``, ``"ppum-occupancy"``, ``"ppum-ageing"``.
+  mass of "crowded" per cell. Any other name of :data:`~rho_bench.worlds.memories.MEMORIES` too.
 - ``"truth"``: no memory; ``world.density`` is the ground truth at ``t_plan`` in people/m² (a
   perfect-knowledge upper bound, and much cheaper: no training runs).
 """
@@ -28,7 +28,7 @@ from formulations.obstacles import Obstacles
 from memory.grid import DensityMap, Grid
 from rho_bench.worlds.geometry import scenario_obstacles
 from rho_bench.worlds.memories import (
-    MEMORY_NAMES,
+    MEMORIES,
     build_memories,
     feed_sensor,
     fit_olm,
@@ -40,9 +40,7 @@ from rho_bench.worlds.sensor import Sensor
 from rho_bench.worlds.snapshot import World
 from rho_bench.worlds.truth import DEFAULT_SIGMA, truth_function
 
-__all__ = ["Instance", "make_instance", "random_endpoints", "INSTANCE_MEMORIES"]
-
-INSTANCE_MEMORIES = ("truth", *MEMORY_NAMES)
+__all__ = ["Instance", "make_instance", "random_endpoints", "corridor_endpoints"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -117,7 +115,7 @@ def make_instance(
     t_plan : float, optional
         Planning time (s); default ``scenario.evaluation.t_plan``. Must lie within the run.
     memory : str
-        One of :data:`INSTANCE_MEMORIES` (see the module docstring). Default ``"ppum"``.
+        A :data:`rho_bench.worlds.memories.MEMORIES` name (see the module docstring). Default ``"ppum"``.
     n_anomaly_events : int, optional
         Case 3.2's N_a (random anomaly events in the run).
     duration : float, optional
@@ -134,8 +132,7 @@ def make_instance(
     """
     scn = load_scenario(scenario) if isinstance(scenario, str) else scenario
     scn = scn.with_crowd(crowd).with_anomaly_events(n_anomaly_events)
-    if memory not in INSTANCE_MEMORIES:
-        raise ValueError(f"memory: must be one of {', '.join(INSTANCE_MEMORIES)}, got {memory!r}")
+    MEMORIES.get(memory)  # ValueError naming the memory and the known ones
     T = float(scn.duration if duration is None else duration)
     tp = float(scn.evaluation.t_plan if t_plan is None else t_plan)
     if not 0 <= tp <= T:
@@ -214,3 +211,26 @@ def random_endpoints(
                 f"gates: no point clear of the obstacles by d_safe in gate {scn.gates[int(k)].name!r}"
             )
     return out[0], out[1]
+
+
+def corridor_endpoints(
+    seed: int, t_plan: float, bounds: tuple[float, float, float, float]
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Case 3.1 start and goal "randomly generated from the edges of the corridor" (paper).
+
+    One end 1 m inside the west edge, the other 1 m inside the east edge, heights uniform 1 m away
+    from the long walls, direction drawn at random; seeded by ``(seed, t_plan)``.
+
+    Parameters
+    ----------
+    seed : int
+    t_plan : float
+        Planning time (s), rounded to whole seconds for the seed.
+    bounds : tuple
+        ``(xmin, xmax, ymin, ymax)`` of the corridor (m).
+    """
+    xmin, xmax, ymin, ymax = bounds
+    rng = np.random.default_rng([int(seed), int(round(t_plan)), 31])
+    y0, y1 = rng.uniform(ymin + 1.0, ymax - 1.0, size=2)
+    a, b = (xmin + 1.0, float(y0)), (xmax - 1.0, float(y1))
+    return (a, b) if rng.random() < 0.5 else (b, a)

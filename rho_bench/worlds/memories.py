@@ -20,13 +20,16 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from memory import PPUM, PUM, FreMEn, Grid, OfflineMemory, OfflineOnly, WorkingMemory
+from rho_bench.registry import Registry
 from rho_bench.worlds.crowd_sim import simulate
 from rho_bench.worlds.scenario import Scenario
 from rho_bench.worlds.sensor import Sensor
@@ -35,7 +38,8 @@ from rho_bench.worlds.truth import count_series, density_from_points
 
 __all__ = [
     "MEMORY_NAMES",
-    "EXTRA_MEMORY_NAMES",
+    "MEMORIES",
+    "MemoryKind",
     "training_seed",
     "fit_olm",
     "build_memories",
@@ -47,14 +51,6 @@ __all__ = [
 
 #: The memories of the Case 1 table, in order.
 MEMORY_NAMES = ("olm", "pum", "ppum", "ppum-occupancy", "ppum-ageing")
-#: Further memories :func:`build_memories` knows (``--memories`` of ``memory-eval``); the
-#: ``-mean-balance`` ones use the opt-in reading of eq. 26 (:func:`memory.fusion.balance`).
-EXTRA_MEMORY_NAMES = (
-    "pum-occupancy",
-    "ppum-occupancy-ageing",
-    "ppum-mean-balance",
-    "ppum-occupancy-mean-balance",
-)
 
 #: FreMEn settings for the simulated OLM.
 FREMEN_ORDER = 3
@@ -154,13 +150,84 @@ def kernel_count_series(
     return t0 + (np.arange(nb) + 0.5) * bin_dt, counts
 
 
+@dataclass(frozen=True)
+class MemoryKind:
+    """One registered crowd memory.
+
+    Attributes
+    ----------
+    name : str
+    build : callable or None
+        ``build(olm, working_memory) -> memory``: a fresh memory on the off-line memory ``olm``
+        (:class:`memory.OfflineMemory`), ``working_memory()`` making its
+        :class:`memory.WorkingMemory`. ``None`` for ``truth``, which is the ground truth itself
+        (no OLM, no sensor).
+    description : str
+        One line for ``rho-bench list``.
+    """
+
+    name: str
+    build: Callable[[OfflineMemory, Callable[[], WorkingMemory]], Any] | None
+    description: str
+
+
+#: Every crowd memory a planning instance or a memory evaluation can use (entry-point group
+#: ``rho_bench.memories`` for plug-ins: a callable returning ``{name: MemoryKind}``).
+MEMORIES: Registry[MemoryKind] = Registry("memory", "rho_bench.memories")
+
+
+def _register(name: str, build: Callable[..., Any] | None, description: str) -> None:
+    MEMORIES.add(name, MemoryKind(name, build, description))
+
+
+_register("truth", None, "ground truth at planning time (people/m²): the oracle, no memory")
+_register("olm", lambda olm, wm: OfflineOnly(olm), "off-line memory alone (FreMEn on regular runs)")
+_register("pum", lambda olm, wm: PUM(olm, tau=PUM_TAU, working_memory=wm()), "PUM, normalized BPA")
+_register(
+    "pum-occupancy",
+    lambda olm, wm: PUM(olm, tau=PUM_TAU, mode="occupancy", working_memory=wm()),
+    "PUM, occupancy BPA",
+)
+_register("ppum", lambda olm, wm: PPUM(olm, working_memory=wm()), "PPUM as printed (normalized BPA)")
+_register(
+    "ppum-occupancy",
+    lambda olm, wm: PPUM(olm, mode="occupancy", working_memory=wm()),
+    "PPUM, occupancy BPA",
+)
+_register(
+    "ppum-ageing",
+    lambda olm, wm: PPUM(olm, ageing_tau=AGEING_TAU, working_memory=wm()),
+    "PPUM with evidence ageing",
+)
+_register(
+    "ppum-occupancy-ageing",
+    lambda olm, wm: PPUM(olm, mode="occupancy", ageing_tau=AGEING_TAU, working_memory=wm()),
+    "PPUM, occupancy BPA, evidence ageing",
+)
+_register(
+    "ppum-mean-balance",
+    lambda olm, wm: PPUM(olm, balance_rule="mean", working_memory=wm()),
+    "PPUM with the mean reading of eq. 26",
+)
+_register(
+    "ppum-occupancy-mean-balance",
+    lambda olm, wm: PPUM(olm, mode="occupancy", balance_rule="mean", working_memory=wm()),
+    "PPUM, occupancy BPA, mean reading of eq. 26",
+)
+
+
 def build_memories(
     olm: OfflineMemory, names: Sequence[str] = MEMORY_NAMES, person_sigma: float = 0.0
 ) -> dict:
-    """Fresh memories on ``olm`` by name (see :data:`MEMORY_NAMES`).
+    """Fresh memories on ``olm`` by name (any :data:`MEMORIES` name but ``truth``).
 
     ``person_sigma`` (m, >= 0): the extent of a person in each observing memory's
     :class:`memory.WorkingMemory` (default 0, the Kalman covariance alone).
+
+    Raises
+    ------
+    ValueError
+        On an unknown name, or ``truth`` (which is no memory).
     """
 
     def wm() -> WorkingMemory:
@@ -168,27 +235,10 @@ def build_memories(
 
     out = {}
     for name in names:
-        if name == "olm":
-            out[name] = OfflineOnly(olm)
-        elif name == "pum":
-            out[name] = PUM(olm, tau=PUM_TAU, working_memory=wm())
-        elif name == "pum-occupancy":
-            out[name] = PUM(olm, tau=PUM_TAU, mode="occupancy", working_memory=wm())
-        elif name == "ppum":
-            out[name] = PPUM(olm, working_memory=wm())
-        elif name == "ppum-occupancy":
-            out[name] = PPUM(olm, mode="occupancy", working_memory=wm())
-        elif name == "ppum-ageing":
-            out[name] = PPUM(olm, ageing_tau=AGEING_TAU, working_memory=wm())
-        elif name == "ppum-occupancy-ageing":
-            out[name] = PPUM(olm, mode="occupancy", ageing_tau=AGEING_TAU, working_memory=wm())
-        elif name == "ppum-mean-balance":
-            out[name] = PPUM(olm, balance_rule="mean", working_memory=wm())
-        elif name == "ppum-occupancy-mean-balance":
-            out[name] = PPUM(olm, mode="occupancy", balance_rule="mean", working_memory=wm())
-        else:
-            allowed = (*MEMORY_NAMES, *EXTRA_MEMORY_NAMES)
-            raise ValueError(f"memory: unknown memory {name!r}; allowed: {', '.join(allowed)}")
+        kind = MEMORIES.get(name)
+        if kind.build is None:
+            raise ValueError(f"memory: {name!r} is not a memory that observes (it is the ground truth)")
+        out[name] = kind.build(olm, wm)
     return out
 
 

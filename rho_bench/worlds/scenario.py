@@ -583,7 +583,12 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         text = (_builtin_dir() / f"{s}.toml").read_text(encoding="utf-8")
         source = f"{s}.toml"
     elif path.suffix == ".toml" and path.is_file():
-        text = path.read_text(encoding="utf-8")
+        try:
+            text = path.read_text(encoding="utf-8")
+        except UnicodeDecodeError as exc:
+            raise ValueError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+        except OSError as exc:
+            raise ValueError(f"{path}: cannot be read ({exc.strerror})") from None
         source = str(path)
     else:
         raise ValueError(

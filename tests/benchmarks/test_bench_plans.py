@@ -13,7 +13,7 @@ import pytest
 
 from rho_bench.evaluation.metrics import is_success, paper_cost
 from rho_bench.evaluation.scenario_plan import _rho_alpha, run_planner
-from rho_bench.maps import random_world
+from rho_bench.worlds.random_map import random_world
 from rho_bench.planners.result import STATUSES
 
 #: Back-ends planned once in the normal suite; the others only when benchmarks are enabled.

@@ -19,7 +19,7 @@ import pytest
 
 import solvers
 from formulations import Params, Shape, SubProblem, is_path_clear
-from rho_bench.maps import random_world
+from rho_bench.worlds.random_map import random_world
 from rho_bench.planners.rho import RHOConfig, RHOPlanner, path_cost
 
 BACKENDS = solvers.available()

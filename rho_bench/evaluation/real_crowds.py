@@ -23,9 +23,9 @@ import pandas as pd
 
 from formulations.obstacles import Obstacles
 from memory import FreMEn, Grid, OfflineMemory
+from rho_bench.evaluation.memory_errors import MemoryErrors, score_memories
 from rho_bench.worlds.datasets import load_atc_hours
 from rho_bench.worlds.memories import MEMORY_NAMES, build_memories, scan_times
-from rho_bench.worlds.memory_eval import MemoryErrors, score_memories
 from rho_bench.worlds.scenario import SensorSpec
 from rho_bench.worlds.sensor import Sensor
 from rho_bench.worlds.trajectories import add_velocities

@@ -15,13 +15,13 @@ For one scenario and seed:
    ``sqrt(mean_cells (p̂_mem − p̂_truth)²)``;
 4. the average over the window is each memory's score.
 
-The real-data variant (``real-atc``) is :func:`rho_bench.worlds.real_atc.evaluate_real_atc`.
+The real-data variant (``real-atc``) is :func:`rho_bench.evaluation.real_crowds.evaluate_real_atc`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,7 +40,7 @@ from rho_bench.worlds.scenario import Scenario, load_scenario
 from rho_bench.worlds.sensor import Sensor
 from rho_bench.worlds.truth import DEFAULT_SIGMA, normalized, truth_function
 
-__all__ = ["MemoryErrors", "memory_errors", "evaluate_memories", "score_memories", "rmse", "PAPER_TABLE_I"]
+__all__ = ["MemoryErrors", "memory_errors", "score_memories", "rmse", "PAPER_TABLE_I"]
 
 #: The paper's Table I (average RMSE): {memory: (Anomaly 1, Anomaly 2)}.
 PAPER_TABLE_I = {"olm": (0.0118, 0.0112), "pum": (0.0098, 0.0086), "ppum": (0.0076, 0.0083)}
@@ -69,6 +69,11 @@ class MemoryErrors:
         When the anomaly was observed (s); ``times - observe_at`` is the paper's Fig. 9 axis.
     scenario : str
     seed : int
+    maps : dict
+        ``"truth"`` and each memory name → its map normalised to sum 1 (Remark 1), shape (H, W), at
+        ``maps_t`` (the scored instant nearest the scenario's planning time; paper Fig. 4).
+    maps_t : float or None
+        When ``maps`` were taken (s).
     """
 
     times: NDArray[np.float64]
@@ -76,6 +81,8 @@ class MemoryErrors:
     observe_at: float
     scenario: str
     seed: int
+    maps: dict = field(default_factory=dict)
+    maps_t: float | None = None
 
     def mean(self) -> dict:
         """Memory name → average RMSE over the window."""
@@ -121,8 +128,10 @@ def memory_errors(
     times = ev.observe_at + ev.step * np.arange(int(np.floor(ev.window / ev.step + 1e-9)) + 1)
     times = times[times <= scn.duration + 1e-9]
     scans = scan_times(sensor, ev.observe_at, t_obs_end)
-    errors = score_memories(mems, sensor, df, grid, truth, scans, times, rng)
-    return MemoryErrors(times, errors, ev.observe_at, scn.name, seed)
+    maps_t = float(times[int(np.argmin(np.abs(times - ev.t_plan)))]) if len(times) else None
+    maps: dict = {}
+    errors = score_memories(mems, sensor, df, grid, truth, scans, times, rng, maps_at=maps_t, maps=maps)
+    return MemoryErrors(times, errors, ev.observe_at, scn.name, seed, maps, maps_t)
 
 
 def score_memories(
@@ -134,12 +143,15 @@ def score_memories(
     scans: NDArray[np.float64],
     times: NDArray[np.float64],
     rng: np.random.Generator,
+    maps_at: float | None = None,
+    maps: dict | None = None,
 ) -> dict:
     """Interleave sensor scans and scoring in time order; RMSE of each memory at each of ``times``.
 
     Before scoring at ``t``, every scan at or before ``t`` is fed to every memory (the same
     detections to all). Both the memory's ``distribution(t)`` and ``truth(t)`` are normalised to
-    sum 1 (Remark 1). Returns name → RMSE array, shape ``(len(times),)``.
+    sum 1 (Remark 1). Returns name → RMSE array, shape ``(len(times),)``. With ``maps_at`` (s) and
+    a dict ``maps``, the normalised truth and memory maps at that scored instant are put in ``maps``.
     """
     errors = {k: np.zeros(len(times)) for k in mems}
     j = 0
@@ -149,23 +161,12 @@ def score_memories(
             feed_sensor(mems.values(), sensor, trajectories, grid, scans[j:k], rng)
             j = k
         q = normalized(truth(float(t)))
+        keep = maps is not None and maps_at is not None and abs(float(t) - maps_at) < 1e-9
+        if keep:
+            maps["truth"] = q.values
         for name, m in mems.items():
-            errors[name][i] = rmse(m.distribution(float(t)), q)
+            d = m.distribution(float(t))
+            errors[name][i] = rmse(d, q)
+            if keep:
+                maps[name] = d.values
     return errors
-
-
-def evaluate_memories(
-    scenario: Scenario | str,
-    seed: int,
-    memories: Sequence[str] = MEMORY_NAMES,
-    sigma: float = DEFAULT_SIGMA,
-    train_runs: int | None = None,
-) -> dict:
-    """Average RMSE of each memory over the window after the anomaly is observed.
-
-    Returns
-    -------
-    dict
-        Memory name → average RMSE (dimensionless: both maps are normalised to sum 1).
-    """
-    return memory_errors(scenario, seed, memories, sigma, train_runs).mean()

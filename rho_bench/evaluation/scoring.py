@@ -1,0 +1,175 @@
+"""Score one plan: the one place a :class:`~rho_bench.planners.result.PlanResult` becomes the
+measured columns of a row (path metrics, travel time under a yardstick, the closed loop) and its
+final status.
+
+:class:`Scoring` is everything a path is judged against — the same for every planner of a run.
+:func:`scoring_for_instance` builds it for a simulated instance (ground truth over time, the replayed
+crowd for the closed loop), :func:`scoring_for_static` for a world whose crowd field does not change
+(the random maps). :func:`score_plan` applies it.
+
+**The status rule.** A planner's ``reached`` stands only if the exact check of the evaluation agrees
+(the path ends at the goal and every segment clears every obstacle by ``d_safe``); otherwise the
+status becomes ``infeasible`` with a message saying so. Every other status is kept as it is.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from formulations.obstacles import Obstacles
+from memory.grid import DensityMap
+from rho_bench.evaluation.closed_loop import ClosedLoopConfig, CrowdReplay, run_closed_loop
+from rho_bench.evaluation.metrics import density_integral, path_metrics, weighted_length
+from rho_bench.evaluation.travel_time import travel_time, travel_time_static
+from rho_bench.evaluation.yardsticks import DEFAULT_YARDSTICK, make_yardstick
+from rho_bench.planners.result import PlanResult
+from rho_bench.planners.rho import RHOConfig
+from rho_bench.worlds.instances import Instance
+from rho_bench.worlds.snapshot import World
+
+__all__ = ["Scoring", "scoring_for_instance", "scoring_for_static", "score_plan", "METRIC_ALPHA"]
+
+#: α of the cost metrics (eq. 31, weighted length): RHO's default, so they weigh density as RHO does.
+METRIC_ALPHA: float = float(RHOConfig().alpha)
+#: The message of a ``reached`` plan that the exact check of the evaluation rejected.
+REJECTED = "the exact clearance check of the evaluation rejected the path"
+
+
+@dataclass(frozen=True)
+class Scoring:
+    """Everything a path is scored against (the same for every planner of a run).
+
+    Parameters
+    ----------
+    truth : callable
+        ``truth(t) -> DensityMap``: ground truth in people/m² at time ``t`` (s).
+    t0 : float
+        Planning / departure time (s).
+    obstacles : Obstacles
+        What the exact clearance check uses.
+    d_safe : float
+        Clearance (m) the exact check requires.
+    yardstick : str
+        Name of the travel-time model (:data:`~rho_bench.evaluation.yardsticks.YARDSTICKS`).
+    travel : object
+        That model at the robot's speed.
+    crowd : CrowdReplay or None
+        The replayed crowd for the closed loop (None: no closed loop).
+    closed_loop : ClosedLoopConfig
+    time_step : float
+        Arrival-time rounding (s) of the space–time estimate (the crowd table's sample period).
+    alpha : float
+        α of the cost metrics.
+    """
+
+    truth: Callable[[float], DensityMap]
+    t0: float
+    obstacles: Obstacles
+    d_safe: float
+    yardstick: str
+    travel: Any
+    crowd: CrowdReplay | None
+    closed_loop: ClosedLoopConfig
+    time_step: float = 0.0
+    alpha: float = METRIC_ALPHA
+
+
+def scoring_for_instance(inst: Instance, yardstick: str = DEFAULT_YARDSTICK) -> Scoring:
+    """The scoring of a simulated instance: its truth over time, its crowd replayed, its robot's speed."""
+    replay = CrowdReplay(inst.trajectories)
+    return Scoring(
+        truth=inst.truth,
+        t0=inst.t_plan,
+        obstacles=inst.obstacles,
+        d_safe=inst.world.d_safe,
+        yardstick=yardstick,
+        travel=make_yardstick(yardstick, inst.robot_speed),
+        crowd=replay,
+        closed_loop=ClosedLoopConfig(v0=inst.robot_speed, robot_radius=inst.scenario.robot.radius),
+        time_step=replay.frame_dt if np.isfinite(replay.frame_dt) else 0.0,
+    )
+
+
+def scoring_for_static(world: World, yardstick: str = DEFAULT_YARDSTICK, v0: float = 1.0) -> Scoring:
+    """The scoring of a world whose crowd field is static (``world.density`` at every time, people/m²).
+
+    No closed loop (there is no crowd to replay); ``v0`` (m/s) is the robot's nominal speed.
+    """
+    density = world.density
+    return Scoring(
+        truth=lambda t: density,
+        t0=world.t,
+        obstacles=world.obstacles,
+        d_safe=world.d_safe,
+        yardstick=yardstick,
+        travel=make_yardstick(yardstick, v0),
+        crowd=None,
+        closed_loop=ClosedLoopConfig(v0=v0),
+    )
+
+
+def score_plan(
+    result: PlanResult, world: World, scoring: Scoring, closed_loop: bool = True
+) -> dict[str, Any]:
+    """The scored columns of one plan (travel times are computed for failed plans' partial paths too).
+
+    Parameters
+    ----------
+    result : PlanResult
+    world : World
+        The snapshot the planner saw (its density weighs the cost metrics).
+    scoring : Scoring
+    closed_loop : bool
+        Run the ORCA closed loop (only for a successful plan and when there is a crowd to replay).
+
+    Returns
+    -------
+    dict
+        ``status`` and ``message`` (after the status rule of the module docstring), ``success``,
+        ``eq31_cost`` (m), ``weighted_length_m``, ``density_integral`` (truth at t0, people/m),
+        ``min_clearance_m``, ``max_turn_deg``, ``yardstick``, ``travel_time_s`` (space–time),
+        ``travel_time_static_s``, ``free_time_s`` (length / v0), ``closed_loop_time_s`` (None unless
+        the robot arrived) and ``closed_loop_*`` summary columns when the closed loop ran.
+    """
+    path = result.path
+    truth0 = scoring.truth(scoring.t0)
+    m = path_metrics(
+        path,
+        status=result.status,
+        goal=world.goal,
+        obstacles=scoring.obstacles,
+        d_safe=scoring.d_safe,
+        density=world.density,
+        alpha=scoring.alpha,
+    )
+    tt = travel_time(path, scoring.truth, scoring.t0, scoring.travel, time_step=scoring.time_step)
+    out: dict[str, Any] = {
+        "status": result.status,
+        "message": result.message or "",
+        "success": bool(m["success"]),
+        "eq31_cost": m["eq31_cost"],
+        "weighted_length_m": weighted_length(path, world.density, scoring.alpha),
+        "density_integral": density_integral(path, truth0),
+        "min_clearance_m": m["min_clearance_m"],
+        "max_turn_deg": m["max_turn_deg"],
+        "yardstick": scoring.yardstick,
+        "travel_time_s": tt.total_s,
+        "travel_time_static_s": travel_time_static(path, truth0, scoring.travel).total_s,
+        "free_time_s": tt.free_s,
+        "closed_loop_time_s": None,
+    }
+    if result.status == "reached" and not m["success"]:
+        out["status"], out["message"] = "infeasible", REJECTED
+    if closed_loop and out["success"] and scoring.crowd is not None:
+        cl = run_closed_loop(path, scoring.obstacles, scoring.crowd, scoring.t0, scoring.closed_loop)
+        cl = cl.to_dict()
+        out["closed_loop_time_s"] = cl.get("arrival_time_s")
+        for k in ("status", "collisions", "min_person_gap_m", "time_stalled_s", "crowd_ended"):
+            if k in cl:
+                out[f"closed_loop_{k}"] = cl[k] if not isinstance(cl[k], dict | list) else json.dumps(cl[k])
+    return out

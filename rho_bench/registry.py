@@ -1,0 +1,103 @@
+"""Name → entry tables for what users extend: planners, memories, yardsticks, scenarios, tasks.
+
+Each extension point of :mod:`rho_bench` is one :class:`Registry`: built-in entries are added by the
+module that defines them (one line each), third parties add theirs through an entry-point group
+``rho_bench.<plural kind>`` whose object is a callable returning ``{name: entry}``::
+
+    [project.entry-points."rho_bench.planners"]
+    myplanner = "my_package.rho_plugin:planners"
+
+Back-ends have their own registry in :mod:`solvers.registry` (group ``rho_bench.backends``).
+This module imports nothing of ours, so every floor of :mod:`rho_bench` may use it.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+from collections.abc import Iterator
+from typing import Generic, TypeVar
+
+__all__ = ["Registry"]
+
+T = TypeVar("T")
+
+
+class Registry(Generic[T]):
+    """An ordered name → entry table with entry-point plug-ins, loaded on first lookup.
+
+    Parameters
+    ----------
+    kind : str
+        Singular noun used in error messages (``"planner"``).
+    group : str
+        Entry-point group of third-party entries (``"rho_bench.planners"``).
+    """
+
+    def __init__(self, kind: str, group: str) -> None:
+        self.kind = kind
+        self.group = group
+        self._builtin: dict[str, T] = {}
+        self._plugins: dict[str, T] | None = None
+        self._errors: dict[str, str] = {}
+
+    def add(self, name: str, entry: T) -> T:
+        """Register a built-in ``entry`` under ``name`` (a second registration of a name is an error)."""
+        if not isinstance(name, str) or not name:
+            raise ValueError(f"{self.kind}: a registry name must be a non-empty string, got {name!r}")
+        if name in self._builtin:
+            raise ValueError(f"{self.kind}: {name!r} is registered twice")
+        self._builtin[name] = entry
+        return entry
+
+    def _load_plugins(self) -> dict[str, T]:
+        if self._plugins is None:
+            self._plugins = {}
+            for ep in importlib.metadata.entry_points(group=self.group):
+                label = f"entry point {ep.name} ({ep.value})"
+                try:
+                    found = dict(ep.load()())
+                except Exception as exc:  # a broken plug-in must not break the built-ins
+                    self._errors[label] = f"{type(exc).__name__}: {exc}"
+                    continue
+                for name, entry in found.items():
+                    if name in self._builtin or name in self._plugins:
+                        self._errors[f"{label}: {name}"] = "duplicate name, first registration kept"
+                        continue
+                    self._plugins[str(name)] = entry
+        return self._plugins
+
+    def entries(self) -> dict[str, T]:
+        """Every entry, built-ins first, in registration order."""
+        return {**self._builtin, **self._load_plugins()}
+
+    def names(self) -> list[str]:
+        """Every registered name, built-ins first."""
+        return list(self.entries())
+
+    def get(self, name: str) -> T:
+        """The entry called ``name``.
+
+        Raises
+        ------
+        ValueError
+            If ``name`` is not registered (the message names the kind and lists the known names).
+        """
+        table = self.entries()
+        if name not in table:
+            raise ValueError(f"{self.kind}: unknown {name!r}; known: {', '.join(table) or '(none)'}")
+        return table[name]
+
+    def load_errors(self) -> dict[str, str]:
+        """Plug-ins that failed to load, with the reason."""
+        self._load_plugins()
+        return dict(self._errors)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self.entries()
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.names())
+
+    def __len__(self) -> int:
+        return len(self.entries())
+
