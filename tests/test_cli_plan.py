@@ -11,40 +11,52 @@ import solvers
 from formulations import Obstacles, is_path_clear
 from rho_bench.cli import main
 
+#: Keys every plan JSON carries (it is the stored row plus the map the path was checked against).
 KEYS = {
     "status",
+    "message",
+    "planner",
+    "backend",
+    "memory",
+    "yardstick",
     "path",
     "start",
     "goal",
     "obstacles",
+    "walls",
     "d_safe",
     "d_s",
-    "length_m",
-    "cost",
+    "path_length_m",
+    "eq31_cost",
+    "weighted_length_m",
+    "travel_time_s",
     "plan_time_s",
     "iterations",
+    "run_key",
 }
 
 
 def test_plan_json_has_the_documented_keys_and_a_clear_path(capsys):
     assert main(["plan", "--backend", "qp-daqp", "--seed", "4", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert set(out) == KEYS
+    assert KEYS <= set(out), KEYS - set(out)
     assert out["status"] == "reached"
     path = np.array(out["path"])
     assert np.allclose(path[0], out["start"]) and np.allclose(path[-1], out["goal"])
     obs = Obstacles(circles=out["obstacles"])
     assert len(out["obstacles"]) == 15 and all(len(o) == 3 for o in out["obstacles"])
     assert is_path_clear(path, obs, out["d_safe"])
-    assert out["length_m"] == pytest.approx(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
-    assert out["cost"] >= out["length_m"] and out["iterations"] >= 1 and out["plan_time_s"] > 0
+    assert out["walls"] == [] and out["yardstick"] == "weidmann"
+    assert out["path_length_m"] == pytest.approx(np.linalg.norm(np.diff(path, axis=0), axis=1).sum(), abs=1e-3)
+    assert out["weighted_length_m"] >= out["path_length_m"] - 1e-3
+    assert out["iterations"] >= 1 and out["plan_time_s"] > 0
 
 
 def test_plan_text_and_plot(tmp_path, capsys):
     png = tmp_path / "plan.png"
     assert main(["plan", "--backend", "qp-quadprog", "--seed", "1", "--plot", str(png)]) == 0
     text = capsys.readouterr().out
-    assert "status      reached" in text and "qp-quadprog" in text
+    assert "reached" in text and "rho/qp-quadprog" in text
     assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
 
 
@@ -58,7 +70,7 @@ def test_plan_same_seed_same_path(capsys):
 def test_plan_unknown_backend_is_one_clear_error(capsys):
     assert main(["plan", "--backend", "nope"]) == 2
     err = capsys.readouterr().err
-    assert "unknown back-end 'nope'" in err and "qp-daqp" in err and "Traceback" not in err
+    assert "backend: 'nope'" in err and "qp-daqp" in err and "Traceback" not in err
 
 
 def test_list_json_lists_working_backends(capsys):

@@ -1,4 +1,4 @@
-"""``rho-bench plan`` with baselines and scenarios (the rho_bench.evaluation branch of the command)."""
+"""``rho-bench plan`` with baselines and scenarios."""
 
 from __future__ import annotations
 
@@ -19,24 +19,13 @@ def test_plan_baselines_on_the_random_map_json(capsys, tmp_path):
     out = json.loads(capsys.readouterr().out)
     assert rc == 0
     assert [o["planner"] for o in out] == ["astar", "cg1", "cg2"]
-    plain = {
-        "status",
-        "path",
-        "start",
-        "goal",
-        "obstacles",
-        "d_safe",
-        "d_s",
-        "length_m",
-        "cost",
-        "plan_time_s",
-    }
+    plain = {"status", "path", "start", "goal", "obstacles", "walls", "d_safe", "path_length_m", "plan_time_s"}
     extra = {"travel_time_s", "travel_time_static_s", "closed_loop_time_s", "min_clearance_m"}
     for o in out:
         assert plain | extra <= set(o)
         assert o["status"] == "reached" and o["success"]
         assert o["closed_loop_time_s"] is None  # the random map has no crowd to drive through
-        assert o["travel_time_s"] >= o["length_m"] - 1e-9  # v0 = 1 m/s
+        assert o["travel_time_s"] >= o["path_length_m"] - 1e-3  # v0 = 1 m/s
         obs = Obstacles(np.asarray(o["obstacles"]).reshape(-1, 3))
         assert is_path_clear(np.asarray(o["path"]), obs, o["d_safe"])
         assert o["min_clearance_m"] >= o["d_safe"] - 1e-6

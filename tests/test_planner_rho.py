@@ -11,18 +11,18 @@ import solvers
 from formulations import Obstacles, is_path_clear
 from memory.grid import DensityMap
 from rho_bench.worlds.random_map import random_world
-from rho_bench.planners import PlanResult, RHOConfig, RHOPlanner, path_cost, plan_rho
+from rho_bench.evaluation.metrics import weighted_length as path_cost
+from rho_bench.planners import PlanResult, RHOConfig, RHOPlanner, plan_rho
 from rho_bench.worlds import World
 
-#: One representative solver per back-end family (the family is skipped until it is registered).
+#: One representative solver per back-end family (each family is a dependency: it must load).
 FAMILY_REPRESENTATIVES = ("qp-daqp", "casadi-ipopt", "cvxpy-clarabel")
 N_MAPS = 30
 
 
 @pytest.mark.parametrize("name", FAMILY_REPRESENTATIVES)
 def test_family_reaches_goal_on_30_maps(name):
-    if name not in solvers.available():
-        pytest.skip(f"{name} is not registered on this machine ({solvers.load_errors()})")
+    assert name in solvers.available(), f"{name} did not load: {solvers.load_errors()}"
     planner = RHOPlanner(name)
     reached = 0
     failures = []

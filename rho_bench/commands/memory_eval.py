@@ -1,5 +1,8 @@
 """``rho-bench memory-eval``: score the crowd memories against ground truth (paper Table I, Fig. 9).
 
+Each seed is one run of the task ``memory-eval`` on the task road
+(:func:`rho_bench.experiments.tasks.execute`), the function ``rho-bench run`` calls.
+
 Examples::
 
     rho-bench memory-eval --scenario case1-anomaly1 --seed 0
@@ -13,13 +16,31 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from pathlib import Path
 
 import numpy as np
+from scipy import stats
+
+from rho_bench.evaluation.memory_errors import PAPER_TABLE_I
+from rho_bench.experiments.config import validate_specs
+from rho_bench.experiments.spec import RunSpec
+from rho_bench.experiments.tasks import execute
+from rho_bench.worlds.memories import MEMORIES, MEMORY_NAMES
 
 __all__ = ["register", "run"]
 
 
-def register(subparsers) -> None:
+def _nonneg_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
+    return v
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``memory-eval`` sub-command."""
     p = subparsers.add_parser(
         "memory-eval",
@@ -31,7 +52,7 @@ def register(subparsers) -> None:
         ),
     )
     p.add_argument("--scenario", required=True, help="built-in scenario name, a .toml path, or real-atc")
-    p.add_argument("--seed", type=int, default=0, help="seed of the evaluated run (default 0)")
+    p.add_argument("--seed", type=_nonneg_int, default=0, help="seed of the evaluated run (default 0)")
     p.add_argument(
         "--seeds", type=int, default=1, help="evaluate seeds seed … seed+K-1 and report mean ± 95 %% CI"
     )
@@ -52,40 +73,36 @@ def register(subparsers) -> None:
 def _ci95(v: np.ndarray) -> float:
     if v.size < 2:
         return float("nan")
-    from scipy import stats
-
     return float(stats.t.ppf(0.975, v.size - 1) * v.std(ddof=1) / math.sqrt(v.size))
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the evaluation and print the table (or JSON)."""
-    from rho_bench.evaluation.memory_errors import PAPER_TABLE_I, memory_errors
-    from rho_bench.worlds.memories import MEMORY_NAMES
-
+    """Run the evaluation on the task road (task ``memory-eval``) and print the table (or JSON)."""
     if args.seeds < 1:
         raise ValueError(f"--seeds: must be >= 1, got {args.seeds}")
+    if args.plot and not Path(args.plot).resolve().parent.is_dir():
+        raise ValueError(f"--plot: folder {str(Path(args.plot).parent)!r} does not exist")
     names = tuple(MEMORY_NAMES) if not args.memories else tuple(s.strip() for s in args.memories.split(","))
-    results = []
-    for seed in range(args.seed, args.seed + args.seeds):
-        if args.scenario == "real-atc":
-            from rho_bench.evaluation.real_crowds import evaluate_real_atc_errors
-
-            try:
-                fit = tuple(int(h) for h in args.fit_hours.split(","))
-            except ValueError:
-                raise ValueError(
-                    f"--fit-hours: expected comma-separated hours, got {args.fit_hours!r}"
-                ) from None
-            res = evaluate_real_atc_errors(
-                seed, fit_hours=fit, eval_hour=args.eval_hour, memories=names, minutes=args.eval_minutes
-            )
-        else:
-            res = memory_errors(args.scenario, seed, memories=names)
-        results.append(res)
-    means = {k: np.array([r.mean()[k] for r in results]) for k in names}
+    for n in names:
+        MEMORIES.get(n)
+    options: dict[str, object] = {"memories": ",".join(names)}
+    if args.scenario == "real-atc":
+        options.update(fit_hours=args.fit_hours, eval_hour=args.eval_hour, minutes=args.eval_minutes)
+    specs = [
+        RunSpec(
+            experiment="memory-eval",
+            task="memory-eval",
+            scenario=args.scenario,
+            seed=seed,
+            options=tuple(sorted(options.items())),
+        )
+        for seed in range(args.seed, args.seed + args.seeds)
+    ]
+    validate_specs(specs)
+    rows = [execute(spec, catch=False) for spec in specs]
+    means = {k: np.array([float(r[f"rmse_{k}"]) for r in rows]) for k in names}
     if args.json:
-        out = {k: float(v.mean()) for k, v in means.items()}
-        print(json.dumps(out))
+        print(json.dumps({k: float(v.mean()) for k, v in means.items()}))
     else:
         col = None
         if args.scenario.startswith("case1-anomaly"):
@@ -93,33 +110,33 @@ def run(args: argparse.Namespace) -> int:
         seeds = f"seed {args.seed}" if args.seeds == 1 else f"seeds {args.seed}-{args.seed + args.seeds - 1}"
         print(f"memory-eval {args.scenario} ({seeds}): average RMSE over the evaluated window")
         print("(estimate and ground truth both normalised to sum 1 over the grid, Remark 1)")
-        print(f"{'memory':<22}{'RMSE':>12}{'± 95% CI':>12}{'paper':>10}")
+        print(f"{'memory':<28}{'RMSE':>12}{'± 95% CI':>12}{'paper':>10}")
         for k, v in means.items():
             ci = _ci95(v)
             paper = PAPER_TABLE_I.get(k)
             ps = f"{paper[col]:.4f}" if (paper and col is not None) else "-"
             cis = "-" if math.isnan(ci) else f"{ci:.5f}"
-            print(f"{k:<22}{v.mean():>12.5f}{cis:>12}{ps:>10}")
+            print(f"{k:<28}{v.mean():>12.5f}{cis:>12}{ps:>10}")
     if args.plot:
-        _plot(results, names, args.plot, args.scenario)
+        _plot(rows, names, args.plot, args.scenario)
     return 0
 
 
-def _plot(results, names, path: str, scenario: str) -> None:
-    import matplotlib
+def _plot(rows: list[dict], names: tuple[str, ...], path: str, scenario: str) -> None:
+    """Error over time per memory, mean over the rows' seeds (paper Fig. 9)."""
+    import matplotlib  # noqa: PLC0415 - plotting only when asked
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415
 
     fig, ax = plt.subplots(figsize=(7, 4))
-    r0 = results[0]
-    tau = r0.times - r0.observe_at
+    tau = np.asarray(json.loads(rows[0]["curve_t"]), dtype=float)
     for k in names:
-        e = np.mean([r.errors[k] for r in results], axis=0)
+        e = np.mean([json.loads(r[f"curve_rmse_{k}"]) for r in rows], axis=0)
         ax.plot(tau, e, label=k)
     ax.set_xlabel("time since the anomaly was observed (s)")
     ax.set_ylabel("RMSE (normalised maps)")
-    n = len(results)
+    n = len(rows)
     ax.set_title(f"{scenario}: estimation error over time" + (f" (mean of {n} seeds)" if n > 1 else ""))
     ax.legend()
     ax.grid(alpha=0.3)

@@ -71,7 +71,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--memory",
         default=None,
-        help="memory every planner plans on (scenarios); default each planner's own: rho ppum, cg1 olm, cg2 pum",
+        help="memory every planner plans on; default each planner's own (rho ppum, cg1 olm, cg2 pum)",
     )
     p.add_argument("--t-plan", type=float, default=None, help="planning time (s); scenario default")
     p.add_argument(
@@ -118,7 +118,7 @@ def build_specs(args: argparse.Namespace) -> list[RunSpec]:
             raise ValueError(f"--scenario: {args.scenario!r} is {kind}; plan takes a simulated scenario")
         task, scenario = "plan", args.scenario
     YARDSTICKS.get(args.yardstick)
-    options: dict[str, Any] = {"yardstick": args.yardstick}
+    options: dict[str, Any] = {} if args.yardstick == DEFAULT_YARDSTICK else {"yardstick": args.yardstick}
     if args.no_closed_loop or task == "random-map":
         options["closed_loop"] = False
     if args.duration is not None:

@@ -99,6 +99,8 @@ def _to_table(rows: list[dict[str, Any]]) -> pa.Table:
             typ = COLUMNS[name]
         elif all(v is None for v in values):
             typ = pa.null()
+        elif all(v is None or isinstance(v, bool) for v in values):
+            typ = pa.bool_()
         elif all(v is None or (isinstance(v, int | float) and not isinstance(v, bool)) for v in values):
             typ = pa.float64()
             values = [None if v is None else float(v) for v in values]

@@ -1,19 +1,24 @@
-"""Whole plans, grouped by scenario: RHO on a few back-ends beside the grid planners on the same map.
+"""Whole plans on the task road, grouped by scenario: RHO on a few back-ends beside the grid planners.
 
-Run the timings with ``pytest tests/benchmarks/test_bench_plans.py --benchmark-only``; every
-benchmark records ``extra_info`` (planner, backend, status, cost, length) so that
-``rho-bench report --from-benchmark-json FILE`` can turn ``--benchmark-json FILE`` into the report's
-solver table. In the normal suite (``--benchmark-disable``) each plan runs once and its result is
-checked (the slower-to-compile back-ends only with benchmarks enabled).
+Each benchmark times :func:`rho_bench.experiments.tasks.execute` on a run spec — the function
+``rho-bench plan`` and ``rho-bench run`` call — so the figures are those of the rows a sweep stores
+(plan, exact check, travel time). Run with ``pytest tests/benchmarks/test_bench_plans.py
+--benchmark-only``; ``extra_info`` holds the row's planner, backend, status, cost, length and the
+time split (``plan_time_s`` of the planner, the rest scoring), so ``rho-bench report
+--from-benchmark-json FILE`` can turn ``--benchmark-json FILE`` into the report's solver table. In the
+normal suite (``--benchmark-disable``) each plan runs once and its row is checked (the slower-to-compile
+back-ends only with benchmarks enabled).
 """
 
 from __future__ import annotations
 
+import json
+
+import numpy as np
 import pytest
 
-from rho_bench.evaluation.metrics import is_success, paper_cost
-from rho_bench.evaluation.scenario_plan import _rho_alpha, run_planner
-from rho_bench.worlds.random_map import random_world
+from rho_bench.experiments.spec import RunSpec
+from rho_bench.experiments.tasks import execute
 from rho_bench.planners.result import STATUSES
 
 #: Back-ends planned once in the normal suite; the others only when benchmarks are enabled.
@@ -27,49 +32,45 @@ PLANNERS = [
 ]
 
 
-@pytest.fixture(scope="module")
-def worlds():
-    """One random map and one Case 2 snapshot (crowd 60, ground-truth density at t = 30 s)."""
-    from rho_bench.worlds.instances import make_instance
-
-    inst = make_instance("case2", 0, crowd=60, memory="truth", duration=32.0)
-    return {"random": random_world(0), "case2": inst.world}
-
-
-def _available(backend):
-    import solvers
-
-    return backend is None or backend in solvers.available()
+def _spec(scenario: str, planner: str, backend: str | None) -> RunSpec:
+    """The random map of seed 0, or a Case 2 snapshot (crowd 60, ground truth at t = 30 s)."""
+    if scenario == "random":
+        return RunSpec("bench", "random-map", scenario="random", planner=planner, backend=backend, seed=0)
+    opts = (("closed_loop", False), ("duration", 32.0))
+    return RunSpec(
+        "bench", "plan", scenario="case2", crowd=60, memory="truth", planner=planner, backend=backend,
+        seed=0, options=opts,
+    )  # fmt: skip
 
 
 @pytest.mark.parametrize("scenario", ["random", "case2"])
 @pytest.mark.parametrize(("planner", "backend"), PLANNERS, ids=[f"{p}-{b}" if b else p for p, b in PLANNERS])
-def test_plan(benchmark, worlds, scenario, planner, backend):
-    if not _available(backend):
-        pytest.skip(f"back-end {backend} is not available on this machine")
+def test_plan(benchmark, scenario, planner, backend):
     if benchmark.disabled and backend not in CHEAP:
         pytest.skip(f"{backend}: compiled per map, seconds per plan; runs with --benchmark-only")
-    world = worlds[scenario]
+    spec = _spec(scenario, planner, backend)
+    execute(spec)  # the instance is built (and cached) outside the timing
     benchmark.group = f"plan:{scenario}"
-    result = benchmark.pedantic(run_planner, args=(planner, world, backend), rounds=3, iterations=1)
-    ok = is_success(result.path, result.status, world.goal, world.obstacles, world.d_safe)
+    row = benchmark.pedantic(execute, args=(spec,), rounds=3, iterations=1)
     benchmark.extra_info.update(
         {
             "planner": planner,
             "backend": backend,
             "scenario": scenario,
-            "status": result.status,
-            "cost": paper_cost(result.path, world.goal, world.density, _rho_alpha()),
-            "length": result.length_m,
-            "iterations": result.n_iterations,
+            "status": row["status"],
+            "cost": row.get("eq31_cost"),
+            "length": row.get("path_length_m"),
+            "iterations": row.get("iterations"),
+            "plan_time_s": row.get("plan_time_s"),
         }
     )
-    assert result.status in STATUSES
+    assert row["status"] in STATUSES, row.get("message")
     if planner != "rho":  # the grid search always finds a path on these maps
-        assert result.status == "reached", result.message
-    if result.status == "reached":
-        assert ok, "a reached path must pass the exact clearance check"
-        direct = float(((world.goal - world.start) ** 2).sum() ** 0.5)
-        assert direct <= result.length_m < 1.6 * direct
+        assert row["status"] == "reached", row["message"]
+    path = np.asarray(json.loads(row["path"]))
+    if row["status"] == "reached":
+        assert row["success"], "a reached row passed the exact clearance check"
+        direct = float(np.linalg.norm(path[-1] - path[0]))
+        assert direct <= row["path_length_m"] < 1.6 * direct
     else:
-        assert result.message, "a failed plan says why"
+        assert row["message"], "a failed plan says why"

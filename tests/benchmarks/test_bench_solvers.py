@@ -20,7 +20,8 @@ import pytest
 import solvers
 from formulations import Params, Shape, SubProblem, is_path_clear
 from rho_bench.worlds.random_map import random_world
-from rho_bench.planners.rho import RHOConfig, RHOPlanner, path_cost
+from rho_bench.evaluation.metrics import weighted_length
+from rho_bench.planners.rho import RHOConfig, RHOPlanner
 
 BACKENDS = solvers.available()
 WORLD = random_world(0)
@@ -121,7 +122,7 @@ def test_whole_plan(benchmark, name):
         {
             "kind": "plan",
             "status": r.status,
-            "cost": path_cost(r.path, WORLD.density, CFG.alpha),
+            "cost": weighted_length(r.path, WORLD.density, CFG.alpha),
             "length_m": r.length_m,
             "iterations": r.n_iterations,
             "inner_iterations": r.inner_iterations,

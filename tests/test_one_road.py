@@ -1,0 +1,107 @@
+"""The one road: ``rho-bench plan`` and ``rho-bench run`` give the same row; stored reference plans hold.
+
+``tests/reference/plans.json`` holds paths planned on main before the refactor that made the task
+road (random maps × every planner on several back-ends, a Case 2 instance on three memories); a
+change that moves any of them by more than 1e-6 m changed a number and fails here.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import solvers
+from rho_bench.cli import main
+from rho_bench.experiments.rows import TIMING_COLUMNS
+from rho_bench.experiments.store import read_results
+from rho_bench.planners.registry import PLANNERS, run_planner
+from rho_bench.worlds.instances import make_instance
+from rho_bench.worlds.random_map import random_world
+
+REFERENCE = json.loads((Path(__file__).parent / "reference" / "plans.json").read_text())["cases"]
+#: Columns that differ between two executions of one spec by design: identity of the sweep, timings,
+#: the machine.
+NOT_COMPARED = {*TIMING_COLUMNS, "experiment", "run_key", "host", "cpu", "python", "versions", "map_file"}
+
+
+def _case_id(c: dict) -> str:
+    return f"{c['world']}-{c['seed']}-{c['memory']}-{c['planner']}-{c['backend']}"
+
+
+@pytest.mark.parametrize("case", [c for c in REFERENCE if c["world"] == "random"], ids=_case_id)
+def test_random_map_reference_plans(case):
+    assert case["backend"] is None or case["backend"] in solvers.available()
+    r = run_planner(case["planner"], random_world(case["seed"]), case["backend"])
+    ref = np.asarray(case["path"])
+    assert r.status == case["status"]
+    assert r.path.shape == ref.shape
+    assert np.abs(r.path - ref).max() <= 1e-6
+
+
+@pytest.mark.slow
+def test_case2_reference_plans():
+    cases = [c for c in REFERENCE if c["world"] == "case2"]
+    assert cases
+    for c in cases:
+        inst = make_instance("case2", c["seed"], crowd=c["crowd"], memory=c["memory"])
+        r = run_planner(c["planner"], inst.world, c["backend"])
+        ref = np.asarray(c["path"])
+        assert r.status == c["status"], _case_id(c)
+        assert r.path.shape == ref.shape and np.abs(r.path - ref).max() <= 1e-6, _case_id(c)
+
+
+def _experiment(tmp_path: Path, planners: list[str]) -> Path:
+    toml = tmp_path / "same.toml"
+    toml.write_text(
+        "\n".join(
+            [
+                'description = "plan vs run"',
+                "seeds = [3]",
+                "[[runs]]",
+                'task = "plan"',
+                'scenario = "case2"',
+                "crowd = 30",
+                f"planner = {json.dumps(planners)}",
+                'backend = "qp-daqp"',
+                "options = { duration = 40.0 }",
+            ]
+        )
+    )
+    return toml
+
+
+@pytest.mark.slow
+def test_plan_command_and_run_give_the_same_row(tmp_path, capsys):
+    """Every planner: the JSON of ``plan --json`` equals the row ``run`` stores (but timings)."""
+    planners = PLANNERS.names()
+    out = tmp_path / "store"
+    assert main(["run", str(_experiment(tmp_path, planners)), "--out", str(out), "--no-progress",
+                 "--executor", "serial"]) == 0  # fmt: skip
+    capsys.readouterr()
+    stored = read_results(out).set_index("planner")
+    rc = main(["plan", "--scenario", "case2", "--crowd", "30", "--seed", "3", "--duration", "40",
+               "--planner", ",".join(planners), "--json"])  # fmt: skip
+    assert rc in (0, 1)
+    rows = json.loads(capsys.readouterr().out)
+    assert [r["planner"] for r in rows] == planners
+    for r in rows:
+        s = stored.loc[r["planner"]]
+        for k, v in r.items():
+            if k in NOT_COMPARED or k not in s.index:
+                continue
+            sv = s[k]
+            if k == "path":
+                assert json.loads(sv) == v, k
+            elif isinstance(v, float) or isinstance(sv, float):
+                assert (v is None and (sv is None or np.isnan(sv))) or v == pytest.approx(sv, rel=1e-9), k
+            elif k == "options":
+                assert json.loads(sv) == json.loads(v), k
+            else:
+                assert (None if (isinstance(sv, float) and np.isnan(sv)) else sv) == v, (r["planner"], k)
+    by = {r["planner"]: r for r in rows}
+    # the memory rule: each planner on its own memory, so CG1 (OLM) and CG2 (PUM) see different maps
+    assert by["cg1"]["memory"] == "olm" and by["cg2"]["memory"] == "pum" and by["rho"]["memory"] == "ppum"
+    assert by["astar"]["memory"] == "truth"
