@@ -29,7 +29,8 @@ zero intensity in a cell that has ever been occupied.
 **Periods.** Candidates are T_max / i, i = 1 … ``n_periods``, as in :class:`memory.fremen.FreMEn`. The
 last ``holdout`` fraction of the series (by time, deterministic) is held out. Starting from the
 per-cell mean (no period), the periodogram of the training residuals y − E[y | t], summed over
-cells (Σ_c |mean_i r_ic e^{−iωt_i}|²), ranks the periods the model explains least; the mixture is
+cells (Σ_c |mean_i r_ic e^{−iωt_i}|²), averaged over each candidate's first three harmonics that are
+candidates too (T, T/2, T/3), ranks the periods the model explains least; the mixture is
 refitted with each of the ``n_try`` strongest added in turn, the one with the lowest held-out RMSE is
 the step's proposal (a short burst has nearly equal power at its period and at its harmonics, and only
 the fundamental's circle can represent it), and it is kept if the held-out RMSE (people per cell, over all
@@ -102,7 +103,9 @@ class _Mixture:
     def predict(self, phi: NDArray[np.float64]) -> NDArray[np.float64]:
         """E[y | φ], shape (n, C)."""
         if self.means.shape[1] == 0:
-            return np.broadcast_to(self.intensities[0].astype(float), (phi.shape[0], self.intensities.shape[1]))
+            return np.broadcast_to(
+                self.intensities[0].astype(float), (phi.shape[0], self.intensities.shape[1])
+            )
         r = np.exp(self.time_log_resp(phi))
         return r @ self.intensities.astype(float, copy=False)
 
@@ -233,7 +236,9 @@ class WarpedHypertime:
         self.smoothing = _real("smoothing", smoothing, 0.0, np.inf, False, True)
         if seed is not None and not isinstance(seed, np.random.Generator):
             if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-                raise ValueError(f"seed: must be a non-negative integer, a numpy Generator or None, got {seed!r}")
+                raise ValueError(
+                    f"seed: must be a non-negative integer, a numpy Generator or None, got {seed!r}"
+                )
         self.seed = seed
         self._model: _Mixture | None = None
 
@@ -276,7 +281,9 @@ class WarpedHypertime:
         n_val = max(1, int(math.ceil(self.holdout * n_t)))
         n_tr = n_t - n_val
         if n_tr < 2:
-            raise ValueError(f"times: holdout={self.holdout} of {n_t} frames leaves {n_tr} to train on (need 2)")
+            raise ValueError(
+                f"times: holdout={self.holdout} of {n_t} frames leaves {n_tr} to train on (need 2)"
+            )
         step = float(np.median(np.diff(t)))
         t_max = self.t_max if self.t_max is not None else float(t[-1] - t[0] + step)
         cand = t_max / np.arange(1, self.n_periods + 1)
@@ -306,10 +313,11 @@ class WarpedHypertime:
             res = b_y - b_fit
             npc = cand.shape[0]
             power = np.sum(res[:npc] ** 2 + res[npc:] ** 2, axis=1)
+            score = _harmonic_score(power)
             ok = eligible & ~np.isin(cand, chosen)
             if not np.any(ok):
                 break
-            order = np.argsort(-np.where(ok, power, -np.inf), kind="stable")[: min(self.n_try, int(ok.sum()))]
+            order = np.argsort(-np.where(ok, score, -np.inf), kind="stable")[: min(self.n_try, int(ok.sum()))]
             warm = np.exp(self._joint_log_resp(model, phi_tr, y_tr)[0]) if chosen else None
             step_best: tuple[float, list[float], _Mixture] | None = None
             for j in order:
@@ -388,7 +396,12 @@ class WarpedHypertime:
         return resp
 
     def _em(
-        self, phi: NDArray, y: NDArray, z: tuple[NDArray, NDArray], rng: np.random.Generator, warm: NDArray | None
+        self,
+        phi: NDArray,
+        y: NDArray,
+        z: tuple[NDArray, NDArray],
+        rng: np.random.Generator,
+        warm: NDArray | None,
     ) -> _Mixture:
         """Best of ``n_init`` k-means++ starts (and ``warm``, responsibilities (T, K)) by log-likelihood.
 
@@ -454,6 +467,21 @@ class WarpedHypertime:
         tt = tt.reshape(-1)
         out = np.maximum(m.predict(warp_time(tt, self.periods)), 0.0).reshape(tt.shape[0], *self.shape)
         return out[0] if scalar else out
+
+
+def _harmonic_score(power: NDArray[np.float64], n_harmonics: int = 3) -> NDArray[np.float64]:
+    """Mean residual power of each candidate T_max/i over its harmonics T_max/(h·i), h = 1 … n_harmonics.
+
+    Only harmonics inside the candidate set count (the mean is over those), so a long period does not
+    collect the power of unrelated short ones, and a short burst (equal power at T, T/2, T/3) ranks its
+    fundamental — the one circle that can represent it — above its harmonics.
+    """
+    n = power.shape[0]
+    score = np.empty(n)
+    for i in range(1, n + 1):
+        idx = np.arange(i, min(n_harmonics * i, n) + 1, i) - 1
+        score[i - 1] = power[idx].mean()
+    return score
 
 
 def _sqrt_counts(y: NDArray) -> tuple[NDArray, NDArray]:
