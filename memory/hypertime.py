@@ -47,11 +47,18 @@ within-run rhythms (a train or a class changing every so many minutes, a signal-
 otherwise, through the held-out check, falls back to the per-cell mean (the constant OLM). It cannot
 tell time-of-day from trend in a short run, cannot extrapolate a regime to a phase the training part
 never saw, and the held-out part (the last 20 %) is a single window, so its choice is noisy when that
-window holds only a cycle or two. With K classes it represents at most K distinct crowd patterns
-across the map; a cell whose rhythm is not shared by the classes gets the class average.
+window holds only a cycle or two. Whatever the length, three limits hold: (i) with K classes it
+represents at most K distinct crowd patterns across the map, and a class's intensity is the mean over
+its frames, so a burst comes out as a softly blended plateau at the burst's mean level (on the test's
+30-min bursts, ~60-75 % of the peak), not its exact shape; (ii) periods are found only on the
+T_max / i grid — a rhythm off the grid is matched approximately (7 h in 5 days gives 7.06 h, whose
+phase drifts), if at all; (iii) a circle of period T also carries every rhythm whose period divides
+T, so after 24 h a 6-h rhythm may need no circle of its own, and the choice between such sets rests on
+the held-out window.
 
 Random initialisation (k-means++ seeding on the square-root counts, ``n_init`` restarts plus a warm
-start from the previous period's model) uses ``seed``; the same seed gives the same numbers.
+start from the previous period's model) uses ``seed``; the same integer seed gives the same numbers (a
+Generator passed as ``seed`` is advanced by each fit, as numpy Generators are).
 """
 
 from __future__ import annotations
@@ -64,7 +71,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import cholesky, solve_triangular
 from scipy.special import logsumexp
 
-__all__ = ["WarpedHypertime"]
+__all__ = ["WarpedHypertime", "warp_time"]
 
 _TINY = 1e-12
 
@@ -271,6 +278,8 @@ class WarpedHypertime:
             raise ValueError("times: must be finite and strictly increasing (s)")
         if c.ndim not in (2, 3) or c.shape[0] != n_t:
             raise ValueError(f"counts: expected shape (T={n_t}, ny, nx) or (T={n_t}, N), got {c.shape}")
+        if c.size == 0:
+            raise ValueError(f"counts: need at least one cell, got shape {c.shape}")
         self.shape = c.shape[1:]
         y = c.reshape(n_t, -1)
         if not np.all(np.isfinite(y)):

@@ -157,6 +157,8 @@ def test_bad_data():
     with pytest.raises(ValueError, match="^counts"):
         m.fit([0.0, 1.0, 2.0], np.ones((4, 2, 2)))
     with pytest.raises(ValueError, match="^counts"):
+        m.fit([0.0, 1.0, 2.0], np.ones((3, 0)))
+    with pytest.raises(ValueError, match="^counts"):
         m.fit([0.0, 1.0, 2.0], -np.ones((3, 2, 2)))
     with pytest.raises(ValueError, match="^counts"):
         m.fit([0.0, 1.0, 2.0], np.full((3, 2, 2), np.nan))
