@@ -338,6 +338,17 @@ class SubProblem:
         worst = max(float(np.max(a)) if a.size else -np.inf for a in v.values())
         return max(worst, 0.0)
 
+    def evaluate(self, x: ArrayLike, params: Params) -> tuple[float, float]:
+        """Cost (eq. 31, :meth:`cost`) and largest exact violation (m, :meth:`violation`) at ``x``.
+
+        The one judge of a returned point that every back-end family uses (through
+        ``solvers.base.finish``): ``(nan, inf)`` if ``x`` is not a finite ``(nx,)`` vector.
+        """
+        xa = np.asarray(x, dtype=float).reshape(-1)
+        if xa.shape != (self.nx,) or not np.isfinite(xa).all():
+            return float("nan"), float("inf")
+        return self.cost(xa, params), self.violation(xa, params)
+
     def is_feasible(self, x: ArrayLike, params: Params, tol: float = 1e-6) -> bool:
         """True if :meth:`violation` ≤ ``tol`` (m) and ``x`` is finite."""
         x = np.asarray(x, dtype=float)

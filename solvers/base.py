@@ -1,22 +1,39 @@
-"""What every back-end returns and promises: :class:`SubSolution`, :class:`Compiled`, :class:`Backend`.
+"""What every back-end returns and promises, and the template every built-in family follows.
 
-A back-end family module (``solvers.qp_sqp``, ``solvers.casadi_nlp``, ``solvers.cvxpy_scp``, or a
-third party's) exposes ``backends() -> dict[str, Callable[..., Backend]]``; see
+A back-end family module (``solvers.qp_sqp``, ``solvers.casadi_backend``, ``solvers.cvxpy_scp``, or
+a third party's) exposes ``backends() -> dict[str, Callable[..., Backend]]``; see
 :mod:`solvers.registry`. A :class:`Backend` compiles a :class:`formulations.SubProblem` once per
 shape (untimed); the :class:`Compiled` object then solves it for many :class:`formulations.Params`.
 
 ``Compiled.solve`` raises ``ValueError`` for bad parameters (via ``SubProblem.validate``) and never
-raises for solver trouble: that becomes ``status="error"`` with the message kept. Use
-:func:`finish` to build the result (it times the solve and judges the point exactly) and
-:func:`guarded_solve` to turn exceptions into an ``"error"`` solution.
+raises for solver trouble: that becomes ``status="solver_error"`` with the message kept. Statuses
+are defined once, in :data:`STATUS_MEANINGS`.
+
+The template (what the built-in families share; a third party may use it or only the protocols):
+
+* :class:`BackendBase` — ``XBackend(solver: str, **options)``: checks ``solver``
+  (:meth:`BackendBase.check_solver`) and builds the family's *frozen* options dataclass
+  (:attr:`BackendBase.Options`) with :func:`make_options` (unknown key → ``ValueError`` naming it
+  and the allowed ones; a wrong type or value → ``TypeError``/``ValueError`` naming the field, see
+  the ``check_*`` helpers); ``compile(subproblem)`` returns ``Compiled(backend, subproblem)``.
+* :class:`CompiledBase` — times the family's ``_build()`` into ``build_time_s``; ``solve`` validates
+  the parameters, answers the degenerate ``length_max == 0`` sub-problem itself, and runs the
+  family's ``_solve(params, warm_start, t0)`` under :func:`guarded_solve`.
+* :func:`finish` — the only way a family builds its :class:`SubSolution`: it stops the clock and
+  takes cost and violation of the returned point from ``SubProblem.evaluate`` (the formulation).
+* :class:`WarmMemory` — solver state carried from one solve to the next (multipliers) replayed for
+  a repeated ``(params, warm_start)``, so one compiled object answers the same question the same way.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
-from collections.abc import Callable
+from collections import OrderedDict
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from types import MappingProxyType
+from typing import Any, ClassVar, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -24,7 +41,18 @@ from numpy.typing import NDArray
 from formulations.subproblem import Params, SubProblem
 
 __all__ = [
+    "STATUS_MEANINGS",
     "SUB_STATUSES",
+    "SUCCESS_STATUSES",
+    "BackendBase",
+    "CompiledBase",
+    "WarmMemory",
+    "make_options",
+    "check_int",
+    "check_float",
+    "check_bool",
+    "check_choice",
+    "check_mapping",
     "SubSolution",
     "Compiled",
     "Backend",
@@ -34,8 +62,24 @@ __all__ = [
     "prepare_warm_start",
 ]
 
-#: Statuses a :class:`SubSolution` may carry.
-SUB_STATUSES: tuple[str, ...] = ("optimal", "feasible", "infeasible", "max_iter", "error")
+#: Every status a :class:`SubSolution` may carry, and what it means (the one place they are defined).
+#: ``optimal``/``feasible`` are successes only if the exact check also passes
+#: (:attr:`SubSolution.success`); a cap reached *at* an exactly feasible point is reported as
+#: ``feasible``, so ``max_iterations`` and ``timeout`` always come with a point that fails it.
+STATUS_MEANINGS: dict[str, str] = {
+    "optimal": "the solver converged (its own optimality test passed)",
+    "feasible": "the solver stopped early (iteration or time cap, acceptable level, stalled step) at a "
+    "point that passes the exact 1e-6 m check",
+    "infeasible": "the solver ended at a point that fails the exact check, or proved the sub-problem "
+    "infeasible",
+    "max_iterations": "the iteration cap was reached at a point that fails the exact check",
+    "timeout": "a CPU or wall-time cap was reached at a point that fails the exact check",
+    "solver_error": "the solver raised, failed numerically or returned no finite point (message kept)",
+}
+#: Statuses a :class:`SubSolution` may carry (keys of :data:`STATUS_MEANINGS`).
+SUB_STATUSES: tuple[str, ...] = tuple(STATUS_MEANINGS)
+#: Statuses that claim success (subject to the exact check).
+SUCCESS_STATUSES: tuple[str, ...] = ("optimal", "feasible")
 
 
 @dataclass
@@ -49,10 +93,9 @@ class SubSolution:
     waypoints : ndarray, shape (n, 2)
         ``wp_1..wp_n`` (m).
     cost : float
-        Eq. 31 at ``x`` by the numpy evaluation (``SubProblem.cost``), NaN if ``x`` is not finite.
+        Eq. 31 at ``x`` by the formulation (``SubProblem.evaluate``), NaN if ``x`` is not finite.
     status : str
-        One of :data:`SUB_STATUSES`: ``optimal`` (converged), ``feasible`` (stopped early at a
-        feasible point), ``infeasible``, ``max_iter``, ``error`` (the solver raised or failed).
+        One of :data:`SUB_STATUSES`; :data:`STATUS_MEANINGS` says what each means.
     iterations : int
         Inner solver iterations (SQP/SCP outer iterations, IPOPT iterations, ...).
     solve_time_s : float
@@ -60,7 +103,7 @@ class SubSolution:
     build_time_s : float
         The compile time of the back-end that produced it (s).
     violation : float
-        Exact largest constraint violation (m) at ``x`` (``SubProblem.violation``), inf if not finite.
+        Exact largest constraint violation (m) at ``x`` (``SubProblem.evaluate``), inf if not finite.
     feasible : bool
         ``violation ≤ 1e-6`` m.
     message : str
@@ -85,7 +128,7 @@ class SubSolution:
     @property
     def success(self) -> bool:
         """Status ``optimal`` or ``feasible`` *and* the point passes the exact check (1e-6 m)."""
-        return self.status in ("optimal", "feasible") and self.feasible
+        return self.status in SUCCESS_STATUSES and self.feasible
 
 
 @runtime_checkable
@@ -123,18 +166,20 @@ def finish(
     build_time_s: float,
     message: str = "",
     tol: float = 1e-6,
-    exact: tuple[float, float] | None = None,
 ) -> SubSolution:
     """Build a :class:`SubSolution`: stop the clock started at ``t0`` (``time.perf_counter()``),
-    then evaluate the cost and judge ``x`` exactly.
+    then take the cost and the exact violation of ``x`` from ``SubProblem.evaluate``.
 
-    ``exact = (cost, violation)`` skips the re-evaluation; pass it only if both were computed at
-    ``x`` by the formulation's own numpy definitions (``SubProblem.cost`` and the exact
-    ``SubProblem.violation``), as the sequential-QP family does.
-
-    A status of ``optimal``/``feasible`` at a point that fails the exact check is kept as the
-    solver said (``success`` will be False); a missing or non-finite ``x`` becomes ``error``
-    unless the status is already a failure.
+    Parameters
+    ----------
+    x : ndarray, shape (nx,), or None
+        The returned point (m); None or a wrong size or non-finite vector means "no point".
+    status : str
+        The family's status (:data:`SUB_STATUSES`). A success claim at a point that fails the exact
+        check is kept as the solver said (``success`` will be False); a missing or non-finite ``x``
+        turns a success claim into ``solver_error``.
+    tol : float
+        Exact-check tolerance (m).
     """
     solve_time = time.perf_counter() - t0
     nx = subproblem.nx
@@ -145,18 +190,11 @@ def finish(
         if xa.shape != (nx,):
             xa = np.full(nx, np.nan)
             message = message or f"solver returned a vector of the wrong size ({np.size(x)} != {nx})"
-    if np.isfinite(xa).all():
-        if exact is not None:
-            cost, viol = float(exact[0]), float(exact[1])
-        else:
-            viol = subproblem.violation(xa, params)
-            cost = subproblem.cost(xa, params)
-        feasible = viol <= tol
-    else:
-        viol, cost, feasible = np.inf, np.nan, False
-        if status in ("optimal", "feasible"):
-            status = "error"
-            message = message or "solver returned no finite point"
+    cost, viol = subproblem.evaluate(xa, params)
+    feasible = bool(viol <= tol)
+    if not np.isfinite(xa).all() and status in SUCCESS_STATUSES:
+        status = "solver_error"
+        message = message or "solver returned no finite point"
     return SubSolution(
         x=xa,
         waypoints=subproblem.waypoints(xa, params),
@@ -166,7 +204,7 @@ def finish(
         solve_time_s=solve_time,
         build_time_s=build_time_s,
         violation=float(viol),
-        feasible=bool(feasible),
+        feasible=feasible,
         message=message,
     )
 
@@ -174,8 +212,10 @@ def finish(
 def failed(
     subproblem: SubProblem, params: Params, t0: float, build_time_s: float, exc: BaseException
 ) -> SubSolution:
-    """An ``error`` :class:`SubSolution` for a solver that raised ``exc``."""
-    return finish(subproblem, params, None, "error", 0, t0, build_time_s, f"{type(exc).__name__}: {exc}")
+    """A ``solver_error`` :class:`SubSolution` for a solver that raised ``exc``."""
+    return finish(
+        subproblem, params, None, "solver_error", 0, t0, build_time_s, f"{type(exc).__name__}: {exc}"
+    )
 
 
 def guarded_solve(
@@ -185,7 +225,7 @@ def guarded_solve(
     body: Callable[[float], SubSolution],
 ) -> SubSolution:
     """Validate ``params`` (ValueError propagates), start the clock, run ``body(t0)``, and turn any
-    other exception into an ``error`` solution with the message kept."""
+    other exception into a ``solver_error`` solution with the message kept."""
     subproblem.validate(params)
     t0 = time.perf_counter()
     try:
@@ -204,3 +244,244 @@ def prepare_warm_start(
         if w.shape == (subproblem.nx,) and np.isfinite(w).all():
             return w.copy()
     return subproblem.initial_guess(params)
+
+
+# ---- options: frozen dataclasses built from keyword arguments -------------------------------
+O = TypeVar("O")
+
+
+def make_options(cls: type[O], options: Mapping[str, object], owner: str) -> O:
+    """``cls(**options)`` for a (frozen) options dataclass, refusing unknown keys.
+
+    Raises
+    ------
+    ValueError
+        For a key that is not a field of ``cls`` (the message names it and lists the allowed
+        ones), or a bad value (raised by ``cls`` itself, naming the field).
+    TypeError
+        For a value of the wrong type (raised by ``cls``, naming the field).
+    """
+    allowed = [f.name for f in dataclasses.fields(cls)]  # type: ignore[arg-type]
+    unknown = sorted(set(options) - set(allowed))
+    if unknown:
+        raise ValueError(f"options: unknown {owner} option(s) {unknown}; allowed: {allowed}")
+    return cls(**options)
+
+
+def _is_real(v: object) -> bool:
+    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+
+
+def check_int(name: str, v: object, lo: int | None = None) -> int:
+    """``v`` as an int ≥ ``lo``; ``TypeError`` if it is not an integer, ``ValueError`` if too small."""
+    if not _is_real(v) or int(v) != v:  # type: ignore[call-overload]
+        raise TypeError(f"{name}: must be an integer, got {v!r}")
+    if lo is not None and v < lo:  # type: ignore[operator]
+        raise ValueError(f"{name}: must be an integer >= {lo}, got {v}")
+    return int(v)  # type: ignore[call-overload]
+
+
+def check_float(
+    name: str, v: object, lo: float | None = None, strict: bool = False, none: bool = False, unit: str = ""
+) -> float | None:
+    """``v`` as a finite float (``> lo`` if ``strict`` else ``≥ lo``), or None if ``none`` allows it.
+
+    ``TypeError`` if it is not a real number, ``ValueError`` if not finite or out of range.
+    """
+    if v is None and none:
+        return None
+    if not _is_real(v):
+        raise TypeError(f"{name}: must be a real number{' or None' if none else ''}, got {v!r}")
+    f = float(v)  # type: ignore[arg-type]
+    bad = not np.isfinite(f) or (lo is not None and (f <= lo if strict else f < lo))
+    if bad:
+        rule = "finite" if lo is None else f"finite and {'>' if strict else '>='} {lo}"
+        raise ValueError(f"{name}: must be {rule}{(' ' + unit) if unit else ''}, got {v}")
+    return f
+
+
+def check_bool(name: str, v: object) -> bool:
+    """``v`` if it is a bool (numpy's too), else ``TypeError``."""
+    if not isinstance(v, (bool, np.bool_)):
+        raise TypeError(f"{name}: must be True or False, got {v!r}")
+    return bool(v)
+
+
+def check_choice(name: str, v: object, choices: tuple[object, ...]) -> object:
+    """``v`` if it is one of ``choices``, else ``ValueError`` listing them."""
+    if v not in choices:
+        raise ValueError(f"{name}: must be one of {choices}, got {v!r}")
+    return v
+
+
+def check_mapping(name: str, v: object) -> Mapping[str, Any]:
+    """A read-only copy of the mapping ``v`` (string keys), else ``TypeError``."""
+    if not isinstance(v, Mapping):
+        raise TypeError(f"{name}: must be a dict, got {type(v).__name__}")
+    if not all(isinstance(k, str) for k in v):
+        raise TypeError(f"{name}: keys must be strings, got {list(v)}")
+    return MappingProxyType(dict(v))
+
+
+def freeze(obj: object, name: str, value: object) -> None:
+    """Set a field of a frozen dataclass from its ``__post_init__`` (a normalised value)."""
+    object.__setattr__(obj, name, value)
+
+
+# ---- the back-end template ---------------------------------------------------------------------
+class BackendBase:
+    """``XBackend(solver, **options)``: a named route ``f"{family}-{solver}"`` with frozen options.
+
+    A family sets the class attributes and, if its solver names need it, overrides
+    :meth:`check_solver`.
+
+    Parameters
+    ----------
+    solver : str
+        The family's solver (``"daqp"``, ``"ipopt"``, ``"CLARABEL"``, ...).
+    **options
+        Fields of :attr:`Options` (unknown keys raise ``ValueError``).
+    """
+
+    #: Registry prefix without the dash (``"qp"``, ``"casadi"``, ``"cvxpy"``).
+    family: ClassVar[str] = ""
+    #: The frozen options dataclass.
+    Options: ClassVar[type]
+    #: The compiled class, called as ``Compiled(backend, subproblem)``.
+    Compiled: ClassVar[type[CompiledBase]]
+
+    def __init__(self, solver: str, **options: object) -> None:
+        if not isinstance(solver, str):
+            raise TypeError(f"solver: must be a string, got {type(solver).__name__}")
+        self.solver = self.check_solver(solver)
+        self.name = f"{self.family}-{self.solver.lower()}"
+        self.options = make_options(self.Options, options, self.name)
+
+    def check_solver(self, solver: str) -> str:
+        """The normalised solver name; ``ValueError`` (listing the choices) if unsupported."""
+        return solver
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.solver!r}, {self.options})"
+
+    def compile(self, subproblem: SubProblem) -> CompiledBase:
+        """Build what solving sub-problems of ``subproblem.shape`` needs (untimed by the caller)."""
+        return self.Compiled(self, subproblem)
+
+
+class CompiledBase:
+    """A :class:`BackendBase` compiled for one shape: ``Compiled(backend, subproblem)``.
+
+    A family implements ``_build()`` (called once, timed into :attr:`build_time_s`) and
+    ``_solve(params, warm_start, t0) -> SubSolution`` (ending in :func:`finish`).
+
+    Attributes
+    ----------
+    backend : BackendBase
+    name : str
+        The back-end's registry name.
+    subproblem : SubProblem
+    options : frozen dataclass
+        The back-end's options.
+    build_time_s : float
+        Compile time (s).
+    """
+
+    def __init__(self, backend: BackendBase, subproblem: SubProblem) -> None:
+        if not isinstance(subproblem, SubProblem):
+            raise ValueError(
+                f"subproblem: expected a formulations.SubProblem, got {type(subproblem).__name__}"
+            )
+        t0 = time.perf_counter()
+        self.backend = backend
+        self.name = backend.name
+        self.solver = backend.solver
+        self.subproblem = subproblem
+        self.options = backend.options
+        self._build()
+        self.build_time_s = time.perf_counter() - t0
+
+    def _build(self) -> None:
+        """Family hook: build solver objects for ``self.subproblem.shape``."""
+
+    def solve(self, params: Params, warm_start: NDArray[np.float64] | None = None) -> SubSolution:
+        """Solve for ``params`` from ``warm_start`` ``(nx,)`` (m) or the formulation's initial guess.
+
+        Raises ``ValueError`` for bad ``params`` only; solver trouble is a status.
+        """
+        return guarded_solve(
+            self.subproblem, params, self.build_time_s, lambda t0: self._dispatch(params, warm_start, t0)
+        )
+
+    def _dispatch(self, params: Params, warm_start: NDArray[np.float64] | None, t0: float) -> SubSolution:
+        if params.length_max <= 0.0:
+            return self._pinned(params, t0, "length_max = 0: every waypoint stays at wp_1")
+        return self._solve(params, warm_start, t0)
+
+    def _pinned(self, params: Params, t0: float, message: str) -> SubSolution:
+        """Every waypoint at ``wp_1``: the only point of a zero-length sub-path (``optimal`` when
+        ``length_max == 0`` and it is clear, else ``feasible``/``infeasible`` by the exact check)."""
+        sp = self.subproblem
+        x = np.tile(params.start, sp.n - 1)
+        viol = sp.violation(x, params)
+        status = "infeasible" if viol > 1e-6 else ("optimal" if params.length_max <= 0.0 else "feasible")
+        return finish(sp, params, x, status, 0, t0, self.build_time_s, message)
+
+    def _solve(self, params: Params, warm_start: NDArray[np.float64] | None, t0: float) -> SubSolution:
+        raise NotImplementedError
+
+
+class WarmMemory:
+    """Solver state carried between solves (e.g. multipliers), replayed for a repeated question.
+
+    A family that warm-starts its duals from the previous solve calls :meth:`recall` with the state
+    it would carry: for a ``(params, warm_start)`` seen among the last ``size`` solves it gets back
+    the state it used then, so the same compiled object solving the same parameters twice gives
+    the same answer; otherwise the carried state is recorded and returned unchanged.
+
+    Parameters
+    ----------
+    size : int
+        Questions remembered (least recently used are forgotten).
+    """
+
+    def __init__(self, size: int = 16) -> None:
+        self.size = int(size)
+        self._seen: OrderedDict[tuple, tuple[object, object]] = OrderedDict()
+
+    @staticmethod
+    def key(params: Params, warm_start: NDArray[np.float64] | None) -> tuple:
+        """A hashable digest of ``params`` and ``warm_start`` (the density map by identity)."""
+        w = None if warm_start is None else np.asarray(warm_start, dtype=float).tobytes()
+        return (
+            params.start.tobytes(),
+            params.goal.tobytes(),
+            float(params.d_e2g),
+            float(params.alpha),
+            float(params.d_I),
+            float(params.d_l),
+            float(params.d_r),
+            float(params.d_safe),
+            params.circles.tobytes(),
+            id(params.density),
+            int(params.n),
+            w,
+        )
+
+    def recall(self, params: Params, warm_start: NDArray[np.float64] | None, carried: Any) -> Any:
+        """The state to start this solve from: the one used before for the same question, or
+        ``carried`` (recorded for next time)."""
+        k = self.key(params, warm_start)
+        hit = self._seen.get(k)
+        if hit is not None:
+            self._seen.move_to_end(k)
+            return hit[1]
+        # the density object is kept so that its id cannot be reused while the entry lives
+        self._seen[k] = (params.density, carried)
+        while len(self._seen) > self.size:
+            self._seen.popitem(last=False)
+        return carried
+
+    def clear(self) -> None:
+        """Forget every question (e.g. after a rebuild that invalidates the state)."""
+        self._seen.clear()

@@ -616,11 +616,11 @@ _CONVERGED = {"Solve_Succeeded"}
 #: Statuses of a solver that stopped early; the point is kept as ``feasible`` if it passes the
 #: exact check, otherwise the mapped failure status below is reported.
 _EARLY_STOP = {
-    "Solved_To_Acceptable_Level": "max_iter",
-    "Feasible_Point_Found": "max_iter",
-    "Maximum_Iterations_Exceeded": "max_iter",
-    "Maximum_CpuTime_Exceeded": "max_iter",
-    "Maximum_WallTime_Exceeded": "max_iter",
+    "Solved_To_Acceptable_Level": "infeasible",
+    "Feasible_Point_Found": "infeasible",
+    "Maximum_Iterations_Exceeded": "max_iterations",
+    "Maximum_CpuTime_Exceeded": "timeout",
+    "Maximum_WallTime_Exceeded": "timeout",
     "Search_Direction_Becomes_Too_Small": "infeasible",
     "Restoration_Failed": "infeasible",
 }
@@ -639,7 +639,7 @@ def map_status(return_status: str, success: bool) -> tuple[str, bool]:
         return _EARLY_STOP[return_status], True
     if return_status in _INFEASIBLE:
         return "infeasible", False
-    return "error", False
+    return "solver_error", False
 
 
 # ---------------------------------------------------------------------------------------------

@@ -31,14 +31,16 @@ Steps are accepted on the *true* merit ``cost(x) + μ·violation(x)`` of the for
 segment–circle distances) — and, once the iterate is feasible, only if they keep it feasible — and
 ``Δ`` grows or shrinks with the ratio of actual to predicted decrease. The loop stops when the
 predicted or actual decrease falls below ``ftol·(1 + |merit|)``, after an accepted step shorter than
-``xtol``, when ``Δ`` collapses, or at ``max_iter``. A convex solve the solver reports as failed is
-treated as a rejected step (``Δ`` shrinks); three in a row end the solve (``"error"`` if no convex
-solve succeeded, else ``"feasible"`` at a feasible iterate).
+``xtol``, when ``Δ`` collapses, or at ``max_iter`` (``"max_iterations"`` unless the iterate is feasible). A
+convex solve the solver reports as failed is treated as a rejected step (``Δ`` shrinks); three in a
+row end the solve (``"solver_error"`` if no convex solve succeeded, else ``"feasible"`` at a
+feasible iterate).
 
 Each back-end builds ONE DPP ``cvxpy.Problem`` per :class:`~formulations.subproblem.Shape` at
 :meth:`CvxpyBackend.compile` time (canonicalised there by one solve on dummy data); all its
 parameters live in one packed parameter vector, so a solve is a numpy fill, one ``.value``
-assignment and ``Problem.solve(warm_start=...)``.
+assignment and ``Problem.solve(warm_start=...)``. The model itself lives in
+:mod:`solvers.cvxpy_model` (this family's internal helper).
 
 Registered: ``cvxpy-clarabel``, ``cvxpy-ecos``, ``cvxpy-scs`` (conic model), ``cvxpy-piqp``,
 ``cvxpy-daqp`` (QP model). Installed but left out (see :data:`EXCLUDED`): OSQP (hits its iteration
@@ -50,9 +52,8 @@ process with ``free(): invalid pointer``). SCIPY (LP only) and ECOS_BB (ECOS aga
 
 from __future__ import annotations
 
-import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -60,9 +61,20 @@ import cvxpy as cp
 import numpy as np
 from numpy.typing import NDArray
 
-from formulations.field import SplineField
-from formulations.subproblem import Params, SubProblem
-from solvers.base import SubSolution, finish, guarded_solve, prepare_warm_start
+from formulations.subproblem import Params
+from solvers.base import (
+    BackendBase,
+    CompiledBase,
+    SubSolution,
+    check_bool,
+    check_float,
+    check_int,
+    check_mapping,
+    finish,
+    freeze,
+    prepare_warm_start,
+)
+from solvers.cvxpy_model import ConvexModel
 
 __all__ = ["ScpOptions", "CvxpyBackend", "CvxpyCompiled", "backends", "SOLVERS", "EXCLUDED", "REGISTERED"]
 
@@ -151,9 +163,9 @@ class ScpOptions:
         Also stop after an accepted, feasible step that the model predicted well
         (``|ρ − 1| < 0.1``), that ends inside the trust region (``< Δ/2``) and is short
         (``< step_max/4``), saving the confirming convex solve.
-    solver_options : dict
+    solver_options : mapping
         Extra keyword arguments for ``cvxpy.Problem.solve`` (solver settings), merged over the
-        back-end's defaults.
+        back-end's defaults; stored read-only.
     """
 
     max_iter: int = 30
@@ -166,258 +178,23 @@ class ScpOptions:
     obstacles_per_segment: int = 6
     margin: float | None = None
     accept_model_optimum: bool = True
-    solver_options: dict = field(default_factory=dict)
+    solver_options: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if int(self.max_iter) != self.max_iter or self.max_iter < 1:
-            raise ValueError(f"max_iter: must be an integer >= 1, got {self.max_iter}")
-        if self.trust_radius is not None and not (np.isfinite(self.trust_radius) and self.trust_radius > 0):
-            raise ValueError(f"trust_radius: must be a positive length in m or None, got {self.trust_radius}")
+        freeze(self, "max_iter", check_int("max_iter", self.max_iter, 1))
+        freeze(self, "trust_radius", check_float("trust_radius", self.trust_radius, 0.0, True, True, "m"))
         for name in ("trust_min", "xtol", "ftol", "penalty"):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and v > 0):
-                raise ValueError(f"{name}: must be a positive finite number, got {v}")
-        if int(self.polygon_sides) != self.polygon_sides or self.polygon_sides < 8 or self.polygon_sides % 2:
-            raise ValueError(f"polygon_sides: must be an even integer >= 8, got {self.polygon_sides}")
-        if int(self.obstacles_per_segment) != self.obstacles_per_segment or self.obstacles_per_segment < 1:
-            raise ValueError(
-                f"obstacles_per_segment: must be an integer >= 1, got {self.obstacles_per_segment}"
-            )
-        if self.margin is not None and not (np.isfinite(self.margin) and self.margin >= 0):
-            raise ValueError(f"margin: must be a length >= 0 m or None, got {self.margin}")
-        if not isinstance(self.solver_options, dict):
-            raise ValueError(f"solver_options: must be a dict, got {type(self.solver_options).__name__}")
-
-
-class _Pack:
-    """All parameters of a model packed in ONE ``cvxpy.Parameter`` vector.
-
-    Assigning ``Parameter.value`` costs CVXPY a validation pass (~0.2 ms) per parameter; one
-    vector, filled in a numpy buffer and assigned once per solve, keeps the per-solve Python lean.
-    """
-
-    def __init__(self, shapes: dict[str, tuple[int, ...]]) -> None:
-        self.layout: dict[str, tuple[int, int, tuple[int, ...]]] = {}
-        size = 0
-        for name, shape in shapes.items():
-            k = int(np.prod(shape)) if shape else 1
-            self.layout[name] = (size, k, shape)
-            size += k
-        self.theta = cp.Parameter(size, name="theta")
-        self.buf = np.zeros(size)
-
-    def expr(self, name: str) -> cp.Expression:
-        """The named block as a CVXPY expression of its shape (C order)."""
-        off, k, shape = self.layout[name]
-        if not shape:
-            return self.theta[off]
-        piece = self.theta[off : off + k]
-        return piece if len(shape) == 1 else cp.reshape(piece, shape, order="C")
-
-    def __setitem__(self, name: str, value: Any) -> None:
-        off, k, _ = self.layout[name]
-        self.buf[off : off + k] = np.ravel(value)
-
-    def push(self) -> None:
-        """Hand the buffer to CVXPY (one validated assignment)."""
-        self.theta.value = self.buf
-
-
-def _polygon_faces(p: int) -> tuple[NDArray, NDArray]:
-    """Faces of an inscribed ``p``-gon whose vertices cluster around angle 0 (the current step).
-
-    Vertices sit on the unit circle at ``±θ_j``, the gaps growing geometrically (ratio
-    ``1 + 8/p``) from 0 to π, so the polygon hugs the circle near the current direction (a 16-gon
-    has its first vertices 3.7° apart) and is coarse only behind it. Returns each face's normal
-    angle (rad) and ``1/cos(half the face's angle)``: ``t ≥ scale·(n·s)`` for every face means
-    ``t ≥ ‖s‖`` (inner approximation of the disc, exact at the vertices).
-    """
-    half = p // 2
-    g = 1.0 + 8.0 / p
-    gaps = g ** np.arange(half)
-    theta = np.concatenate([[0.0], np.cumsum(gaps) / gaps.sum() * np.pi])  # 0 .. π
-    verts = np.concatenate([theta, -theta[-2:0:-1]])  # p vertices, increasing then the mirror
-    verts = np.sort(np.mod(verts, 2 * np.pi))
-    nxt = np.roll(verts, -1)
-    nxt[-1] += 2 * np.pi
-    mid, hw = 0.5 * (verts + nxt), 0.5 * (nxt - verts)
-    return mid, 1.0 / np.cos(hw)
-
-
-class _Model:
-    """The parametrised convex model of one shape, for one model kind ("conic" or "qp")."""
-
-    def __init__(
-        self, kind: str, m: int, n_circles: int, slots: int, polygon_sides: int, penalty: float
-    ) -> None:
-        c = min(n_circles, slots)
-        self.kind, self.m, self.c, self.p = kind, m, c, polygon_sides
-        self.face_mid, self.face_scale = _polygon_faces(polygon_sides)
-        self.penalty = penalty
-        shapes: dict[str, tuple[int, ...]] = {
-            "start": (1, 2),
-            "center": (m, 2),  # trust-region centre = current iterate
-            "radius": (),
-            "step_max": (),
-            "length_max": (),
-            "dens": (m, 2),  # α·d_e2g·∇P at the iterate
-            # convex part of α·d_e2g·∇²P at the iterate, as two rank-one squares per waypoint
-            "hc1": (m, 2),
-            "hoff1": (m,),
-            "hc2": (m, 2),
-            "hoff2": (m,),
-        }
-        if kind == "conic":
-            shapes["goal"] = (1, 2)
-        else:
-            shapes.update(lin=(m, 2), curv=(m, 2), curv_off=(m,))
-            shapes.update(ex=(m, polygon_sides), ey=(m, polygon_sides), poly_off=(m, polygon_sides))
-        if c:
-            shapes.update(nx=(m, c), ny=(m, c), off=(m, c))
-        self.pack = pk = _Pack(shapes)
-        E = pk.expr
-        self.W = W = cp.Variable((m, 2), name="W")
-        self.sigma = sigma = cp.Variable(nonneg=True, name="sigma")
-        start = E("start")
-        steps = cp.vstack([W[0:1] - start, W[1:] - W[:-1]]) if m > 1 else W - start
-        # trust region as two linear blocks (cp.abs would add an epigraph variable per entry)
-        cons = [W - E("center") <= E("radius"), E("center") - W <= E("radius")]
-        obj = cp.sum(cp.multiply(E("dens"), W)) + penalty * sigma
-        for j in ("1", "2"):
-            hc = E("hc" + j)
-            obj = obj + cp.sum_squares(
-                cp.multiply(hc[:, 0], W[:, 0]) + cp.multiply(hc[:, 1], W[:, 1]) - E("hoff" + j)
-            )
-        step_max, length_max = E("step_max"), E("length_max")
-        if kind == "conic":
-            obj = obj + cp.sum(cp.norm(W - np.ones((m, 1)) @ E("goal"), 2, axis=1))
-            lengths = cp.norm(steps, 2, axis=1)
-            cons += [lengths <= step_max + sigma, cp.sum(lengths) <= length_max + sigma]
-        else:
-            # Taylor model of Σ‖w_i − goal‖ at the iterate: u·w + (c·w − c·w_k)², up to a constant.
-            curv = E("curv")
-            quad = cp.multiply(curv[:, 0], W[:, 0]) + cp.multiply(curv[:, 1], W[:, 1])
-            obj = obj + cp.sum(cp.multiply(E("lin"), W)) + cp.sum_squares(quad - E("curv_off"))
-            # Polygonal epigraph of each step length: t_i ≥ e_k·s_i / cos(π/p) ≥ ‖s_i‖.
-            t = cp.Variable(m, name="t")
-            ones = np.ones((1, polygon_sides))
-            # steps with wp_1 left out (e·wp_1 is a product of parameters: precomputed in poly_off)
-            free = cp.vstack([W[0:1], W[1:] - W[:-1]]) if m > 1 else W
-            proj = cp.multiply(E("ex"), free[:, 0:1] @ ones) + cp.multiply(E("ey"), free[:, 1:2] @ ones)
-            cons += [
-                proj - E("poly_off") <= cp.reshape(t, (m, 1), order="C") @ ones,
-                t <= step_max + sigma,
-                cp.sum(t) <= length_max + sigma,
-            ]
-        if c:
-            nx_, ny_, off = E("nx"), E("ny"), E("off")
-            ones = np.ones((1, c))
-            X, Y = W[:, 0:1] @ ones, W[:, 1:2] @ ones
-            # end point wp_{k+2} of segment k, then end point wp_{k+1} of segments k >= 1
-            cons.append(cp.multiply(nx_, X) + cp.multiply(ny_, Y) >= off - sigma)
-            if m > 1:
-                cons.append(cp.multiply(nx_[1:], X[:-1]) + cp.multiply(ny_[1:], Y[:-1]) >= off[1:] - sigma)
-        self.problem = cp.Problem(cp.Minimize(obj), cons)
-        if not self.problem.is_dpp():  # pragma: no cover - a programming error, caught by the tests
-            raise RuntimeError("cvxpy_scp: the convex model is not DPP")
-
-    # ---- parameter values at an iterate ------------------------------------------------------
-    def set_point(
-        self, Wk: NDArray, params: Params, step_max: float, length_max: float, radius: float, margin: float
-    ) -> float:
-        """Set every parameter for the model at ``Wk`` (m, 2) and return the model value at ``Wk``.
-
-        The value judges the slack against the *untightened* bounds, so that a point exactly on a
-        bound is not seen as violating by ``margin`` (which would predict a spurious decrease).
-        """
-        start = np.asarray(params.start, dtype=float).reshape(1, 2)
-        goal = np.asarray(params.goal, dtype=float).reshape(2)
-        pk = self.pack
-        pk["start"] = start
-        pk["center"] = Wk
-        pk["radius"] = radius
-        R = max(step_max - margin, 0.0)
-        L = max(length_max - margin, 0.0)
-        pk["step_max"] = R
-        pk["length_max"] = L
-        beta = params.alpha * params.d_e2g
-        _, grad, hess = SplineField.of(params.density).derivatives(Wk)  # = DensityMap's, batched numpy
-        dens = beta * grad
-        pk["dens"] = dens
-        # ½ dᵀ(β∇²P)⁺d = Σ_j (c_j·d)², c_j = sqrt(λ_j⁺/2) v_j: a Newton model of the convex part
-        lam, vec = np.linalg.eigh(beta * hess)  # ascending eigenvalues, eigenvectors in columns
-        coef = np.sqrt(np.maximum(lam, 0.0) / 2.0)  # (m, 2)
-        for j, name in ((0, "1"), (1, "2")):
-            cj = vec[:, :, j] * coef[:, j : j + 1]
-            pk["hc" + name] = cj
-            pk["hoff" + name] = np.sum(cj * Wk, axis=1)
-        value = float(np.sum(dens * Wk))
-        A = np.vstack([start, Wk[:-1]])  # segment k runs from A[k] to Wk[k]
-        S = Wk - A
-        if self.kind == "conic":
-            pk["goal"] = goal
-            value += float(np.linalg.norm(Wk - goal, axis=1).sum())
-            lengths = np.linalg.norm(S, axis=1)
-        else:
-            d = Wk - goal
-            r = np.linalg.norm(d, axis=1)
-            rs = np.maximum(r, 1e-6)
-            u = d / rs[:, None]
-            u[r < 1e-12] = 0.0
-            v = np.stack([-u[:, 1], u[:, 0]], axis=1) / np.sqrt(2.0 * np.maximum(rs, 1e-2))[:, None]
-            pk["lin"] = u
-            pk["curv"] = v
-            pk["curv_off"] = np.sum(v * Wk, axis=1)
-            value += float(np.sum(u * Wk))
-            p = self.p
-            ang = np.arctan2(S[:, 1], S[:, 0])
-            ang = np.where(np.linalg.norm(S, axis=1) > 1e-12, ang, 0.0)
-            phi = ang[:, None] + self.face_mid[None, :]
-            ex, ey = np.cos(phi) * self.face_scale, np.sin(phi) * self.face_scale
-            pk["ex"] = ex
-            pk["ey"] = ey
-            poly_off = np.zeros((self.m, p))
-            poly_off[0] = ex[0] * start[0, 0] + ey[0] * start[0, 1]
-            pk["poly_off"] = poly_off
-            lengths = np.max(ex * S[:, 0:1] + ey * S[:, 1:2], axis=1)
-        viol = max(float(lengths.max()) - step_max, float(lengths.sum()) - length_max, 0.0)
-        if self.c:
-            circ = np.asarray(params.circles, dtype=float)
-            k = circ.shape[0]
-            nrm = np.zeros((self.m, self.c, 2))
-            off = np.full((self.m, self.c), -1.0)  # an unused slot: 0 ≥ −1 − σ, always true
-            if k:
-                O, need = circ[:, :2], circ[:, 2] + params.d_safe + margin
-                AB = S[:, None, :]  # (m, 1, 2)
-                AO = O[None, :, :] - A[:, None, :]  # (m, k, 2)
-                den = np.sum(AB * AB, axis=2)
-                t = np.where(den > 0, np.sum(AO * AB, axis=2) / np.where(den > 0, den, 1.0), 0.0)
-                near = A[:, None, :] + np.clip(t, 0.0, 1.0)[..., None] * AB  # nearest points (m, k, 2)
-                dvec = near - O[None, :, :]
-                dist = np.linalg.norm(dvec, axis=2)
-                if self.c < k:  # keep, per segment, the circles of least clearance
-                    pick = np.argpartition(dist - need[None, :], self.c - 1, axis=1)[:, : self.c]
-                    rows = np.arange(self.m)[:, None]
-                    dvec, dist = dvec[rows, pick], dist[rows, pick]
-                    O, need = O[pick], need[pick]  # (m, c, 2), (m, c)
-                else:
-                    O, need = np.broadcast_to(O, (self.m, k, 2)), np.broadcast_to(need, (self.m, k))
-                used = min(k, self.c)
-                unit = np.where(dist[..., None] > 1e-12, dvec / np.maximum(dist, 1e-300)[..., None], 0.0)
-                unit[dist <= 1e-12] = (1.0, 0.0)
-                nrm[:, :used] = unit
-                off[:, :used] = need + np.sum(unit * O, axis=2)
-            pk["nx"] = nrm[..., 0]
-            pk["ny"] = nrm[..., 1]
-            pk["off"] = off
-            off0 = off - margin
-            gB = off0 - (nrm[..., 0] * Wk[:, 0:1] + nrm[..., 1] * Wk[:, 1:2])
-            viol = max(viol, float(gB.max()))
-            if self.m > 1:
-                gA = off0[1:] - (nrm[1:, :, 0] * Wk[:-1, 0:1] + nrm[1:, :, 1] * Wk[:-1, 1:2])
-                viol = max(viol, float(gA.max()))
-        pk.push()
-        return value + self.penalty * viol
+            freeze(self, name, check_float(name, getattr(self, name), 0.0, strict=True))
+        sides = check_int("polygon_sides", self.polygon_sides, 8)
+        if sides % 2:
+            raise ValueError(f"polygon_sides: must be an even integer >= 8, got {sides}")
+        freeze(self, "polygon_sides", sides)
+        freeze(
+            self, "obstacles_per_segment", check_int("obstacles_per_segment", self.obstacles_per_segment, 1)
+        )
+        freeze(self, "margin", check_float("margin", self.margin, 0.0, none=True, unit="m"))
+        freeze(self, "accept_model_optimum", check_bool("accept_model_optimum", self.accept_model_optimum))
+        freeze(self, "solver_options", check_mapping("solver_options", self.solver_options))
 
 
 @dataclass(frozen=True)
@@ -442,8 +219,12 @@ class _Local:
         return cls(replace(params, circles=c[keep]), reach)
 
 
-class CvxpyCompiled:
+class CvxpyCompiled(CompiledBase):
     """A sub-problem shape compiled to one DPP ``cvxpy.Problem``; :meth:`solve` runs the SCP loop.
+
+    A solver exception becomes status ``"solver_error"`` (message kept, last accepted iterate
+    returned); a warm start of the wrong size or not finite is replaced by the formulation's
+    initial guess.
 
     Attributes
     ----------
@@ -454,20 +235,17 @@ class CvxpyCompiled:
         Time (s) to build the model and canonicalise it (one solve on a dummy instance).
     """
 
-    def __init__(self, name: str, solver: str, subproblem: SubProblem, options: ScpOptions) -> None:
-        t0 = time.perf_counter()
-        self.name = name
-        self.solver = solver
-        self.subproblem = subproblem
-        spec = SOLVERS[solver]
-        kind, defaults, margin = spec.kind, spec.options, spec.margin
+    options: ScpOptions
+
+    def _build(self) -> None:
+        options, subproblem = self.options, self.subproblem
+        spec = SOLVERS[self.solver]
         self.warm = spec.warm_start
-        self.options = options
-        self.margin = margin if options.margin is None else options.margin
-        self.solver_kwargs = {**defaults, **options.solver_options}
+        self.margin = spec.margin if options.margin is None else options.margin
+        self.solver_kwargs = {**spec.options, **options.solver_options}
         self.n = subproblem.shape.n
-        self.model = _Model(
-            kind,
+        self.model = ConvexModel(
+            spec.kind,
             self.n - 1,
             subproblem.shape.n_circles,
             options.obstacles_per_segment,
@@ -477,7 +255,6 @@ class CvxpyCompiled:
         #: set to a list to record ``(iteration, predicted, actual, step, radius, violation)``
         self.trace: list | None = None
         self._warm_up()
-        self.build_time_s = time.perf_counter() - t0
 
     def _warm_up(self) -> None:
         """Canonicalise the problem once (CVXPY caches the DPP parameter map) on dummy values."""
@@ -504,21 +281,10 @@ class CvxpyCompiled:
         W = x.reshape(-1, 2)
         length = float(np.linalg.norm(W[0] - params.start) + np.linalg.norm(np.diff(W, axis=0), axis=1).sum())
         p = local.params if length <= local.reach else params
-        v = sp.violation(x, p)
-        return sp.cost(x, p) + self.options.penalty * v, v
+        cost, v = sp.evaluate(x, p)
+        return cost + self.options.penalty * v, v
 
-    def solve(self, params: Params, warm_start: NDArray | None = None) -> SubSolution:
-        """Solve one sub-problem by SCP from ``warm_start`` (``(nx,)`` m) or the initial guess.
-
-        Raises ``ValueError`` for bad ``params`` only. A solver exception becomes status
-        ``"error"`` (message kept, last accepted iterate returned); a warm start of the wrong size
-        or not finite is replaced by the formulation's initial guess.
-        """
-        return guarded_solve(
-            self.subproblem, params, self.build_time_s, lambda t0: self._scp(params, warm_start, t0)
-        )
-
-    def _scp(self, params: Params, warm_start: NDArray | None, t0: float) -> SubSolution:
+    def _solve(self, params: Params, warm_start: NDArray | None, t0: float) -> SubSolution:
         sp, opt, mdl = self.subproblem, self.options, self.model
         x = prepare_warm_start(sp, params, warm_start)
         step_max, length_max = float(sp.step_max(params)), float(sp.length_max(params))
@@ -540,7 +306,7 @@ class CvxpyCompiled:
                 Wn, model_status = None, f"SolverError: {exc}"
             except Exception as exc:  # anything else is a bug in the solver stack: a status, no raise
                 msg = f"{self.solver} raised {type(exc).__name__}: {exc}"
-                return finish(sp, params, x, "error", it, t0, self.build_time_s, msg)
+                return finish(sp, params, x, "solver_error", it, t0, self.build_time_s, msg)
             if model_status not in _USABLE or Wn is None:
                 fails += 1
                 delta *= 0.25
@@ -592,44 +358,39 @@ class CvxpyCompiled:
                     break
         feasible = viol <= _FEAS_TOL  # exact (see _merit); finish() judges again with every circle
         if broke:
-            status = "feasible" if (feasible and solved) else "error"
+            status = "feasible" if (feasible and solved) else "solver_error"
         elif converged:
             status = "optimal" if feasible else "infeasible"
         elif feasible:
             status = "feasible"
             message = message or f"stopped after {it} convex solves"
         else:
-            status = "max_iter" if it >= opt.max_iter else "infeasible"
+            status = "max_iterations" if it >= opt.max_iter else "infeasible"
         return finish(sp, params, x, status, it, t0, self.build_time_s, message)
 
 
-class CvxpyBackend:
+class CvxpyBackend(BackendBase):
     """``cvxpy-<solver>``: SCP over one DPP ``cvxpy.Problem`` per shape.
 
     Parameters
     ----------
     solver : str
-        CVXPY solver name, a key of :data:`SOLVERS`.
+        CVXPY solver name, a key of :data:`SOLVERS` (any case).
     **options
         Fields of :class:`ScpOptions`.
     """
 
-    def __init__(self, solver: str, **options: Any) -> None:
-        solver = str(solver).upper()
+    family = "cvxpy"
+    Options = ScpOptions
+    Compiled = CvxpyCompiled
+
+    def check_solver(self, solver: str) -> str:
+        solver = solver.upper()
         if solver in EXCLUDED:
             raise ValueError(f"solver: {solver} is not supported here: {EXCLUDED[solver]}")
         if solver not in SOLVERS:
             raise ValueError(f"solver: unknown CVXPY solver {solver!r}; supported: {sorted(SOLVERS)}")
-        try:
-            self.options = ScpOptions(**options)
-        except TypeError as exc:
-            raise ValueError(f"options: {exc}; allowed: {list(ScpOptions.__dataclass_fields__)}") from None
-        self.solver = solver
-        self.name = f"cvxpy-{solver.lower()}"
-
-    def compile(self, subproblem: SubProblem) -> CvxpyCompiled:
-        """Build (and canonicalise) the convex model for ``subproblem.shape``."""
-        return CvxpyCompiled(self.name, self.solver, subproblem, self.options)
+        return solver
 
 
 #: Solvers registered as back-ends (when CVXPY finds them installed).

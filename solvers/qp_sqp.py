@@ -31,10 +31,10 @@ from __future__ import annotations
 
 import os
 import sys
-import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import qpsolvers
@@ -43,8 +43,19 @@ from numpy.typing import NDArray
 
 from formulations import expressions as ex
 from formulations.field import SplineField
-from formulations.subproblem import Params, SubProblem
-from solvers.base import SubSolution, finish, guarded_solve, prepare_warm_start
+from formulations.subproblem import Params
+from solvers.base import (
+    BackendBase,
+    CompiledBase,
+    SubSolution,
+    WarmMemory,
+    check_float,
+    check_int,
+    check_mapping,
+    finish,
+    freeze,
+    prepare_warm_start,
+)
 
 __all__ = [
     "QPOptions",
@@ -86,38 +97,38 @@ _I2 = np.eye(2)
 _SPARSE_ONLY = {"clarabel", "osqp", "highs", "scs"}
 
 
-@dataclass
+@dataclass(frozen=True)
 class QPOptions:
-    """Settings of the sequential QP.
+    """Settings of the sequential QP (frozen; built by :class:`QPBackend` from its keywords).
 
     Attributes
     ----------
     max_iter : int
-        Outer (QP) iterations per sub-problem.
+        Outer (QP) iterations per sub-problem (≥ 1).
     penalty : float
-        ``μ``, weight of the exact ℓ∞ violation in the merit (m of cost per m of violation).
+        ``μ``, weight of the exact ℓ∞ violation in the merit (m of cost per m of violation), > 0.
     trust_radius : float or None
-        Initial half-width of the trust box (m); None: ``step_max / 2``.
+        Initial half-width of the trust box (m), > 0; None: ``step_max / 2``.
     xtol : float
-        Stop when an accepted step is shorter than this (m, ∞-norm).
+        Stop when an accepted step is shorter than this (m, ∞-norm), > 0.
     ftol : float
-        Stop when the predicted merit decrease is below ``ftol · (1 + |cost|)``.
+        Stop when the predicted merit decrease is below ``ftol · (1 + |cost|)``, > 0.
     accept_tol : float
         Also stop after an accepted step whose predicted merit decrease was below
-        ``accept_tol · (1 + |cost|)`` (and confirmed by the true merit), saving one QP.
+        ``accept_tol · (1 + |cost|)`` (and confirmed by the true merit), saving one QP; > 0.
     margin : float or None
-        ``κ`` (m): the linearised constraints are tightened by this much; None: 1e-6 m, or the
-        solver's entry in :data:`SOLVER_MARGIN`.
+        ``κ`` (m, ≥ 0): the linearised constraints are tightened by this much; None: 1e-6 m, or
+        the solver's entry in :data:`SOLVER_MARGIN`.
     ridge : float
-        Added to the Hessian's diagonal (1/m).
+        Added to the Hessian's diagonal (1/m), > 0.
     reach : float
-        Extra distance (m) beyond the trust box within which obstacles get half-plane rows.
+        Extra distance (m, ≥ 0) beyond the trust box within which obstacles get half-plane rows.
     polygon : tuple of float
         Vertex angles (degrees, increasing in (0, 180)) of the polygon inscribed in the step disc,
         mirrored, plus 0° (the current direction of the segment) and 180°. Fine near 0° so that
         turning a segment costs little length; it bounds the step and (as a gauge) the length.
-    solver_options : dict
-        Passed to ``qpsolvers.solve_problem`` (over :data:`SOLVER_DEFAULTS`).
+    solver_options : mapping
+        Passed to ``qpsolvers.solve_problem`` (over :data:`SOLVER_DEFAULTS`); stored read-only.
     """
 
     max_iter: int = 40
@@ -130,73 +141,52 @@ class QPOptions:
     ridge: float = 1e-4
     reach: float = 1e-3
     polygon: tuple[float, ...] = (4.0, 20.0, 60.0, 120.0)
-    solver_options: dict = field(default_factory=dict)
+    solver_options: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if int(self.max_iter) != self.max_iter or self.max_iter < 1:
-            raise ValueError(f"max_iter: must be an integer >= 1, got {self.max_iter}")
+        freeze(self, "max_iter", check_int("max_iter", self.max_iter, 1))
         for name in ("penalty", "xtol", "ftol", "accept_tol", "ridge"):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and v > 0):
-                raise ValueError(f"{name}: must be finite and > 0, got {v}")
-        for name in ("margin", "reach"):
-            v = getattr(self, name)
-            if v is None and name == "margin":
-                continue
-            if not (np.isfinite(v) and v >= 0):
-                raise ValueError(f"{name}: must be finite and >= 0, got {v}")
-        if self.trust_radius is not None and not (np.isfinite(self.trust_radius) and self.trust_radius > 0):
-            raise ValueError(f"trust_radius: must be None or a length > 0 m, got {self.trust_radius}")
+            freeze(self, name, check_float(name, getattr(self, name), 0.0, strict=True))
+        freeze(self, "trust_radius", check_float("trust_radius", self.trust_radius, 0.0, True, True, "m"))
+        freeze(self, "margin", check_float("margin", self.margin, 0.0, none=True, unit="m"))
+        freeze(self, "reach", check_float("reach", self.reach, 0.0, unit="m"))
+        if not isinstance(self.polygon, (tuple, list)) or not all(_is_angle(a) for a in self.polygon):
+            raise TypeError(f"polygon: must be a tuple of angles in degrees, got {self.polygon!r}")
+        poly = tuple(float(a) for a in self.polygon)
+        if not poly or any(not 0.0 < a < 180.0 for a in poly) or any(np.diff(poly) <= 0):
+            raise ValueError(f"polygon: angles must increase strictly within (0, 180) degrees, got {poly}")
+        freeze(self, "polygon", poly)
+        freeze(self, "solver_options", check_mapping("solver_options", self.solver_options))
 
 
-class QPBackend:
-    """The sequential-QP route through one ``qpsolvers`` solver.
+def _is_angle(a: object) -> bool:
+    return isinstance(a, (int, float, np.integer, np.floating)) and not isinstance(a, bool)
 
-    Parameters
-    ----------
-    solver : str
-        A name in ``qpsolvers.available_solvers``.
-    **options
-        Fields of :class:`QPOptions`.
+
+class QPCompiled(CompiledBase):
+    """A :class:`QPBackend` ready for sub-problems of one shape (preallocated index arrays).
+
+    The only state carried between solves are the step/length multipliers of the last QP (their
+    curvature enters the next model); :class:`solvers.base.WarmMemory` replays them for a
+    repeated ``(params, warm_start)``, so solving the same question twice gives the same ``x``.
     """
 
-    def __init__(self, solver: str, **options: object) -> None:
-        if solver not in qpsolvers.available_solvers:
-            raise ValueError(
-                f"solver: {solver!r} is not installed for qpsolvers; available: {qpsolvers.available_solvers}"
-            )
-        self.solver = solver
-        self.name = f"qp-{solver}"
-        self.options = QPOptions(**options)  # type: ignore[arg-type]
+    backend: QPBackend
+    options: QPOptions
 
-    def __repr__(self) -> str:
-        return f"QPBackend({self.solver!r})"
-
-    def compile(self, subproblem: SubProblem) -> QPCompiled:
-        """Preallocate the QP arrays for ``subproblem.shape`` (no solver state is kept)."""
-        return QPCompiled(self, subproblem)
-
-
-class QPCompiled:
-    """A :class:`QPBackend` ready for sub-problems of one shape."""
-
-    def __init__(self, backend: QPBackend, subproblem: SubProblem) -> None:
-        t0 = time.perf_counter()
-        self.backend = backend
-        self.name = backend.name
-        self.subproblem = subproblem
-        self.opt = backend.options
-        self.solver = backend.solver
-        self.solver_kwargs = {**SOLVER_DEFAULTS.get(backend.solver, {}), **self.opt.solver_options}
-        if backend.solver == "highs":
+    def _build(self) -> None:
+        self.opt = opt = self.options
+        self.solver_kwargs = {**SOLVER_DEFAULTS.get(self.solver, {}), **opt.solver_options}
+        if self.solver == "highs":
             _silence_highs_banner()
-        self.margin = SOLVER_MARGIN.get(backend.solver, 1e-6) if self.opt.margin is None else self.opt.margin
+        self.margin = SOLVER_MARGIN.get(self.solver, 1e-6) if opt.margin is None else opt.margin
         self.row_tol = 0.5 * self.margin
-        n = subproblem.n
+        n = self.subproblem.n
         self.k = n - 1  # segments == free waypoints
         self._lam = np.zeros(self.k + 1)  # step multipliers (k) and length multiplier
+        self._memory = WarmMemory()
         self._ar = np.arange(self.k)
-        self._edges = _polygon_edges(self.opt.polygon)
+        self._edges = _polygon_edges(opt.polygon)
         self._cph, self._sph = np.cos(self._edges[0]), np.sin(self._edges[0])
         k = self.k
         # flat indices of the 2×2 blocks of the (2k × 2k) Hessian: diagonal blocks, then the
@@ -208,7 +198,6 @@ class QPCompiled:
         self._up_idx = blk(ar[:-1], ar[1:]).reshape(-1)
         self._lo_idx = blk(ar[1:], ar[:-1]).reshape(-1)
         self._ridge_idx = np.arange(2 * k) * (2 * k + 1)
-        self.build_time_s = time.perf_counter() - t0
 
     # ---- evaluation helpers ----------------------------------------------------------------
     def _geometry(self, W: NDArray, O: NDArray, R: NDArray, S: float, L: float):
@@ -232,18 +221,7 @@ class QPCompiled:
         V = max(v_step, v_len, v_clr, 0.0)
         return D, ell, E, dist, V
 
-    def _cost(self, W: NDArray, goal: NDArray, beta: float, density) -> float:
-        G = W - goal
-        gd = np.sqrt(np.einsum("ij,ij->i", G, G) + ex.GOAL_EPS**2) - ex.GOAL_EPS
-        return float(gd.sum() + beta * density.value(W).sum())
-
     # ---- the solve -------------------------------------------------------------------------
-    def solve(self, params: Params, warm_start: NDArray[np.float64] | None = None) -> SubSolution:
-        """Solve one sub-problem; see the module docstring. Raises ValueError for bad params only."""
-        return guarded_solve(
-            self.subproblem, params, self.build_time_s, lambda t0: self._solve(params, warm_start, t0)
-        )
-
     def _solve(self, params: Params, warm_start, t0: float) -> SubSolution:
         sp = self.subproblem
         opt = self.opt
@@ -257,7 +235,6 @@ class QPCompiled:
         kappa = self.margin
         mu = opt.penalty
         field_ = SplineField.of(params.density)
-        dens = params.density
         # the length bound matters only if the steps alone cannot keep it
         use_len = k * S > L - kappa
         nt = k if use_len else 0
@@ -271,12 +248,12 @@ class QPCompiled:
             x = sp.initial_guess(params)
             W = np.vstack([start, x.reshape(k, 2)])
             D, ell, E, dist, V = self._geometry(W, O, R, S, L)
-        f = self._cost(W, goal, beta, dens)
+        f = sp.cost(W[1:].reshape(-1), params)
         phi = f + mu * V
         rho = 0.5 * S if opt.trust_radius is None else opt.trust_radius
         rho_max = 2.0 * S
-        lam = self._lam.copy()
-        status, message = "max_iter", ""
+        lam = np.array(self._memory.recall(params, warm_start, self._lam), dtype=float)
+        status, message = "max_iterations", ""
         it = 0
         need_model = True
         qp_failures = 0
@@ -379,7 +356,7 @@ class QPCompiled:
             if z is None:
                 qp_failures += 1
                 if qp_failures >= 4 or rho < opt.xtol:
-                    status = "feasible" if V <= 1e-9 and it > qp_failures else "error"
+                    status = "feasible" if V <= 1e-9 and it > qp_failures else "solver_error"
                     message = f"{self.solver}: {qp_failures} QP solves failed (last trust radius {rho:.2e} m)"
                     break
                 rho *= 0.25
@@ -405,7 +382,7 @@ class QPCompiled:
             Wn = W.copy()
             Wn[1:] += dx.reshape(k, 2)
             Dn, elln, En, distn, Vn = self._geometry(Wn, O, R, S, L)
-            fn = self._cost(Wn, goal, beta, dens)
+            fn = sp.cost(Wn[1:].reshape(-1), params)
             phin = fn + mu * Vn
             ratio = (phi - phin) / pred
             if ratio >= 0.1:
@@ -430,10 +407,10 @@ class QPCompiled:
         # warm duals for the next (shifted) sub-problem
         self._lam = np.concatenate([lam[1:k], lam[k - 1 : k], lam[k:]])
         xs = W[1:].reshape(-1)
-        if status == "max_iter" and V <= 1e-9:
+        if status == "max_iterations" and V <= 1e-9:
             status = "feasible"
-        # V and f are the exact violation and eq. 31 at W, by the same numpy definitions
-        return finish(sp, params, xs, status, it, t0, self.build_time_s, message, exact=(f, V))
+        # cost and exact violation of the returned point: the formulation's (finish)
+        return finish(sp, params, xs, status, it, t0, self.build_time_s, message)
 
     def _model(self, W, D, ell, goal, beta, field_: SplineField, lam):
         k = self.k
@@ -555,6 +532,29 @@ def _polygon_edges(vertex_angles_deg: tuple[float, ...]) -> tuple[NDArray, NDArr
     keep = hi - lo > 1e-12
     lo, hi = lo[keep], hi[keep]
     return 0.5 * (lo + hi), np.cos(0.5 * (hi - lo))
+
+
+class QPBackend(BackendBase):
+    """``qp-<solver>``: the sequential QP through one ``qpsolvers`` solver.
+
+    Parameters
+    ----------
+    solver : str
+        A name in ``qpsolvers.available_solvers``.
+    **options
+        Fields of :class:`QPOptions`.
+    """
+
+    family = "qp"
+    Options = QPOptions
+    Compiled = QPCompiled
+
+    def check_solver(self, solver: str) -> str:
+        if solver not in qpsolvers.available_solvers:
+            raise ValueError(
+                f"solver: {solver!r} is not installed for qpsolvers; available: {qpsolvers.available_solvers}"
+            )
+        return solver
 
 
 def _factory(solver: str) -> Callable[..., QPBackend]:

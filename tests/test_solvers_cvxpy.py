@@ -8,7 +8,7 @@ import pytest
 
 from formulations import Params, Shape, SubProblem
 from memory.grid import DensityMap, Grid
-from solvers import cvxpy_scp
+from solvers import cvxpy_model, cvxpy_scp
 
 GRID = Grid((0.0, 0.0), 0.2, (100, 100))  # 20 m × 20 m
 BACKENDS = sorted(cvxpy_scp.backends())
@@ -67,7 +67,7 @@ def test_registered_names_and_dpp() -> None:
     assert set(BACKENDS) <= {f"cvxpy-{s.lower()}" for s in cvxpy_scp.REGISTERED}
     for kind in ("conic", "qp"):
         for m, c, slots in ((9, 15, 6), (1, 3, 6), (4, 0, 6), (9, 40, 4)):
-            model = cvxpy_scp._Model(kind, m, c, slots, 16, 1e3)
+            model = cvxpy_model.ConvexModel(kind, m, c, slots, 16, 1e3)
             assert model.problem.is_dpp(), (kind, m, c)
             assert model.c == min(c, slots)
 
