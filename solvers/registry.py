@@ -23,7 +23,7 @@ from solvers.base import Backend
 __all__ = ["BUILTIN", "ENTRY_POINT_GROUP", "available", "get", "factories", "load_errors", "refresh"]
 
 #: Built-in family modules, in the order their names are listed.
-BUILTIN: tuple[str, ...] = ("solvers.qp_sqp", "solvers.casadi_nlp", "solvers.cvxpy_scp")
+BUILTIN: tuple[str, ...] = ("solvers.qp_sqp", "solvers.casadi_backend", "solvers.cvxpy_scp")
 #: Entry-point group through which third parties add back-end families.
 ENTRY_POINT_GROUP = "rho_bench.backends"
 

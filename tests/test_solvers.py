@@ -88,7 +88,7 @@ def test_solver_exception_becomes_error_status(monkeypatch):
 
     monkeypatch.setattr(qp_sqp.qpsolvers, "solve_problem", boom)
     sol = solvers.get("qp-quadprog").compile(_SP).solve(_PARAMS[0])
-    assert sol.status == "error" and "solver exploded" in sol.message
+    assert sol.status == "solver_error" and "solver exploded" in sol.message
     assert not sol.success
 
 

@@ -6,7 +6,9 @@ import pytest
 
 from formulations import CONSTRAINT_GROUPS, Params, Shape, SubProblem
 from memory import DensityMap, Grid
-from solvers.casadi_nlp import CasadiDensity, CasadiNLP, backends, map_status
+from solvers.casadi_backend import backends, map_status
+from solvers.casadi_density import CasadiDensity
+from solvers.casadi_nlp import CasadiNLP
 
 
 def _points(sd, rng, k=60):
@@ -129,9 +131,11 @@ def compiled():
 def test_backends_are_listed():
     assert set(backends()) == {"casadi-ipopt", "casadi-sqp"}
     assert map_status("Solve_Succeeded", True) == ("optimal", False)
-    assert map_status("Maximum_Iterations_Exceeded", False) == ("max_iter", True)
+    assert map_status("Maximum_Iterations_Exceeded", False) == ("max_iterations", True)
+    assert map_status("Maximum_WallTime_Exceeded", False) == ("timeout", True)
+    assert map_status("Maximum_CpuTime_Exceeded", False) == ("timeout", True)
     assert map_status("Infeasible_Problem_Detected", False) == ("infeasible", False)
-    assert map_status("Invalid_Number_Detected", False) == ("error", False)
+    assert map_status("Invalid_Number_Detected", False) == ("solver_error", False)
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -202,7 +206,7 @@ def test_solver_exception_becomes_error_status(compiled):
 
     comp._cold = boom
     sol = comp.solve(params)
-    assert sol.status == "error" and not sol.success
+    assert sol.status == "solver_error" and not sol.success
     assert "simulated solver crash" in sol.message
 
 

@@ -156,14 +156,14 @@ def test_solver_exception_becomes_error(monkeypatch: pytest.MonkeyPatch) -> None
 
     monkeypatch.setattr(comp.model.problem, "solve", boom)
     sol = comp.solve(params)
-    assert sol.status == "error" and "solver exploded" in sol.message and not sol.success
+    assert sol.status == "solver_error" and "solver exploded" in sol.message and not sol.success
 
     def fails(*args, **kwargs):
         raise cp.error.SolverError("numerical trouble")
 
     monkeypatch.setattr(comp.model.problem, "solve", fails)
     sol = comp.solve(params)
-    assert sol.status == "error" and "numerical trouble" in sol.message
+    assert sol.status == "solver_error" and "numerical trouble" in sol.message
 
 
 def test_bad_input() -> None:
