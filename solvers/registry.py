@@ -1,15 +1,19 @@
-"""Find back-ends by name: built-in families and third-party entry points.
+"""Find back-ends by name: built-in families (imported lazily) and third-party entry points.
 
 A *family* is a module (or any object) exposing ``backends() -> dict[str, Callable[..., Backend]]``
 that returns only the names that work on this machine. Built-in families are the modules in
-:data:`BUILTIN`; a family that is missing or fails to import is skipped (see
-:func:`load_errors`). Third parties register a family under the entry-point group
+:data:`BUILTIN`, each owning a name prefix: ``get("qp-daqp")`` imports only ``solvers.qp_sqp``
+(CasADi and CVXPY are never loaded for it). A built-in family is always shipped, so one that fails
+to import (or has no ``backends()``) is a recorded load error (see :func:`load_errors`), never
+silently absent. Third parties register a family under the entry-point group
 :data:`ENTRY_POINT_GROUP`, e.g. in their ``pyproject.toml``::
 
     [project.entry-points."rho_bench.backends"]
     mysolver = "my_package.rho_backend:backends"
 
-where ``backends`` is the callable returning the name → factory dict.
+where ``backends`` is the callable returning the name → factory dict. Entry points are loaded when
+a name no built-in family has is asked for, or when :func:`available` lists everything. A name
+registered twice keeps its first registration (built-in families first, in :data:`BUILTIN` order).
 """
 
 from __future__ import annotations
@@ -22,39 +26,49 @@ from solvers.base import Backend
 
 __all__ = ["BUILTIN", "ENTRY_POINT_GROUP", "available", "get", "factories", "load_errors", "refresh"]
 
-#: Built-in family modules, in the order their names are listed.
-BUILTIN: tuple[str, ...] = ("solvers.qp_sqp", "solvers.casadi_backend", "solvers.cvxpy_scp")
+#: Built-in families: name prefix → module, in the order their names are listed.
+BUILTIN: dict[str, str] = {
+    "qp-": "solvers.qp_sqp",
+    "casadi-": "solvers.casadi_backend",
+    "cvxpy-": "solvers.cvxpy_scp",
+}
 #: Entry-point group through which third parties add back-end families.
 ENTRY_POINT_GROUP = "rho_bench.backends"
 
-_cache: dict[str, Callable[..., Backend]] | None = None
+#: Loaded sources (a built-in module name, or ``"entry points"``) → their name → factory tables.
+_loaded: dict[str, dict[str, Callable[..., Backend]]] = {}
 _errors: dict[str, str] = {}
+_ENTRY_POINTS = "entry points"
 
 
-def _collect() -> dict[str, Callable[..., Backend]]:
-    out: dict[str, Callable[..., Backend]] = {}
-    _errors.clear()
-    for modname in BUILTIN:
+def _family(modname: str) -> dict[str, Callable[..., Backend]]:
+    """The factories of one built-in family, importing it on first use."""
+    if modname not in _loaded:
+        table: dict[str, Callable[..., Backend]] = {}
         try:
             module = importlib.import_module(modname)
-        except ModuleNotFoundError as exc:
-            if exc.name == modname:  # family not written / not shipped: silently absent
-                continue
-            _errors[modname] = f"{type(exc).__name__}: {exc}"
-            continue
         except Exception as exc:  # a broken family must not break the others
             _errors[modname] = f"{type(exc).__name__}: {exc}"
-            continue
-        _merge(out, modname, getattr(module, "backends", None))
-    for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
-        label = f"entry point {ep.name} ({ep.value})"
-        try:
-            fn = ep.load()
-        except Exception as exc:
-            _errors[label] = f"{type(exc).__name__}: {exc}"
-            continue
-        _merge(out, label, fn)
-    return out
+        else:
+            _merge(table, modname, getattr(module, "backends", None))
+        _loaded[modname] = table
+    return _loaded[modname]
+
+
+def _entry_points() -> dict[str, Callable[..., Backend]]:
+    """The factories of every third-party family (entry points loaded on first use)."""
+    if _ENTRY_POINTS not in _loaded:
+        table: dict[str, Callable[..., Backend]] = {}
+        for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
+            label = f"entry point {ep.name} ({ep.value})"
+            try:
+                fn = ep.load()
+            except Exception as exc:
+                _errors[label] = f"{type(exc).__name__}: {exc}"
+                continue
+            _merge(table, label, fn)
+        _loaded[_ENTRY_POINTS] = table
+    return _loaded[_ENTRY_POINTS]
 
 
 def _merge(out: dict, label: str, fn: object) -> None:
@@ -74,26 +88,33 @@ def _merge(out: dict, label: str, fn: object) -> None:
 
 
 def factories() -> dict[str, Callable[..., Backend]]:
-    """Name → factory of every back-end that loaded (cached; see :func:`refresh`)."""
-    global _cache
-    if _cache is None:
-        _cache = _collect()
-    return dict(_cache)
+    """Name → factory of every back-end that loaded (imports every family; cached, see
+    :func:`refresh`)."""
+    out: dict[str, Callable[..., Backend]] = {}
+    for modname in BUILTIN.values():
+        out.update({k: v for k, v in _family(modname).items() if k not in out})
+    for name, factory in _entry_points().items():
+        if name in out:
+            _errors[f"entry points: {name}"] = "duplicate of a built-in back-end name, built-in kept"
+            continue
+        out[name] = factory
+    return out
 
 
 def refresh() -> None:
-    """Forget the cached discovery (after installing a plug-in, or in tests)."""
-    global _cache
-    _cache = None
+    """Forget what was loaded (after installing a plug-in, or in tests)."""
+    _loaded.clear()
+    _errors.clear()
 
 
 def available() -> list[str]:
-    """Names of the back-ends that work on this machine, built-in families first."""
+    """Names of the back-ends that work on this machine, built-in families first (imports every
+    family to probe it)."""
     return list(factories())
 
 
 def load_errors() -> dict[str, str]:
-    """Families or entry points that failed to load, with the reason (after discovery)."""
+    """Families or entry points that failed to load, with the reason (after probing them all)."""
     factories()
     return dict(_errors)
 
@@ -101,13 +122,23 @@ def load_errors() -> dict[str, str]:
 def get(name: str, **options: object) -> Backend:
     """The back-end called ``name``, built with ``options`` (passed to its factory).
 
+    Only the family that owns ``name``'s prefix is imported; entry points are consulted for any
+    other name (or a prefixed name the built-in family does not have).
+
     Raises
     ------
     ValueError
-        If no back-end of that name is registered (the message lists the known names).
+        If no back-end of that name is registered (the message lists the known names), or for bad
+        ``options`` (from the back-end).
     """
-    table = factories()
-    if name not in table:
-        known = ", ".join(table) or "(none)"
-        raise ValueError(f"backend: unknown back-end {name!r}; known back-ends: {known}")
-    return table[name](**options)
+    for prefix, modname in BUILTIN.items():
+        if name.startswith(prefix):
+            table = _family(modname)
+            if name in table:
+                return table[name](**options)
+            break
+    table = _entry_points()
+    if name in table:
+        return table[name](**options)
+    known = ", ".join(factories()) or "(none)"
+    raise ValueError(f"backend: unknown back-end {name!r}; known back-ends: {known}")

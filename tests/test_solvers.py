@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import importlib.metadata
+import os
+import subprocess
 import sys
 import types
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,6 +19,8 @@ from solvers import registry
 from solvers.base import SubSolution
 
 BACKENDS = solvers.available()
+_ROOT = str(Path(__file__).resolve().parents[1])
+_ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (_ROOT, os.environ.get("PYTHONPATH")) if p)}
 _SP = subproblem()
 _PARAMS = {seed: make_case(seed, convex) for seed, convex in CASES}
 _RESULTS: dict[str, dict[int, SubSolution]] = {}
@@ -29,8 +34,11 @@ def _solve_all(name: str) -> dict[int, SubSolution]:
 
 
 def test_every_family_registered():
-    assert any(n.startswith("qp-") for n in BACKENDS)
-    assert "qp-daqp" in BACKENDS
+    assert not solvers.load_errors(), solvers.load_errors()
+    for prefix in registry.BUILTIN:
+        assert any(n.startswith(prefix) for n in BACKENDS), (prefix, BACKENDS)
+    for name in ("qp-daqp", "casadi-ipopt", "casadi-sqp", "cvxpy-clarabel"):
+        assert name in BACKENDS
     for name in qp_sqp.EXCLUDED:
         assert f"qp-{name}" not in BACKENDS
 
@@ -162,15 +170,29 @@ def test_entry_point_backend_is_registered_and_works(plugin):
     assert sol.success
 
 
-def test_broken_builtin_family_is_skipped(monkeypatch):
-    monkeypatch.setattr(registry, "BUILTIN", ("solvers.qp_sqp", "solvers.no_such_family", "json"))
+def test_broken_builtin_family_is_a_load_error(monkeypatch):
+    monkeypatch.setattr(
+        registry, "BUILTIN", {"qp-": "solvers.qp_sqp", "nope-": "solvers.no_such_family", "json-": "json"}
+    )
     solvers.refresh()
     try:
         names = solvers.available()
         assert "qp-daqp" in names
         errs = solvers.load_errors()
-        assert "solvers.no_such_family" not in errs  # missing: silently absent
+        assert "ModuleNotFoundError" in errs["solvers.no_such_family"]  # built-ins are shipped: recorded
         assert "json" in errs and "backends" in errs["json"]  # present but not a family: recorded
+        with pytest.raises(ValueError, match="unknown back-end"):
+            solvers.get("nope-x")
     finally:
         monkeypatch.undo()
         solvers.refresh()
+
+
+def test_get_imports_only_the_family_asked_for():
+    code = (
+        "import sys, solvers; solvers.get('qp-daqp'); "
+        "mods = ('casadi', 'cvxpy', 'solvers.casadi_backend', 'solvers.cvxpy_scp'); "
+        "print(sorted(m for m in mods if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=_ENV)
+    assert out.stdout.strip() == "[]", out.stdout + out.stderr
