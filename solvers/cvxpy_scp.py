@@ -94,19 +94,25 @@ class SolverSpec:
         cannot push the sub-path outside the exact check (1e-6 m).
     warm_start : bool
         Whether to let CVXPY re-use the solver's workspace / previous solution.
+    cold_first : bool
+        Start every sub-problem's first convex solve cold: for solvers whose CVXPY warm start is
+        the previous *solution* (SCS), which would otherwise carry over from one sub-problem solve
+        to the next and make a repeated solve differ (~1e-7 m). Later SCP iterations of the same
+        solve still warm-start.
     """
 
     kind: str
     options: dict = field(default_factory=dict)
     margin: float = 1e-7
     warm_start: bool = True
+    cold_first: bool = False
 
 
 #: The CVXPY solvers this module drives and registers (each passes tests/test_solvers_cvxpy.py).
 SOLVERS: dict[str, SolverSpec] = {
     "CLARABEL": SolverSpec("conic"),
     "ECOS": SolverSpec("conic"),
-    "SCS": SolverSpec("conic", {"eps_abs": 1e-8, "eps_rel": 1e-8, "max_iters": 20000}, 5e-7),
+    "SCS": SolverSpec("conic", {"eps_abs": 1e-8, "eps_rel": 1e-8, "max_iters": 20000}, 5e-7, cold_first=True),
     "PIQP": SolverSpec("qp"),
     "DAQP": SolverSpec("qp"),
 }
@@ -241,6 +247,7 @@ class CvxpyCompiled(CompiledBase):
         options, subproblem = self.options, self.subproblem
         spec = SOLVERS[self.solver]
         self.warm = spec.warm_start
+        self.cold_first = spec.cold_first
         self.margin = spec.margin if options.margin is None else options.margin
         self.solver_kwargs = {**spec.options, **options.solver_options}
         self.n = subproblem.shape.n
@@ -287,6 +294,8 @@ class CvxpyCompiled(CompiledBase):
     def _solve(self, params: Params, warm_start: NDArray | None, t0: float) -> SubSolution:
         sp, opt, mdl = self.subproblem, self.options, self.model
         x = prepare_warm_start(sp, params, warm_start)
+        if self.cold_first:  # CVXPY keeps the last solution per solver name in this private cache
+            mdl.problem._solver_cache.pop(self.solver, None)
         step_max, length_max = float(sp.step_max(params)), float(sp.length_max(params))
         delta = step_max if opt.trust_radius is None else opt.trust_radius
         delta = max(delta, 10 * opt.trust_min)
