@@ -366,8 +366,12 @@ class CvxpyCompiled(CompiledBase):
                     converged = True
                     break
         feasible = viol <= _FEAS_TOL  # exact (see _merit); finish() judges again with every circle
-        if broke:
-            status = "feasible" if (feasible and solved) else "solver_error"
+        if broke and feasible and solved:
+            status = "feasible"
+        elif broke:
+            # the convex solver's own iteration/time cap (CVXPY cannot tell which) vs. a failure
+            capped = model_status == cp.USER_LIMIT and not feasible
+            status = "max_iterations" if capped else "solver_error"
         elif converged:
             status = "optimal" if feasible else "infeasible"
         elif feasible:
