@@ -196,3 +196,25 @@ def test_get_imports_only_the_family_asked_for():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=_ENV)
     assert out.stdout.strip() == "[]", out.stdout + out.stderr
+
+
+def test_no_family_imports_another():
+    """Back-end families share only solvers.base; a family's helpers (casadi_*, cvxpy_*) are its own."""
+    import ast
+
+    pkg = Path(solvers.__file__).parent
+    families = {m.split(".")[1]: p.rstrip("-") for p, m in registry.BUILTIN.items()}
+    for path in pkg.glob("*.py"):
+        if path.stem in ("__init__", "base", "registry"):
+            continue
+        owner = families.get(path.stem) or path.stem.split("_")[0]
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else []
+            if isinstance(node, ast.ImportFrom) and node.module:
+                names = [node.module]
+            for mod in names:
+                if mod.startswith("solvers.") and mod not in ("solvers.base", "solvers.registry"):
+                    stem = mod.split(".")[1]
+                    other = families.get(stem) or stem.split("_")[0]
+                    assert other == owner and stem not in families, (path.name, mod)
