@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import importlib.metadata
+import os
+import subprocess
 import sys
 import types
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,6 +19,8 @@ from solvers import registry
 from solvers.base import SubSolution
 
 BACKENDS = solvers.available()
+_ROOT = str(Path(__file__).resolve().parents[1])
+_ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (_ROOT, os.environ.get("PYTHONPATH")) if p)}
 _SP = subproblem()
 _PARAMS = {seed: make_case(seed, convex) for seed, convex in CASES}
 _RESULTS: dict[str, dict[int, SubSolution]] = {}
@@ -29,8 +34,11 @@ def _solve_all(name: str) -> dict[int, SubSolution]:
 
 
 def test_every_family_registered():
-    assert any(n.startswith("qp-") for n in BACKENDS)
-    assert "qp-daqp" in BACKENDS
+    assert not solvers.load_errors(), solvers.load_errors()
+    for prefix in registry.BUILTIN:
+        assert any(n.startswith(prefix) for n in BACKENDS), (prefix, BACKENDS)
+    for name in ("qp-daqp", "casadi-ipopt", "casadi-sqp", "cvxpy-clarabel"):
+        assert name in BACKENDS
     for name in qp_sqp.EXCLUDED:
         assert f"qp-{name}" not in BACKENDS
 
@@ -88,7 +96,7 @@ def test_solver_exception_becomes_error_status(monkeypatch):
 
     monkeypatch.setattr(qp_sqp.qpsolvers, "solve_problem", boom)
     sol = solvers.get("qp-quadprog").compile(_SP).solve(_PARAMS[0])
-    assert sol.status == "error" and "solver exploded" in sol.message
+    assert sol.status == "solver_error" and "solver exploded" in sol.message
     assert not sol.success
 
 
@@ -162,15 +170,51 @@ def test_entry_point_backend_is_registered_and_works(plugin):
     assert sol.success
 
 
-def test_broken_builtin_family_is_skipped(monkeypatch):
-    monkeypatch.setattr(registry, "BUILTIN", ("solvers.qp_sqp", "solvers.no_such_family", "json"))
+def test_broken_builtin_family_is_a_load_error(monkeypatch):
+    monkeypatch.setattr(
+        registry, "BUILTIN", {"qp-": "solvers.qp_sqp", "nope-": "solvers.no_such_family", "json-": "json"}
+    )
     solvers.refresh()
     try:
         names = solvers.available()
         assert "qp-daqp" in names
         errs = solvers.load_errors()
-        assert "solvers.no_such_family" not in errs  # missing: silently absent
+        assert "ModuleNotFoundError" in errs["solvers.no_such_family"]  # built-ins are shipped: recorded
         assert "json" in errs and "backends" in errs["json"]  # present but not a family: recorded
+        with pytest.raises(ValueError, match="unknown back-end"):
+            solvers.get("nope-x")
     finally:
         monkeypatch.undo()
         solvers.refresh()
+
+
+def test_get_imports_only_the_family_asked_for():
+    code = (
+        "import sys, solvers; solvers.get('qp-daqp'); "
+        "mods = ('casadi', 'cvxpy', 'solvers.casadi_backend', 'solvers.cvxpy_scp'); "
+        "print(sorted(m for m in mods if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=_ENV)
+    assert out.stdout.strip() == "[]", out.stdout + out.stderr
+
+
+def test_no_family_imports_another():
+    """Back-end families share only solvers.base; a family's helpers (casadi_*, cvxpy_*) are its own."""
+    import ast
+
+    pkg = Path(solvers.__file__).parent
+    families = {m.split(".")[1]: p.rstrip("-") for p, m in registry.BUILTIN.items()}
+    for path in pkg.glob("*.py"):
+        if path.stem in ("__init__", "base", "registry"):
+            continue
+        owner = families.get(path.stem) or path.stem.split("_")[0]
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else []
+            if isinstance(node, ast.ImportFrom) and node.module:
+                names = [node.module]
+            for mod in names:
+                if mod.startswith("solvers.") and mod not in ("solvers.base", "solvers.registry"):
+                    stem = mod.split(".")[1]
+                    other = families.get(stem) or stem.split("_")[0]
+                    assert other == owner and stem not in families, (path.name, mod)
