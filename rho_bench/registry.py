@@ -87,6 +87,11 @@ class Registry(Generic[T]):
             raise ValueError(f"{self.kind}: unknown {name!r}; known: {', '.join(table) or '(none)'}")
         return table[name]
 
+    def refresh(self) -> None:
+        """Forget the loaded plug-ins (after installing one, or in tests); built-ins stay."""
+        self._plugins = None
+        self._errors = {}
+
     def load_errors(self) -> dict[str, str]:
         """Plug-ins that failed to load, with the reason."""
         self._load_plugins()

@@ -165,9 +165,9 @@ def test_path_metrics():
     assert metrics.min_clearance(path, obs) == pytest.approx(1.0)
     goal = path[-1]
     d = np.linalg.norm(metrics.resample(path, 0.5) - goal, axis=1)
-    assert metrics.paper_cost(path, goal, ZERO) == pytest.approx(d.sum())
+    assert metrics.eq31_cost(path, goal, ZERO) == pytest.approx(d.sum())
     uni = DensityMap(GRID, np.full(GRID.shape, 0.5), 0.0)
-    assert metrics.paper_cost(path, goal, uni, alpha=2.0) == pytest.approx(3 * d.sum())
+    assert metrics.eq31_cost(path, goal, uni, alpha=2.0) == pytest.approx(3 * d.sum())
     assert metrics.density_integral(path, uni) == pytest.approx(3.5)
     m = metrics.path_metrics(path, status="reached", goal=goal, obstacles=obs, d_safe=0.3, density=uni)
     assert m["success"] is True and m["min_clearance_m"] == pytest.approx(1.0)

@@ -119,7 +119,7 @@ def test_unknown_backend_or_scenario_stops_the_sweep_before_it_starts(tmp_path):
     with pytest.raises(ValueError, match="backend: 'qp-nope' .* is not available here; available: qp-daqp"):
         run_experiment(p, out=tmp_path / "o", progress=False)
     p.write_text('[[runs]]\nscenario = "case9"\nplanner = "astar"\n')
-    with pytest.raises(ValueError, match="scenario: 'case9' .* is not one of case1-anomaly1"):
+    with pytest.raises(ValueError, match="scenario: unknown 'case9'; known: case1-anomaly1"):
         run_experiment(p, out=tmp_path / "o", progress=False)
     assert not (tmp_path / "o" / "parts").exists()
 

@@ -108,13 +108,12 @@ def _build_store(root) -> ResultStore:
 
 
 def test_report_has_every_section_and_matching_numbers(tmp_path, monkeypatch):
-    import rho_bench.experiments.wiring as wiring
+    import rho_bench.worlds.instances as instances
 
-    def no_world(spec):  # the synthetic rows' scenario instances are not worth simulating here
-        raise LookupError("not rebuilt in this test")
+    def no_world(*args, **kwargs):  # a report reads stored results only: it never builds a world
+        raise AssertionError("the report built a scenario instance")
 
-    monkeypatch.setattr(wiring, "world_for", no_world)
-    monkeypatch.setattr(wiring, "memory_maps", lambda: {})
+    monkeypatch.setattr(instances, "make_instance", no_world)
     store = _build_store(tmp_path / "res")
     out = tmp_path / "rep"
     md = write_report(store.root, out=out, command="rho-bench report res --out rep").read_text()
@@ -174,7 +173,7 @@ def test_report_has_every_section_and_matching_numbers(tmp_path, monkeypatch):
         assert (out / name).is_file() and f"]({name})" in md
     assert (out / "results.csv").is_file()
     assert "Fig. 4: fused memory map: the memory example is not available." in md
-    assert "(map not drawn: LookupError)" not in md  # titles are in the PNG, not the Markdown
+    assert not (tmp_path / "res" / "maps").exists()  # synthetic rows stored no maps: drawn without
 
 
 def test_report_of_empty_sections_says_so(tmp_path):

@@ -36,18 +36,33 @@ def misbehave(spec):
         time.sleep(float(spec.options_dict().get("nap_s", 0.2)))
     blas = os.environ.get("OPENBLAS_NUM_THREADS")
     return {"status": "reached", "plan_time_s": 0.001 * (spec.seed + 1), "blas": blas}
+
+
+def tasks():
+    from rho_bench.experiments.tasks import TaskKind
+
+    return {"misbehave": TaskKind("misbehave", misbehave, False, "test task that misbehaves on cue")}
 """
 
 
 @pytest.fixture
 def tasks(tmp_path, monkeypatch):
-    """Make the module ``h7_tasks`` importable here and in worker children."""
+    """Install the plug-in task ``misbehave`` (module ``h7_tasks``, entry-point group ``rho_bench.tasks``)
+    here and in worker children: a plug-in is the only way a task gets into an experiment."""
+    from rho_bench.experiments.tasks import TASKS as REGISTRY
+
     d = tmp_path / "mods"
     d.mkdir()
     (d / "h7_tasks.py").write_text(TASKS)
+    info = d / "h7plug-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: h7plug\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text("[rho_bench.tasks]\nh7 = h7_tasks:tasks\n")
     monkeypatch.syspath_prepend(str(d))
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(d), str(ROOT)]))
-    return d
+    REGISTRY.refresh()
+    yield d
+    REGISTRY.refresh()
 
 
 def _write(tmp_path: Path, text: str) -> Path:
@@ -104,7 +119,7 @@ name = "bad"
 seeds = 1
 time_limit_s = 1.5
 [[runs]]
-task = "h7_tasks:misbehave"
+task = "misbehave"
 planner = ["raise", "sleep", "fine"]
 """
 
@@ -141,11 +156,11 @@ name = "long"
 seeds = 12
 time_limit_s = 30
 [[runs]]
-task = "h7_tasks:misbehave"
+task = "misbehave"
 planner = ["nap"]
 options = { nap_s = 0.25 }
 [[runs]]
-task = "h7_tasks:misbehave"
+task = "misbehave"
 planner = "fine"
 seeds = 4
 """

@@ -130,7 +130,11 @@ class Experiment:
             names = ("scenario", "crowd", "n_a", "t_plan_s", "memory", "planner")
             for values in itertools.product(*(block.axes[n] for n in names)):
                 combo = dict(zip(names, values, strict=True))
-                takes = combo["planner"] is not None and PLANNERS.get(combo["planner"]).takes_backend
+                takes = (
+                    TASKS.get(block.task).plans
+                    and combo["planner"] is not None
+                    and PLANNERS.get(combo["planner"]).takes_backend
+                )
                 blist = backends if takes else (None,)
                 if takes and blist == (None,):
                     raise ValueError(
@@ -180,17 +184,17 @@ def validate_specs(specs: list[RunSpec]) -> None:
     }
     for s in specs:
         task = TASKS.get(s.task)
-        if s.scenario is None:
-            raise ValueError(f"scenario: run {s.key} needs one of {', '.join(SCENARIOS.names())}")
-        kind = scenario_kind(s.scenario)
-        if s.task in allowed_kinds and kind not in allowed_kinds[s.task]:
-            names = [n for n in SCENARIOS.names() if SCENARIOS.get(n).kind in allowed_kinds[s.task]]
-            raise ValueError(f"scenario: {s.scenario!r} (run {s.key}) is not one of {', '.join(names)}")
+        if s.task in allowed_kinds:  # the built-in tasks; a plug-in task checks its own scenario
+            if s.scenario is None:
+                raise ValueError(f"scenario: run {s.key} needs one of {', '.join(SCENARIOS.names())}")
+            if scenario_kind(s.scenario) not in allowed_kinds[s.task]:
+                names = [n for n in SCENARIOS.names() if SCENARIOS.get(n).kind in allowed_kinds[s.task]]
+                raise ValueError(f"scenario: {s.scenario!r} (run {s.key}) is not one of {', '.join(names)}")
         if s.memory is not None:
             MEMORIES.get(s.memory)
         if task.plans and s.planner is None:
             raise ValueError(f"planner: run {s.key} needs one of {', '.join(PLANNERS.names())}")
-        if s.planner is not None:
+        if task.plans and s.planner is not None:
             PLANNERS.get(s.planner)
         y = s.options_dict().get("yardstick")
         if y is not None:
@@ -285,7 +289,7 @@ def parse_experiment(data: dict[str, Any], default_name: str = "experiment", sou
         for axis, types in _AXIS_TYPES.items():
             axes[axis] = _axis(raw.get(axis), axis, types, bw)
         for p in axes["planner"]:
-            if p is not None and p not in PLANNERS:
+            if p is not None and TASKS.get(task).plans and p not in PLANNERS:
                 raise ValueError(f"{bw}: planner: unknown {p!r}; allowed: {', '.join(PLANNERS.names())}")
         for c in axes["crowd"]:
             if c is not None and c < 0:

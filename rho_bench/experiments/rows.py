@@ -37,7 +37,7 @@ TIMING_COLUMNS: tuple[str, ...] = (
 def plan_columns(result: PlanResult) -> dict[str, Any]:
     """The planner's columns: status, timings (s), iterations, length (m), the path as JSON.
 
-    The path is stored as JSON ``[[x, y], ...]`` (m, 4 decimals) so reports can draw it.
+    The path is stored as JSON ``[[x, y], ...]`` (m, 9 decimals: the exact check passes on the stored path) so reports can draw it.
     """
     return {
         "status": result.status,
@@ -49,7 +49,7 @@ def plan_columns(result: PlanResult) -> dict[str, Any]:
         "iterations": int(result.n_iterations),
         "inner_iterations": int(result.inner_iterations),
         "path_length_m": float(result.length_m),
-        "path": json.dumps([[round(float(x), 4), round(float(y), 4)] for x, y in result.path]),
+        "path": json.dumps([[round(float(x), 9), round(float(y), 9)] for x, y in result.path]),
     }
 
 

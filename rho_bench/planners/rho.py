@@ -217,7 +217,7 @@ class RHOPlanner:
                 break
             W = sol.waypoints
             usable = (
-                sol.feasible and np.isfinite(W).all() and sol.status in ("optimal", "feasible", "max_iter")
+                sol.feasible and np.isfinite(W).all() and sol.status in ("optimal", "feasible")
             )
             end_dist = float(np.linalg.norm(W[-1] - goal)) if np.isfinite(W).all() else float("nan")
             records.append(IterationRecord(sol.solve_time_s, sol.iterations, end_dist, sol.status))
