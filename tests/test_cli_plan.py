@@ -47,7 +47,8 @@ def test_plan_json_has_the_documented_keys_and_a_clear_path(capsys):
     assert len(out["obstacles"]) == 15 and all(len(o) == 3 for o in out["obstacles"])
     assert is_path_clear(path, obs, out["d_safe"])
     assert out["walls"] == [] and out["yardstick"] == "weidmann"
-    assert out["path_length_m"] == pytest.approx(np.linalg.norm(np.diff(path, axis=0), axis=1).sum(), abs=1e-3)
+    length = np.linalg.norm(np.diff(path, axis=0), axis=1).sum()
+    assert out["path_length_m"] == pytest.approx(length, abs=1e-6)
     assert out["weighted_length_m"] >= out["path_length_m"] - 1e-3
     assert out["iterations"] >= 1 and out["plan_time_s"] > 0
 

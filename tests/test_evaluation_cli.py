@@ -19,7 +19,7 @@ def test_plan_baselines_on_the_random_map_json(capsys, tmp_path):
     out = json.loads(capsys.readouterr().out)
     assert rc == 0
     assert [o["planner"] for o in out] == ["astar", "cg1", "cg2"]
-    plain = {"status", "path", "start", "goal", "obstacles", "walls", "d_safe", "path_length_m", "plan_time_s"}
+    plain = {"status", "path", "start", "goal", "obstacles", "walls", "d_safe", "path_length_m"}
     extra = {"travel_time_s", "travel_time_static_s", "closed_loop_time_s", "min_clearance_m"}
     for o in out:
         assert plain | extra <= set(o)

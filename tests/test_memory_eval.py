@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from rho_bench.cli import main
-from rho_bench.worlds import load_scenario
 from rho_bench.evaluation.memory_errors import memory_errors, rmse
+from rho_bench.worlds import load_scenario
 
 
 @pytest.fixture(scope="module")
@@ -70,8 +70,8 @@ def test_cli_json(short_case1, tmp_path, capsys):
 
 
 def test_real_atc_world():
-    from rho_bench.worlds import datasets
     from rho_bench.evaluation.real_crowds import evaluate_real_atc_errors, resample
+    from rho_bench.worlds import datasets
 
     need = [
         datasets.data_dir() / "atc_20121024" / f"atc-1024-{h}_{p}.csv"

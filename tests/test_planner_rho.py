@@ -10,10 +10,10 @@ import pytest
 import solvers
 from formulations import Obstacles, is_path_clear
 from memory.grid import DensityMap
-from rho_bench.worlds.random_map import random_world
 from rho_bench.evaluation.metrics import weighted_length as path_cost
 from rho_bench.planners import PlanResult, RHOConfig, RHOPlanner, plan_rho
 from rho_bench.worlds import World
+from rho_bench.worlds.random_map import random_world
 
 #: One representative solver per back-end family (each family is a dependency: it must load).
 FAMILY_REPRESENTATIVES = ("qp-daqp", "casadi-ipopt", "cvxpy-clarabel")

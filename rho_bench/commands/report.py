@@ -6,6 +6,8 @@ import argparse
 import shlex
 import sys
 
+from rho_bench.report import read_benchmark_json, write_report
+
 __all__ = ["register", "main"]
 
 
@@ -38,7 +40,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Write the report and print its path."""
-    from rho_bench.report import read_benchmark_json, write_report  # noqa: PLC0415
 
     if (args.results is None) == (args.from_benchmark_json is None):
         raise ValueError("results: give either RESULTS or --from-benchmark-json FILE")

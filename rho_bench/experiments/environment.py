@@ -54,7 +54,7 @@ def package_versions() -> dict[str, str]:
 def cpu_name() -> str:
     """The CPU's brand string and logical core count (py-cpuinfo; slow, so cached per process)."""
     try:
-        import cpuinfo  # noqa: PLC0415
+        import cpuinfo  # noqa: PLC0415 - slow to import, read once per process
 
         info = cpuinfo.get_cpu_info()
         brand = info.get("brand_raw") or info.get("arch_string_raw") or platform.processor()

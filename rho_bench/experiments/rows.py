@@ -37,7 +37,8 @@ TIMING_COLUMNS: tuple[str, ...] = (
 def plan_columns(result: PlanResult) -> dict[str, Any]:
     """The planner's columns: status, timings (s), iterations, length (m), the path as JSON.
 
-    The path is stored as JSON ``[[x, y], ...]`` (m, 9 decimals: the exact check passes on the stored path) so reports can draw it.
+    The path is stored as JSON ``[[x, y], ...]`` (m, 9 decimals, so the exact clearance check passes
+    on the stored path too) for reports to draw and users to check.
     """
     return {
         "status": result.status,

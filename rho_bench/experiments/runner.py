@@ -38,7 +38,7 @@ from typing import Any
 
 from rho_bench.experiments.config import Experiment, load_experiment, validate_specs
 from rho_bench.experiments.environment import environment_info
-from rho_bench.experiments.isolation import IsolatedWorker, timeout_row
+from rho_bench.experiments.isolation import BLAS_ENV, IsolatedWorker, timeout_row
 from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.store import SUCCESS_STATUSES, ResultStore
 from rho_bench.experiments.tasks import RunTimeout, affinity_key, execute
@@ -203,7 +203,7 @@ def _dask_task(spec: RunSpec) -> tuple[dict[str, Any], float, float, dict[str, s
 
 
 def _dask(specs: Sequence[RunSpec], workers: int, scheduler: str | None) -> Iterator[Result]:
-    from distributed import Client, LocalCluster, as_completed  # noqa: PLC0415
+    from distributed import Client, LocalCluster, as_completed  # noqa: PLC0415 - dask only when asked for
 
     with contextlib.ExitStack() as stack:
         if scheduler is None:
@@ -240,7 +240,6 @@ def _dask(specs: Sequence[RunSpec], workers: int, scheduler: str | None) -> Iter
 
 
 def _blas_env() -> dict[str, str]:
-    from rho_bench.experiments.isolation import BLAS_ENV  # noqa: PLC0415
 
     return BLAS_ENV
 
@@ -327,7 +326,7 @@ def run_specs(
 def _progress(total: int, enabled: bool) -> Any:
     if not enabled:
         return None
-    from tqdm import tqdm  # noqa: PLC0415
+    from tqdm import tqdm  # noqa: PLC0415 - only with a progress bar
 
     return tqdm(total=total, unit="run", desc="runs", file=sys.stderr, dynamic_ncols=True)
 

@@ -62,7 +62,8 @@ def main() -> int:
     proto_in = sys.stdin.buffer
     threading.Thread(target=_watch_parent, args=(os.getppid(),), daemon=True).start()
 
-    from rho_bench.experiments.tasks import execute, resolve_task
+    # imported after the pipes are set up: importing the tasks loads the heavy stack (numpy, solvers)
+    from rho_bench.experiments.tasks import execute, resolve_task  # noqa: PLC0415
 
     while True:
         try:

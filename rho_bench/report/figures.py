@@ -15,6 +15,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from memory.fusion import combine  # noqa: E402
 from rho_bench.experiments.snapshots import read_snapshot  # noqa: E402
 from rho_bench.report.plots import plot_paths  # noqa: E402
 from rho_bench.report.stats import charged_times  # noqa: E402
@@ -38,8 +39,6 @@ def _save(fig: Any, path: Path) -> Path:
 
 def fusion_surface(path: Path, weights: tuple[float, ...] = (0.6, 0.75, 0.9)) -> Path:
     """Paper Fig. 3: the fused mass m'(C) over (m_s, m_f) for a few sensor weights w_s."""
-    from memory.fusion import combine  # noqa: PLC0415
-
     ms, mf = np.meshgrid(np.linspace(0.0, 1.0, 26), np.linspace(0.0, 1.0, 26))
     fig = plt.figure(figsize=(4.2 * len(weights), 3.8), layout="tight")
     for i, w in enumerate(weights):

@@ -28,6 +28,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from memory.grid import Grid
+
 __all__ = [
     "Attractor",
     "Evaluation",
@@ -501,10 +503,8 @@ class Scenario:
         """Bounds (m) of the density grid."""
         return self.grid.bounds if self.grid.bounds is not None else self.geometry.bounds
 
-    def make_grid(self):  # -> memory.Grid
+    def make_grid(self) -> Grid:
         """The scenario's :class:`memory.Grid`."""
-        from memory.grid import Grid
-
         return Grid.from_bounds(*self.grid_bounds, self.grid.cell)
 
     def gate(self, name: str) -> Gate:

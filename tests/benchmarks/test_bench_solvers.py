@@ -19,9 +19,9 @@ import pytest
 
 import solvers
 from formulations import Params, Shape, SubProblem, is_path_clear
-from rho_bench.worlds.random_map import random_world
 from rho_bench.evaluation.metrics import weighted_length
 from rho_bench.planners.rho import RHOConfig, RHOPlanner
+from rho_bench.worlds.random_map import random_world
 
 BACKENDS = solvers.available()
 WORLD = random_world(0)
