@@ -22,25 +22,48 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import RectBivariateSpline
 
-__all__ = ["Grid", "DensityMap", "SplineData", "as_points"]
+from memory import _checks as ck
+from memory._checks import MAX_GRID_CELLS
+
+__all__ = ["Grid", "DensityMap", "SplineData", "as_points", "MAX_GRID_CELLS"]
+
+_MIN_RELATIVE_CELL = 1e-9
+"""A cell must be larger than this times the largest coordinate of the grid's corners (float resolution)."""
 
 
 def as_points(points: ArrayLike, name: str = "points") -> NDArray[np.float64]:
-    """Return ``points`` as a float ``(N, 2)`` array; a single ``(2,)`` point becomes ``(1, 2)``.
+    """Return ``points`` (m) as a float ``(N, 2)`` array; a single ``(2,)`` point becomes ``(1, 2)``.
+
+    Parameters
+    ----------
+    points : array_like, shape (N, 2) or (2,)
+        World coordinates ``(x, y)`` (m).
+    name : str
+        The argument's name, used in error messages.
 
     Raises
     ------
     ValueError
         If the array is not of shape ``(N, 2)`` or ``(2,)``, or holds NaN or infinity.
+    ArgumentTypeError
+        If ``points`` is not numeric (a ``TypeError`` and a ``ValueError``).
     """
-    p = np.asarray(points, dtype=float)
+    p = ck.float_array(points, name)
     if p.ndim == 1 and p.shape[0] == 2:
         p = p[None, :]
     if p.ndim != 2 or p.shape[1] != 2:
         raise ValueError(f"{name}: expected shape (N, 2) or (2,), got {p.shape}")
-    if not np.all(np.isfinite(p)):
+    if not np.isfinite(p).all():
         raise ValueError(f"{name}: must be finite (no NaN or infinity)")
     return p
+
+
+def _pair(x: object, name: str, what: str) -> tuple[object, object]:
+    if not isinstance(x, (tuple, list, np.ndarray)):
+        raise ck.ArgumentTypeError(f"{name}: must be {what}, got {ck.describe(x)}")
+    if (isinstance(x, np.ndarray) and x.ndim != 1) or len(x) != 2:
+        raise ValueError(f"{name}: must be {what}, got {ck.describe(x)}")
+    return x[0], x[1]
 
 
 @dataclass(frozen=True)
@@ -54,7 +77,17 @@ class Grid:
     cell : float
         Side of a cell (m), > 0.
     shape : tuple of int
-        ``(ny, nx)``: number of rows (along y) and columns (along x), each ≥ 1.
+        ``(ny, nx)``: number of rows (along y) and columns (along x), each ≥ 1, with
+        ``ny · nx <=`` :data:`MAX_GRID_CELLS` (20 000 000).
+
+    Raises
+    ------
+    ValueError
+        A non-finite origin or corner, a cell that is not a positive length (or too small to be
+        resolved in floating point at the origin: < 1e-9 × the largest corner coordinate), a shape
+        that is not two integers >= 1, or more than :data:`MAX_GRID_CELLS` cells.
+    ArgumentTypeError
+        A value of the wrong type (e.g. a string).
     """
 
     origin: tuple[float, float]
@@ -62,32 +95,71 @@ class Grid:
     shape: tuple[int, int]
 
     def __post_init__(self) -> None:
-        ox, oy = (float(v) for v in self.origin)
-        if not (np.isfinite(ox) and np.isfinite(oy)):
-            raise ValueError(f"origin: must be finite, got {self.origin}")
-        if not (np.isfinite(self.cell) and self.cell > 0):
-            raise ValueError(f"cell: must be a positive length in m, got {self.cell}")
-        ny, nx = self.shape
-        if int(ny) != ny or int(nx) != nx or ny < 1 or nx < 1:
-            raise ValueError(f"shape: must be two integers >= 1 (ny, nx), got {self.shape}")
+        x0, y0 = _pair(self.origin, "origin", "two finite numbers (x0, y0) in m")
+        ox, oy = ck.scalar(x0, "origin"), ck.scalar(y0, "origin")
+        cell = ck.scalar(self.cell, "cell", "m", gt=0.0)
+        n0, n1 = _pair(self.shape, "shape", "two integers (ny, nx) >= 1")
+        ny, nx = ck.integer(n0, "shape", ge=1), ck.integer(n1, "shape", ge=1)
+        if ny * nx > MAX_GRID_CELLS:
+            raise ValueError(
+                f"shape: {ny} × {nx} = {ny * nx:,} cells, more than the maximum MAX_GRID_CELLS = "
+                f"{MAX_GRID_CELLS:,}"
+            )
+        far = max(abs(ox), abs(oy), abs(ox + nx * cell), abs(oy + ny * cell))
+        if not np.isfinite(far):
+            raise ValueError(f"cell: the far corner of {ny} × {nx} cells of {cell:g} m from {self.origin} overflows")
+        if cell <= _MIN_RELATIVE_CELL * far:
+            raise ValueError(
+                f"cell: {cell:g} m is too small to be resolved at coordinates of {far:g} m "
+                f"(must exceed {_MIN_RELATIVE_CELL:g} × the largest corner coordinate)"
+            )
         object.__setattr__(self, "origin", (ox, oy))
-        object.__setattr__(self, "cell", float(self.cell))
-        object.__setattr__(self, "shape", (int(ny), int(nx)))
+        object.__setattr__(self, "cell", cell)
+        object.__setattr__(self, "shape", (ny, nx))
 
     @classmethod
     def from_bounds(cls, xmin: float, xmax: float, ymin: float, ymax: float, cell: float) -> Grid:
         """Grid covering ``[xmin, xmax] × [ymin, ymax]`` (m) with cells of side ``cell`` (m).
 
         The number of cells is rounded up so the grid covers the whole rectangle.
+
+        Parameters
+        ----------
+        xmin, xmax, ymin, ymax : float
+            Finite bounds (m), ``xmax > xmin`` and ``ymax > ymin``.
+        cell : float
+            Side of a cell (m), > 0.
+
+        Raises
+        ------
+        ValueError
+            Non-finite or empty bounds, a cell that is not a positive length, or a rectangle that
+            would need more than :data:`MAX_GRID_CELLS` cells (the message names ``cell``).
         """
-        if not (xmax > xmin and ymax > ymin):
+        xmin = ck.scalar(xmin, "xmin", "m")
+        xmax = ck.scalar(xmax, "xmax", "m")
+        ymin = ck.scalar(ymin, "ymin", "m")
+        ymax = ck.scalar(ymax, "ymax", "m")
+        if not xmax > xmin:
+            raise ValueError(f"xmax: must be > xmin = {xmin:g} m, got {xmax:g}")
+        if not ymax > ymin:
+            raise ValueError(f"ymax: must be > ymin = {ymin:g} m, got {ymax:g}")
+        cell = ck.scalar(cell, "cell", "m", gt=0.0)
+        fx = (xmax - xmin) / cell
+        fy = (ymax - ymin) / cell
+        if not (fx <= MAX_GRID_CELLS and fy <= MAX_GRID_CELLS and fx * fy <= 4.0 * MAX_GRID_CELLS):
             raise ValueError(
-                f"bounds: need xmax > xmin and ymax > ymin, got x=[{xmin}, {xmax}] y=[{ymin}, {ymax}]"
+                f"cell: {cell:g} m cells over {xmax - xmin:g} m × {ymax - ymin:g} m would be about "
+                f"{fx * fy:.3g} cells, more than the maximum MAX_GRID_CELLS = {MAX_GRID_CELLS:,}; use larger cells"
             )
-        if not cell > 0:
-            raise ValueError(f"cell: must be a positive length in m, got {cell}")
-        nx = int(np.ceil((xmax - xmin) / cell - 1e-9))
-        ny = int(np.ceil((ymax - ymin) / cell - 1e-9))
+        nx = max(1, int(np.ceil(fx - 1e-9)))
+        ny = max(1, int(np.ceil(fy - 1e-9)))
+        if nx * ny > MAX_GRID_CELLS:
+            raise ValueError(
+                f"cell: {cell:g} m cells over {xmax - xmin:g} m × {ymax - ymin:g} m would be "
+                f"{ny} × {nx} = {nx * ny:,} cells, more than the maximum MAX_GRID_CELLS = {MAX_GRID_CELLS:,}; "
+                "use larger cells"
+            )
         return cls((xmin, ymin), cell, (ny, nx))
 
     # ---- geometry -------------------------------------------------------------------------
@@ -156,7 +228,7 @@ class Grid:
             to the last cell.
         """
         p = as_points(points)
-        if not clip:
+        if not ck.boolean(clip, "clip"):
             inside = self.contains(p)
             if not np.all(inside):
                 bad = p[~inside][0]
@@ -171,21 +243,43 @@ class Grid:
         return np.stack([row, col], axis=1)
 
     def index_to_world(self, index: ArrayLike) -> NDArray[np.float64]:
-        """Centre (m) of each cell ``(row, col)``, shape ``(N, 2)`` as ``(x, y)``."""
-        idx = np.asarray(index)
+        """Centre (m) of each cell ``(row, col)``, shape ``(N, 2)`` as ``(x, y)``.
+
+        Parameters
+        ----------
+        index : array_like of int, shape (N, 2) or (2,)
+            ``(row, col)`` of cells of this grid, ``0 <= row < ny`` and ``0 <= col < nx``.
+        """
+        idx = index if isinstance(index, np.ndarray) else ck.float_array(index, "index")
+        if idx.dtype.kind not in "iu":
+            if idx.dtype.kind not in "fb":
+                raise ck.ArgumentTypeError(f"index: must be integer (row, col) pairs, got {ck.describe(idx)}")
+            if idx.size and not np.array_equal(idx, np.floor(idx)):
+                raise ValueError("index: must be integer (row, col) pairs (non-integral or NaN value found)")
         if idx.ndim == 1:
             idx = idx[None, :]
         if idx.ndim != 2 or idx.shape[1] != 2:
             raise ValueError(f"index: expected shape (N, 2) of (row, col), got {idx.shape}")
+        if idx.size and (
+            idx[:, 0].min() < 0 or idx[:, 0].max() >= self.ny or idx[:, 1].min() < 0 or idx[:, 1].max() >= self.nx
+        ):
+            raise ValueError(f"index: (row, col) must lie in [0, {self.ny}) × [0, {self.nx}) for this grid")
         x = self.origin[0] + (idx[:, 1] + 0.5) * self.cell
         y = self.origin[1] + (idx[:, 0] + 0.5) * self.cell
         return np.stack([x, y], axis=1)
 
     def disc_mask(self, center: ArrayLike, radius: float) -> NDArray[np.bool_]:
-        """Cells whose centre lies within ``radius`` (m) of ``center`` (m). Shape ``(ny, nx)``."""
-        c = as_points(center, "center")[0]
-        if not radius >= 0:
-            raise ValueError(f"radius: must be >= 0 m, got {radius}")
+        """Cells whose centre lies within ``radius`` (m) of ``center`` (m). Shape ``(ny, nx)``.
+
+        Parameters
+        ----------
+        center : array_like, shape (2,)
+            Centre of the disc (m), finite.
+        radius : float
+            Radius (m), finite and >= 0.
+        """
+        c = _center(center)
+        radius = ck.scalar(radius, "radius", "m", ge=0.0)
         dx = self.x_centers[None, :] - c[0]
         dy = self.y_centers[:, None] - c[1]
         return dx * dx + dy * dy <= radius * radius
@@ -208,12 +302,12 @@ class Grid:
         -------
         ndarray of bool, shape (ny, nx)
         """
-        if not (0 < fov <= 2 * np.pi + 1e-12):
-            raise ValueError(f"fov: must be in (0, 2π] rad, got {fov}")
+        fov = ck.scalar(fov, "fov", "rad", gt=0.0, le=2 * np.pi + 1e-12)
+        heading = ck.scalar(heading, "heading", "rad")
         disc = self.disc_mask(center, radius)
         if fov >= 2 * np.pi - 1e-12:
             return disc
-        c = as_points(center, "center")[0]
+        c = _center(center)
         ang = np.arctan2(self.y_centers[:, None] - c[1], self.x_centers[None, :] - c[0])
         diff = np.abs((ang - heading + np.pi) % (2 * np.pi) - np.pi)
         return disc & (diff <= fov / 2)
@@ -221,6 +315,13 @@ class Grid:
     def zeros(self) -> NDArray[np.float64]:
         """A ``(ny, nx)`` array of zeros."""
         return np.zeros(self.shape)
+
+
+def _center(center: ArrayLike) -> NDArray[np.float64]:
+    c = as_points(center, "center")
+    if c.shape[0] != 1:
+        raise ValueError(f"center: expected one (2,) point in m, got shape {c.shape}")
+    return c[0]
 
 
 @dataclass(frozen=True)
@@ -246,6 +347,28 @@ class SplineData:
     lower: NDArray[np.float64]
     upper: NDArray[np.float64]
 
+    def __post_init__(self) -> None:
+        arrs = {}
+        for name in ("tx", "ty", "coeffs", "lower", "upper"):
+            a = ck.float_array(getattr(self, name), name)
+            if a.ndim != 1:
+                raise ValueError(f"{name}: expected a 1-D array, got shape {a.shape}")
+            ck.all_finite(a, name)
+            arrs[name] = a
+        degree = ck.integer(self.degree, "degree", ge=1, le=5)
+        nc = (arrs["tx"].shape[0] - degree - 1) * (arrs["ty"].shape[0] - degree - 1)
+        if arrs["coeffs"].shape[0] != max(nc, 0) or nc <= 0:
+            raise ValueError(
+                f"coeffs: expected (len(tx) - {degree + 1}) × (len(ty) - {degree + 1}) = {nc} coefficients, "
+                f"got {arrs['coeffs'].shape[0]}"
+            )
+        for name in ("lower", "upper"):
+            if arrs[name].shape != (2,):
+                raise ValueError(f"{name}: expected shape (2,) as (x, y) in m, got {arrs[name].shape}")
+        for name, a in arrs.items():
+            object.__setattr__(self, name, a)
+        object.__setattr__(self, "degree", degree)
+
 
 @dataclass(frozen=True, eq=False)
 class DensityMap:
@@ -268,19 +391,19 @@ class DensityMap:
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        v = np.array(self.values, dtype=float)
+        ck.instance(self.grid, Grid, "grid", "a memory.Grid")
+        v = np.array(ck.float_array(self.values, "values"), dtype=float)
         if v.shape != self.grid.shape:
             raise ValueError(f"values: expected shape {self.grid.shape} (ny, nx), got {v.shape}")
-        if not np.all(np.isfinite(v)):
-            raise ValueError("values: must be finite (NaN or infinity found)")
-        if np.any(v < 0):
-            raise ValueError(f"values: must be >= 0 (minimum is {v.min():.3g})")
+        mn, mx = v.min(), v.max()  # NaN propagates: one check for finite and >= 0
+        if not (mn >= 0.0 and mx < np.inf):
+            if not np.isfinite(v).all():
+                raise ValueError("values: must be finite (NaN or infinity found)")
+            raise ValueError(f"values: must be >= 0 (minimum is {mn:.3g})")
         v.setflags(write=False)
         object.__setattr__(self, "values", v)
         if self.t is not None:
-            if not np.isfinite(self.t):
-                raise ValueError(f"t: must be finite seconds, got {self.t}")
-            object.__setattr__(self, "t", float(self.t))
+            object.__setattr__(self, "t", ck.scalar(self.t, "t", "s"))
 
     # ---- the documented interpolation ----------------------------------------------------
     @property
@@ -372,8 +495,16 @@ class DensityMap:
         return float(self.values.sum() * self.grid.cell_area)
 
     def with_values(self, values: ArrayLike, t: float | None = None) -> DensityMap:
-        """A new map on the same grid; the time stamp is kept unless ``t`` is given."""
-        return DensityMap(self.grid, np.asarray(values), self.t if t is None else t)
+        """A new map on the same grid; the time stamp is kept unless ``t`` is given.
+
+        Parameters
+        ----------
+        values : array_like, shape (ny, nx)
+            Finite, non-negative cell values.
+        t : float, optional
+            Time stamp (s).
+        """
+        return DensityMap(self.grid, values, self.t if t is None else t)
 
     def scaled_to_max(self) -> DensityMap:
         """The map divided by its maximum (all zeros stays all zeros)."""
