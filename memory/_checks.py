@@ -231,7 +231,7 @@ def in_range(
     lo: float | None = None,
     hi: float | None = None,
     unit: str = "",
-    what: str = "values",
+    what: str = "",
 ) -> NDArray[np.float64]:
     """Return ``a`` after checking every value is finite and in ``[lo, hi]`` (bounds optional).
 
@@ -244,8 +244,9 @@ def in_range(
     mx = a.max()
     if (mn >= lo if lo is not None else mn > -np.inf) and (mx <= hi if hi is not None else mx < np.inf):
         return a
+    w = f"{what} " if what else ""
     if not np.isfinite(a).all():
-        raise ValueError(f"{name}: {what} must be finite (NaN or infinity found)")
+        raise ValueError(f"{name}: {w}must be finite (NaN or infinity found)")
     u = f" {unit}" if unit else ""
     if lo is not None and hi is not None:
         rng = f"lie in [{lo:g}, {hi:g}]{u}"
@@ -253,7 +254,7 @@ def in_range(
         rng = f"be >= {lo:g}{u}"
     else:
         rng = f"be <= {hi:g}{u}"
-    raise ValueError(f"{name}: {what} must {rng} (range found [{mn:.6g}, {mx:.6g}])")
+    raise ValueError(f"{name}: {w}must {rng} (range found [{mn:.6g}, {mx:.6g}])")
 
 
 def broadcastable(*named: tuple[str, NDArray]) -> None:

@@ -2,7 +2,8 @@
 
 The frame of discernment of a cell is {C, NC} ("crowded", "not crowded") with no mass on
 {C, NC} (the paper, Section II-C), so one number per cell, the mass of C, describes a source:
-m(NC) = 1 − m(C). All functions are vectorised over numpy arrays (any broadcastable shapes).
+m(NC) = 1 − m(C). All functions are vectorised over numpy arrays (any broadcastable shapes; shapes
+that do not broadcast raise a ``ValueError`` naming the argument).
 
 - :func:`source_weight` — eq. 29: w_s = (e^{Σγ} + 1) / 2 from the mean position variance Σ (m²)
   of the tracks and a scale γ < 0 (1/m²), so w_s ∈ (0.5, 1); w_f = 1 − w_s.
@@ -24,6 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from memory import _checks as ck
 
 __all__ = [
     "BPA_MODES",
@@ -54,12 +57,7 @@ def check_mass(m: ArrayLike, name: str) -> NDArray[np.float64]:
     ValueError
         If any value is NaN, infinite, below 0 or above 1.
     """
-    a = np.asarray(m, dtype=float)
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name}: masses must be finite (NaN or infinity found)")
-    if a.size and (a.min() < 0.0 or a.max() > 1.0):
-        raise ValueError(f"{name}: masses must lie in [0, 1] (range found [{a.min():.6g}, {a.max():.6g}])")
-    return a
+    return ck.in_range(ck.float_array(m, name), name, 0.0, 1.0, what="masses")
 
 
 def check_weight(w_s: ArrayLike, name: str = "w_s") -> NDArray[np.float64]:
@@ -70,13 +68,15 @@ def check_weight(w_s: ArrayLike, name: str = "w_s") -> NDArray[np.float64]:
     ValueError
         If any value is NaN or outside (0.5, 1).
     """
-    w = np.asarray(w_s, dtype=float)
-    if not np.all(np.isfinite(w)):
-        raise ValueError(f"{name}: the sensor weight must be finite (NaN or infinity found)")
-    if w.size and (w.min() <= 0.5 or w.max() >= 1.0):
+    w = ck.float_array(w_s, name)
+    if w.size == 0:
+        return w
+    lo, hi = w.min(), w.max()  # NaN propagates
+    if not (lo > 0.5 and hi < 1.0):
+        ck.all_finite(w, name, "the sensor weight")
         raise ValueError(
             f"{name}: the sensor weight must lie in the open interval (0.5, 1) "
-            f"(range found [{w.min():.6g}, {w.max():.6g}])"
+            f"(range found [{lo:.6g}, {hi:.6g}])"
         )
     return w
 
@@ -103,19 +103,19 @@ def source_weight(mean_variance: ArrayLike, gamma: float = -1.0) -> NDArray[np.f
     ValueError
         If γ is not a finite negative number, or Σ is NaN, infinite or negative.
     """
-    if not (np.isfinite(gamma) and gamma < 0):
-        raise ValueError(f"gamma: must be a finite number < 0 (1/m²) so that w_s < 1, got {gamma}")
-    s = np.asarray(mean_variance, dtype=float)
-    if not np.all(np.isfinite(s)):
-        raise ValueError("mean_variance: must be finite (NaN or infinity found)")
-    if s.size and s.min() < 0:
-        raise ValueError(f"mean_variance: must be >= 0 m² (minimum found {s.min():.6g})")
+    gamma = ck.scalar(gamma, "gamma", "1/m²", lt=0.0)
+    if type(mean_variance) is float and 0.0 <= mean_variance < np.inf:  # the fast path, per sensor step
+        s = np.asarray(mean_variance)
+    else:
+        s = ck.in_range(ck.float_array(mean_variance, "mean_variance"), "mean_variance", 0.0, unit="m²")
     w = np.clip(0.5 * (np.exp(s * gamma) + 1.0), _W_LO, _W_HI)
     return float(w) if w.ndim == 0 else w
 
 
 def check_rule(rule: str) -> str:
     """Return ``rule`` after checking it is one of :data:`BALANCE_RULES`."""
+    if not isinstance(rule, str):
+        raise ck.ArgumentTypeError(f"rule: must be one of {BALANCE_RULES}, got {ck.describe(rule)}")
     if rule not in BALANCE_RULES:
         raise ValueError(f"rule: the balance rule must be one of {BALANCE_RULES}, got {rule!r}")
     return rule
@@ -125,12 +125,13 @@ def _balanced_olm(m_s, m_f, w_s, rule: str):
     """m_f' before clipping: 2 w_s m_s + (1 − 2 w_s) m_f (paper) or (2 w_s − 1) m_s + 2 (1 − w_s) m_f."""
     w = np.asarray(w_s, dtype=float)
     if rule == "paper":
-        out = (2.0 * w) * m_s
-        out += (1.0 - 2.0 * w) * m_f
+        out, rest = (2.0 * w) * m_s, (1.0 - 2.0 * w) * m_f
     else:
-        out = (2.0 * w - 1.0) * m_s
-        out += (2.0 - 2.0 * w) * m_f
-    return out
+        out, rest = (2.0 * w - 1.0) * m_s, (2.0 - 2.0 * w) * m_f
+    if np.shape(out) == np.shape(rest):
+        out += rest  # in place when the shapes agree (the usual case)
+        return out
+    return out + rest
 
 
 def balance(
@@ -167,6 +168,7 @@ def balance(
     a = check_mass(m_s, "m_s")
     b = check_mass(m_f, "m_f")
     w = check_weight(w_s)
+    ck.broadcastable(("m_s", a), ("m_f", b), ("w_s", w))
     mf2 = np.clip(_balanced_olm(a, b, w, check_rule(rule)), 0.0, 1.0)
     a, mf2 = np.broadcast_arrays(a, mf2)
     return np.array(a, dtype=float), mf2
@@ -216,7 +218,10 @@ def dempster(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
         Total conflict (one source certain of C, the other certain of NC; conflict degree κ = 1)
         returns ``a``: the sensor is trusted. Away from that case the rule is symmetric.
     """
-    return _dempster(check_mass(a, "a"), check_mass(b, "b"))
+    a = check_mass(a, "a")
+    b = check_mass(b, "b")
+    ck.broadcastable(("a", a), ("b", b))
+    return _dempster(a, b)
 
 
 def combine(m_s: ArrayLike, m_f: ArrayLike, w_s: ArrayLike, rule: str = "paper") -> NDArray[np.float64]:
@@ -250,13 +255,8 @@ def occupancy_bpa(density: ArrayLike, rho_c: float = 0.5) -> NDArray[np.float64]
     rho_c : float
         Crowding density ρ_c (people/m²), > 0: the density at which m(C) = 0.5.
     """
-    if not (np.isfinite(rho_c) and rho_c > 0):
-        raise ValueError(f"rho_c: the crowding density must be a positive number of people/m², got {rho_c}")
-    r = np.asarray(density, dtype=float)
-    if not np.all(np.isfinite(r)):
-        raise ValueError("density: must be finite (NaN or infinity found)")
-    if r.size and r.min() < 0:
-        raise ValueError(f"density: must be >= 0 people/m² (minimum found {r.min():.6g})")
+    rho_c = ck.scalar(rho_c, "rho_c", "people/m², the crowding density", gt=0.0)
+    r = ck.in_range(ck.float_array(density, "density"), "density", 0.0, unit="people/m²")
     return r / (r + rho_c)
 
 
@@ -276,10 +276,9 @@ def occupancy_density(
         Eq. 30 readily returns m = 1 (or within rounding of it), whose uncapped density is
         infinite. ``None``: cap only at the density of m = 1 − 1e-12.
     """
-    if not (np.isfinite(rho_c) and rho_c > 0):
-        raise ValueError(f"rho_c: the crowding density must be a positive number of people/m², got {rho_c}")
-    if rho_max is not None and not (np.isfinite(rho_max) and rho_max > 0):
-        raise ValueError(f"rho_max: the density cap must be a positive number of people/m², got {rho_max}")
+    rho_c = ck.scalar(rho_c, "rho_c", "people/m², the crowding density", gt=0.0)
+    if rho_max is not None:
+        rho_max = ck.scalar(rho_max, "rho_max", "people/m², the density cap", gt=0.0)
     m = np.minimum(check_mass(mass, "mass"), 1.0 - 1e-12)
     rho = rho_c * m / (1.0 - m)
     return rho if rho_max is None else np.minimum(rho, rho_max)

@@ -13,6 +13,11 @@ probability) becomes one value per cell: the weight of each component that falls
 - :func:`rasterize_gmm_dense` — the untruncated reference: every component evaluated at every cell
   centre (``n·ny·nx`` exponentials), times the cell area.
 - :func:`normalize` — Remark 1: p̂_ij = p_ij / Σ p (all-zero stays all-zero).
+
+Size limits: :func:`rasterize_gmm` works on components in chunks of at most
+:data:`PATCH_CHUNK_ELEMENTS` patch cells (so a few hundred wide components on a large grid do not
+exhaust memory; below that size the numbers are those of one pass); :func:`rasterize_gmm_dense`
+refuses more than :data:`memory._checks.MAX_ARRAY_ELEMENTS` component-cell pairs ``n · ny · nx``.
 """
 
 from __future__ import annotations
@@ -21,11 +26,15 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import erf, ndtr
 
+from memory import _checks as ck
 from memory.grid import Grid
 
 __all__ = ["rasterize_gmm", "rasterize_gmm_dense", "normalize", "truncation_loss", "check_gmm"]
 
 _SQRT2 = np.sqrt(2.0)
+
+PATCH_CHUNK_ELEMENTS = 4_000_000
+"""Largest number of patch cells (components × patch rows × patch columns) rasterised in one pass."""
 
 
 def truncation_loss(n_sigma: float, correlated: bool = False) -> float:
@@ -33,8 +42,16 @@ def truncation_loss(n_sigma: float, correlated: bool = False) -> float:
 
     ``1 − (1 − 2Φ(−n_sigma))²`` for an axis-aligned covariance (box truncation), ``exp(−n_sigma²/2)``
     for a correlated one (ellipse of Mahalanobis radius ``n_sigma``; 3.4e-4 at 4σ).
+
+    Parameters
+    ----------
+    n_sigma : float
+        Truncation radius (standard deviations), finite and > 0.
+    correlated : bool
+        Whether the covariance has a non-zero off-diagonal term.
     """
-    if correlated:
+    n_sigma = ck.scalar(n_sigma, "n_sigma", "standard deviations", gt=0.0)
+    if ck.boolean(correlated, "correlated"):
         return float(np.exp(-0.5 * n_sigma * n_sigma))
     inside = 1.0 - 2.0 * float(ndtr(-n_sigma))
     return 1.0 - inside * inside
@@ -45,19 +62,28 @@ def check_gmm(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Validate and return ``means (n, 2)``, ``covs (n, 2, 2)``, ``weights (n,)`` as float arrays.
 
+    Parameters
+    ----------
+    means : array_like, shape (n, 2) or (2,)
+        Component means (m).
+    covs : array_like, shape (n, 2, 2) or (2, 2) for one component
+        Component covariances (m²).
+    weights : array_like, shape (n,), or None
+        Component weights (>= 0); None gives 1/n each.
+
     Raises
     ------
     ValueError
         Wrong shapes, non-finite values, a covariance that is not symmetric positive definite, or a
-        negative weight.
+        negative weight; the message names the argument.
     """
-    mu = np.asarray(means, dtype=float)
+    mu = ck.float_array(means, "means")
     if mu.ndim == 1 and mu.shape[0] == 2:
         mu = mu[None, :]
     if mu.ndim != 2 or mu.shape[1] != 2:
         raise ValueError(f"means: expected shape (n, 2) in m, got {mu.shape}")
     n = mu.shape[0]
-    cov = np.asarray(covs, dtype=float)
+    cov = ck.float_array(covs, "covs")
     if cov.shape == (2, 2) and n == 1:
         cov = cov[None]
     if cov.shape != (n, 2, 2):
@@ -65,14 +91,13 @@ def check_gmm(
     if weights is None:
         w = np.full(n, 1.0 / n) if n else np.zeros(0)
     else:
-        w = np.asarray(weights, dtype=float).reshape(-1)
+        w = ck.float_array(weights, "weights").reshape(-1)
         if w.shape != (n,):
             raise ValueError(f"weights: expected shape ({n},), got {w.shape}")
-    if not (np.all(np.isfinite(mu)) and np.all(np.isfinite(cov)) and np.all(np.isfinite(w))):
-        raise ValueError("means/covs/weights: must be finite (NaN or infinity found)")
     if n:
-        if np.any(w < 0):
-            raise ValueError("weights: must be >= 0")
+        ck.all_finite(mu, "means")
+        ck.all_finite(cov, "covs")
+        ck.in_range(w, "weights", 0.0, what="weights")
         sxx, syy, sxy, syx = cov[:, 0, 0], cov[:, 1, 1], cov[:, 0, 1], cov[:, 1, 0]
         if np.any(np.abs(sxy - syx) > 1e-9 * np.sqrt(np.abs(cov[:, 0, 0] * cov[:, 1, 1])) + 1e-15):
             raise ValueError("covs: each covariance must be symmetric")
@@ -85,10 +110,9 @@ def _axis_patch(
     lo_edge: float, cell: float, n_cells: int, mu: NDArray, sd: NDArray, n_sigma: float
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     """1-D cell masses for each component over a common-width patch: indices (n, K), masses (n, K)."""
-    first = np.floor((mu - n_sigma * sd - lo_edge) / cell).astype(np.int64)
-    last = np.floor((mu + n_sigma * sd - lo_edge) / cell).astype(np.int64)
-    first = np.clip(first, 0, n_cells - 1)
-    last = np.clip(last, 0, n_cells - 1)
+    # clip before the cast, so a component far off the grid does not overflow int64
+    first = np.clip(np.floor((mu - n_sigma * sd - lo_edge) / cell), 0, n_cells - 1).astype(np.int64)
+    last = np.clip(np.floor((mu + n_sigma * sd - lo_edge) / cell), 0, n_cells - 1).astype(np.int64)
     k = int((last - first).max()) + 1
     idx = first[:, None] + np.arange(k)[None, :]
     edges = lo_edge + cell * np.concatenate([idx, idx[:, -1:] + 1], axis=1)
@@ -126,8 +150,8 @@ def rasterize_gmm(
         for a density). Mass falling outside the grid is lost; a component well inside keeps at
         least ``1 − truncation_loss(n_sigma)`` of its weight.
     """
-    if not (np.isfinite(n_sigma) and n_sigma > 0):
-        raise ValueError(f"n_sigma: the truncation radius must be > 0 standard deviations, got {n_sigma}")
+    ck.instance(grid, Grid, "grid", "a memory.Grid")
+    n_sigma = ck.scalar(n_sigma, "n_sigma", "standard deviations, the truncation radius", gt=0.0)
     mu, cov, w = check_gmm(means, covs, weights)
     out = np.zeros(grid.ny * grid.nx)
     if mu.shape[0] == 0:
@@ -141,12 +165,17 @@ def rasterize_gmm(
     bucket = np.floor(np.log2(np.minimum(width, 4.0 * max(grid.nx, grid.ny)))).astype(np.int64)
     for b in np.unique(bucket):
         sel = bucket == b
-        sep = sel & diag
-        if np.any(sep):
-            _add_separable(out, grid, mu[sep], sx[sep], sy[sep], w[sep], n_sigma)
-        cor = sel & ~diag
-        if np.any(cor):
-            _add_sampled(out, grid, mu[cor], cov[cor], w[cor], n_sigma)
+        # components per pass: the patch holds about (width + 1)² cells of each (capped by the grid)
+        side = min(2.0 ** (int(b) + 1) + 1.0, float(max(grid.nx, grid.ny)) + 1.0)
+        per = max(1, int(PATCH_CHUNK_ELEMENTS // (side * side)))
+        for kind in ("sep", "cor"):
+            idx = np.flatnonzero(sel & diag if kind == "sep" else sel & ~diag)
+            for j in range(0, idx.size, per):
+                c = idx[j : j + per]
+                if kind == "sep":
+                    _add_separable(out, grid, mu[c], sx[c], sy[c], w[c], n_sigma)
+                else:
+                    _add_sampled(out, grid, mu[c], cov[c], w[c], n_sigma)
     return out.reshape(grid.shape)
 
 
@@ -165,10 +194,10 @@ def _add_sampled(out: NDArray, grid: Grid, mu: NDArray, cov: NDArray, w: NDArray
     x0, y0 = grid.origin
     h = grid.cell
     sx, sy = np.sqrt(cov[:, 0, 0]), np.sqrt(cov[:, 1, 1])
-    c0 = np.clip(np.floor((mu[:, 0] - n_sigma * sx - x0) / h).astype(np.int64), 0, grid.nx - 1)
-    c1 = np.clip(np.floor((mu[:, 0] + n_sigma * sx - x0) / h).astype(np.int64), 0, grid.nx - 1)
-    r0 = np.clip(np.floor((mu[:, 1] - n_sigma * sy - y0) / h).astype(np.int64), 0, grid.ny - 1)
-    r1 = np.clip(np.floor((mu[:, 1] + n_sigma * sy - y0) / h).astype(np.int64), 0, grid.ny - 1)
+    c0 = np.clip(np.floor((mu[:, 0] - n_sigma * sx - x0) / h), 0, grid.nx - 1).astype(np.int64)
+    c1 = np.clip(np.floor((mu[:, 0] + n_sigma * sx - x0) / h), 0, grid.nx - 1).astype(np.int64)
+    r0 = np.clip(np.floor((mu[:, 1] - n_sigma * sy - y0) / h), 0, grid.ny - 1).astype(np.int64)
+    r1 = np.clip(np.floor((mu[:, 1] + n_sigma * sy - y0) / h), 0, grid.ny - 1).astype(np.int64)
     kx, ky = int((c1 - c0).max()) + 1, int((r1 - r0).max()) + 1
     cols = c0[:, None] + np.arange(kx)[None, :]
     rows = r0[:, None] + np.arange(ky)[None, :]
@@ -192,9 +221,12 @@ def rasterize_gmm_dense(
 ) -> NDArray[np.float64]:
     """Untruncated reference: every component's density at every cell centre times the cell area.
 
-    Parameters and result as :func:`rasterize_gmm`; costs ``n·ny·nx`` exponentials.
+    Parameters and result as :func:`rasterize_gmm`; costs ``n·ny·nx`` exponentials, at most
+    :data:`memory._checks.MAX_ARRAY_ELEMENTS` (more raises a ``ValueError`` naming ``means``).
     """
+    ck.instance(grid, Grid, "grid", "a memory.Grid")
     mu, cov, w = check_gmm(means, covs, weights)
+    ck.max_elements(float(mu.shape[0]) * grid.ny * grid.nx, "means", "n components × ny × nx cells")
     if mu.shape[0] == 0:
         return grid.zeros()
     inv = np.linalg.inv(cov)
@@ -214,11 +246,17 @@ def normalize(values: ArrayLike) -> NDArray[np.float64]:
     """Remark 1: divide non-negative cell values by their sum so they sum to 1.
 
     An all-zero map stays all-zero (there is no distribution to report).
+
+    Parameters
+    ----------
+    values : array_like, any shape
+        Finite, non-negative values (e.g. people per cell).
+
+    Returns
+    -------
+    ndarray
+        Same shape, summing to 1 (or all zeros).
     """
-    v = np.asarray(values, dtype=float)
-    if not np.all(np.isfinite(v)):
-        raise ValueError("values: must be finite (NaN or infinity found)")
-    if v.size and v.min() < 0:
-        raise ValueError(f"values: must be >= 0 to normalise (minimum found {v.min():.6g})")
+    v = ck.in_range(ck.float_array(values, "values"), "values", 0.0)
     s = v.sum()
     return v / s if s > 0 else np.zeros_like(v)
