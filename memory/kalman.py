@@ -8,12 +8,18 @@ standard deviation ``r`` (m) per axis. Process noise: white acceleration of spec
 
 The functions work on stacks: states ``(n, 4)``, covariances ``(n, 4, 4)``, so a tracker predicts and
 updates all its tracks in a few numpy calls. :class:`KalmanCV` wraps one target.
+
+The public :func:`predict`, :func:`update` and :func:`innovation` check their arrays (shapes,
+finiteness) and name the bad argument; the tracker, whose arrays are valid by construction, calls the
+unchecked ``_predict`` / ``_update`` / ``_innovation``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from memory import _checks as ck
 
 __all__ = ["cv_model", "predict", "update", "innovation", "KalmanCV", "H"]
 
@@ -22,13 +28,26 @@ H = np.hstack([np.eye(2), np.zeros((2, 2))])
 
 
 def _check_positive(value: float, name: str, unit: str, allow_zero: bool = False) -> float:
-    v = float(value)
-    ok = np.isfinite(v) and (v >= 0 if allow_zero else v > 0)
-    if not ok:
-        raise ValueError(
-            f"{name}: must be a finite number {'>=' if allow_zero else '>'} 0 ({unit}), got {value}"
-        )
-    return v
+    if allow_zero:
+        return ck.scalar(value, name, unit, ge=0.0)
+    return ck.scalar(value, name, unit, gt=0.0)
+
+
+def _check_states(x: ArrayLike, p: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    xa = ck.float_array(x, "x")
+    if xa.ndim != 2 or xa.shape[1] != 4:
+        raise ValueError(f"x: expected states of shape (n, 4) as [x, y, vx, vy], got {xa.shape}")
+    pa = _check_covariances(p, xa.shape[0])
+    ck.all_finite(xa, "x")
+    return xa, pa
+
+
+def _check_covariances(p: ArrayLike, n: int | None = None) -> NDArray[np.float64]:
+    pa = ck.float_array(p, "p")
+    if pa.ndim != 3 or pa.shape[1:] != (4, 4) or (n is not None and pa.shape[0] != n):
+        raise ValueError(f"p: expected covariances of shape ({'n' if n is None else n}, 4, 4), got {pa.shape}")
+    ck.all_finite(pa, "p")
+    return pa
 
 
 def cv_model(dt: float, q: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -55,7 +74,26 @@ def cv_model(dt: float, q: float) -> tuple[NDArray[np.float64], NDArray[np.float
 def predict(
     x: NDArray[np.float64], p: NDArray[np.float64], dt: float, q: float
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Predict states ``(n, 4)`` and covariances ``(n, 4, 4)`` ``dt`` s ahead. Returns new arrays."""
+    """Predict states ``(n, 4)`` and covariances ``(n, 4, 4)`` ``dt`` s ahead. Returns new arrays.
+
+    Parameters
+    ----------
+    x : array_like, shape (n, 4)
+        States ``[x, y, vx, vy]`` (m, m/s).
+    p : array_like, shape (n, 4, 4)
+        State covariances.
+    dt : float
+        Step (s), >= 0.
+    q : float
+        Acceleration noise spectral density per axis (m²/s³), >= 0.
+    """
+    x, p = _check_states(x, p)
+    return _predict(x, p, dt, q)
+
+
+def _predict(
+    x: NDArray[np.float64], p: NDArray[np.float64], dt: float, q: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     f, qm = cv_model(dt, q)
     x2 = x @ f.T
     p2 = f @ p @ f.T + qm
@@ -63,7 +101,19 @@ def predict(
 
 
 def innovation(p: NDArray[np.float64], r: float) -> NDArray[np.float64]:
-    """Innovation covariances ``S = H P Hᵀ + R`` (n, 2, 2) (m²)."""
+    """Innovation covariances ``S = H P Hᵀ + R`` (n, 2, 2) (m²).
+
+    Parameters
+    ----------
+    p : array_like, shape (n, 4, 4)
+        State covariances.
+    r : float
+        Measurement noise standard deviation per axis (m), > 0.
+    """
+    return _innovation(_check_covariances(p), _check_positive(r, "r", "m"))
+
+
+def _innovation(p: NDArray[np.float64], r: float) -> NDArray[np.float64]:
     return p[:, :2, :2] + (r * r) * np.eye(2)
 
 
@@ -73,8 +123,30 @@ def update(
     """Measurement update of states ``(n, 4)`` and covariances ``(n, 4, 4)`` with positions ``z (n, 2)`` (m).
 
     Uses the Joseph form, so the covariances stay symmetric positive definite.
+
+    Parameters
+    ----------
+    x : array_like, shape (n, 4)
+        States ``[x, y, vx, vy]`` (m, m/s).
+    p : array_like, shape (n, 4, 4)
+        State covariances.
+    z : array_like, shape (n, 2)
+        Measured positions (m), finite.
+    r : float
+        Measurement noise standard deviation per axis (m), > 0.
     """
-    s = innovation(p, r)
+    x, p = _check_states(x, p)
+    za = ck.float_array(z, "z")
+    if za.shape != (x.shape[0], 2):
+        raise ValueError(f"z: expected positions of shape ({x.shape[0]}, 2) in m, got {za.shape}")
+    ck.all_finite(za, "z")
+    return _update(x, p, za, _check_positive(r, "r", "m"))
+
+
+def _update(
+    x: NDArray[np.float64], p: NDArray[np.float64], z: NDArray[np.float64], r: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    s = _innovation(p, r)
     k = np.linalg.solve(s, p[:, :2, :]).transpose(0, 2, 1)  # P Hᵀ S⁻¹, (n, 4, 2); S and P symmetric
     resid = z - x[:, :2]
     x2 = x + (k @ resid[:, :, None])[:, :, 0]
@@ -109,9 +181,9 @@ class KalmanCV:
     def __init__(
         self, position: ArrayLike, r: float = 0.1, q: float = 0.5, velocity_std: float = 1.5
     ) -> None:
-        z = np.asarray(position, dtype=float).reshape(-1)
-        if z.shape != (2,) or not np.all(np.isfinite(z)):
-            raise ValueError(f"position: expected a finite (2,) point in m, got {position!r}")
+        z = ck.float_array(position, "position").reshape(-1)
+        if z.shape != (2,) or not np.isfinite(z).all():
+            raise ValueError(f"position: expected a finite (2,) point in m, got {ck.describe(position)}")
         self.r = _check_positive(r, "r", "m")
         self.q = _check_positive(q, "q", "m²/s³", allow_zero=True)
         vs = _check_positive(velocity_std, "velocity_std", "m/s")
@@ -120,13 +192,16 @@ class KalmanCV:
 
     def predict(self, dt: float) -> None:
         """Advance the state ``dt`` s (>= 0)."""
-        x, p = predict(self.x[None], self.P[None], dt, self.q)
+        x, p = _predict(self.x[None], self.P[None], dt, self.q)
         self.x, self.P = x[0], p[0]
 
     def update(self, z: ArrayLike) -> None:
         """Fuse one position measurement (m), shape (2,)."""
-        zz = np.asarray(z, dtype=float).reshape(1, 2)
-        if not np.all(np.isfinite(zz)):
+        zz = ck.float_array(z, "z")
+        if zz.size != 2:
+            raise ValueError(f"z: expected one (2,) position in m, got shape {zz.shape}")
+        zz = zz.reshape(1, 2)
+        if not np.isfinite(zz).all():
             raise ValueError("z: the measurement must be finite")
-        x, p = update(self.x[None], self.P[None], zz, self.r)
+        x, p = _update(self.x[None], self.P[None], zz, self.r)
         self.x, self.P = x[0], p[0]

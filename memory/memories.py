@@ -48,6 +48,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from memory import _checks as ck
 from memory.fusion import (
     BPA_MODES,
     check_rule,
@@ -59,7 +60,7 @@ from memory.fusion import (
 from memory.gmm import normalize
 from memory.grid import DensityMap, Grid
 from memory.tracker import Tracks, check_detections
-from memory.working import WorkingMemory, check_fov, check_in_grid
+from memory.working import WorkingMemory, check_fov, check_in_grid, check_tracks
 
 __all__ = [
     "CrowdMemory",
@@ -109,15 +110,16 @@ class StaticCounts:
     """
 
     def __init__(self, counts: ArrayLike) -> None:
-        c = np.array(counts, dtype=float)
-        if c.ndim != 2:
+        c = np.array(ck.float_array(counts, "counts"), dtype=float)
+        if c.ndim != 2 or c.size == 0:
             raise ValueError(f"counts: expected a (ny, nx) array of people per cell, got shape {c.shape}")
-        if not np.all(np.isfinite(c)) or (c.size and c.min() < 0):
-            raise ValueError("counts: must be finite and >= 0 people per cell (NaN or negative found)")
+        ck.in_range(c, "counts", 0.0, unit="people per cell")
         c.setflags(write=False)
         self.counts = c
 
     def predict(self, t: float) -> NDArray[np.float64]:
+        """The counts (people per cell, shape (ny, nx)) at any finite time ``t`` (s)."""
+        ck.scalar(t, "t", "s")
         return self.counts
 
 
@@ -133,30 +135,38 @@ class OfflineMemory:
     """
 
     def __init__(self, grid: Grid, model: CountModel) -> None:
-        if not isinstance(grid, Grid):
-            raise ValueError(f"grid: expected a memory.Grid, got {type(grid).__name__}")
+        ck.instance(grid, Grid, "grid", "a memory.Grid")
         if not callable(getattr(model, "predict", None)):
-            raise ValueError("model: needs a predict(t) method returning (ny, nx) people per cell")
+            raise ck.ArgumentTypeError(
+                f"model: needs a predict(t) method returning (ny, nx) people per cell, got {ck.describe(model)}"
+            )
         self.grid = grid
         self.model = model
         self._cache: tuple[float, NDArray] | None = None
 
     def counts(self, t: float) -> NDArray[np.float64]:
-        """Expected people per cell at ``t`` (s), shape (ny, nx), >= 0 (read-only; cached per t)."""
-        if not np.isfinite(t):
-            raise ValueError(f"t: must be finite seconds, got {t}")
+        """Expected people per cell at ``t`` (s), shape (ny, nx), >= 0 (read-only; cached per t).
+
+        Raises
+        ------
+        ValueError
+            ``t`` not a finite number (``t: ...``), or the model predicted the wrong shape, NaN,
+            infinite or negative counts (``model: ...``).
+        """
+        t = ck.scalar(t, "t", "s")
         if self._cache is not None and self._cache[0] == t:
             return self._cache[1]
-        c = np.asarray(self.model.predict(float(t)), dtype=float)
+        c = ck.float_array(self.model.predict(t), "model")
         if c.shape != self.grid.shape:
             raise ValueError(f"model: predicted shape {c.shape} does not match the grid {self.grid.shape}")
-        if not np.all(np.isfinite(c)):
-            raise ValueError("model: predicted NaN or infinite counts")
-        if c.min() < 0:
-            raise ValueError(f"model: predicted negative counts (minimum {c.min():.6g}); counts must be >= 0")
+        mn, mx = c.min(), c.max()  # NaN propagates
+        if not (mn >= 0.0 and mx < np.inf):
+            if not np.isfinite(c).all():
+                raise ValueError("model: predicted NaN or infinite counts")
+            raise ValueError(f"model: predicted negative counts (minimum {mn:.6g}); counts must be >= 0")
         c = np.array(c)
         c.setflags(write=False)
-        self._cache = (float(t), c)
+        self._cache = (t, c)
         return c
 
     def density(self, t: float) -> NDArray[np.float64]:
@@ -164,11 +174,12 @@ class OfflineMemory:
         return self.counts(t) / self.grid.cell_area
 
 
-def _check_mode(mode: str, rho_c: float) -> None:
+def _check_mode(mode: str, rho_c: float) -> float:
+    if not isinstance(mode, str):
+        raise ck.ArgumentTypeError(f"mode: must be one of {BPA_MODES}, got {ck.describe(mode)}")
     if mode not in BPA_MODES:
         raise ValueError(f"mode: must be one of {BPA_MODES}, got {mode!r}")
-    if not (np.isfinite(rho_c) and rho_c > 0):
-        raise ValueError(f"rho_c: the crowding density must be a positive number of people/m², got {rho_c}")
+    return ck.scalar(rho_c, "rho_c", "people/m², the crowding density", gt=0.0)
 
 
 class _Base:
@@ -180,22 +191,21 @@ class _Base:
     """Cap (people/m²) when occupancy masses are turned back into densities for :meth:`distribution`."""
 
     def __init__(self, olm: OfflineMemory, mode: str, rho_c: float, name: str | None) -> None:
-        if not isinstance(olm, OfflineMemory):
-            raise ValueError(f"olm: expected a memory.OfflineMemory, got {type(olm).__name__}")
-        _check_mode(mode, rho_c)
+        ck.instance(olm, OfflineMemory, "olm", "a memory.OfflineMemory")
+        self.rho_c = _check_mode(mode, rho_c)
+        if name is not None:
+            ck.instance(name, str, "name", "a str")
         self.olm = olm
         self.grid = olm.grid
         self.mode = mode
-        self.rho_c = float(rho_c)
         self.name = name or (self.base_name + ("-occupancy" if mode == "occupancy" else ""))
         self.t: float | None = None
 
     def _check_t(self, t: float) -> float:
-        if not np.isfinite(t):
-            raise ValueError(f"t: must be finite seconds, got {t}")
+        t = ck.scalar(t, "t", "s")
         if self.t is not None and t < self.t:
             raise ValueError(f"t: time stamps must not go backwards ({t} s after {self.t} s)")
-        return float(t)
+        return t
 
     def _bpa_from_counts(self, c: NDArray[np.float64]) -> NDArray[np.float64]:
         if self.mode == "occupancy":
@@ -208,7 +218,14 @@ class _Base:
         return normalize(m)
 
     def distribution(self, t: float) -> DensityMap:
-        """The belief at ``t`` (s) normalised over the grid (Remark 1); all 0 if it holds nobody."""
+        """The belief at ``t`` (s) normalised over the grid (Remark 1); all 0 if it holds nobody.
+
+        Returns
+        -------
+        DensityMap
+            Values sum to 1 (probability per cell), shape (ny, nx), time stamp ``t``.
+        """
+        t = ck.scalar(t, "t", "s")
         return DensityMap(self.grid, self._distribution_from_mass(self.estimate(t).values), t)
 
     def estimate(self, t: float) -> DensityMap:  # pragma: no cover - overridden
@@ -246,8 +263,7 @@ class OfflineOnly(_Base):
     def observe_tracks(self, tracks: Tracks, fov: ArrayLike, t: float) -> None:
         """Check the input and note the time (as :meth:`observe`, for already-tracked people)."""
         t = self._check_t(t)
-        if not isinstance(tracks, Tracks):
-            raise ValueError(f"tracks: expected a memory.Tracks, got {type(tracks).__name__}")
+        check_tracks(tracks)
         check_fov(self.grid, fov)
         self.t = t
 
@@ -256,7 +272,8 @@ class OfflineOnly(_Base):
         self.t = None
 
     def estimate(self, t: float) -> DensityMap:
-        """The OLM's mass of "crowded" at ``t`` (s)."""
+        """The OLM's mass of "crowded" at ``t`` (s), a :class:`DensityMap` of values in [0, 1]."""
+        t = ck.scalar(t, "t", "s")
         return DensityMap(self.grid, self._bpa_from_counts(self.olm.counts(t)), t)
 
 
@@ -267,10 +284,7 @@ class _Observing(_Base):
         super().__init__(olm, mode, rho_c, name)
         if working_memory is None:
             working_memory = WorkingMemory(self.grid)
-        if not isinstance(working_memory, WorkingMemory):
-            raise ValueError(
-                f"working_memory: expected a memory.WorkingMemory, got {type(working_memory).__name__}"
-            )
+        ck.instance(working_memory, WorkingMemory, "working_memory", "a memory.WorkingMemory")
         if working_memory.grid != self.grid:
             raise ValueError("working_memory: its grid differs from the OLM's grid")
         self.wm = working_memory
@@ -307,8 +321,18 @@ class _Observing(_Base):
         self._store(t, self.wm.tracker.birth_hits)
 
     def observe_tracks(self, tracks: Tracks, fov: ArrayLike, t: float) -> None:
-        """As :meth:`observe`, with already-tracked people (positions m, covariances m²)."""
+        """As :meth:`observe`, with already-tracked people (positions m, covariances m²).
+
+        Parameters
+        ----------
+        tracks : Tracks
+            Tracked people: positions (m), covariances (m²), finite.
+        fov : array_like of bool, shape (ny, nx)
+        t : float
+            Time stamp (s), not earlier than the previous one.
+        """
         t = self._check_t(t)
+        check_tracks(tracks)
         self.wm.update_tracks(tracks, fov, t)
         self._store(t, 1)
 
@@ -357,9 +381,7 @@ class PUM(_Observing):
         working_memory: WorkingMemory | None = None,
         name: str | None = None,
     ) -> None:
-        if not (np.isfinite(tau) and tau > 0):
-            raise ValueError(f"tau: the decay time constant must be > 0 s, got {tau}")
-        self.tau = float(tau)
+        self.tau = ck.scalar(tau, "tau", "s, the decay time constant", gt=0.0)
         super().__init__(olm, mode, rho_c, name, working_memory)
 
     def _reset_extra(self) -> None:
@@ -370,6 +392,7 @@ class PUM(_Observing):
 
     def counts(self, t: float) -> NDArray[np.float64]:
         """PUM's expected people per cell at ``t`` (s), shape (ny, nx)."""
+        t = ck.scalar(t, "t", "s")
         c = np.array(self.olm.counts(t))
         if self.seen.any():
             s = self.seen
@@ -418,12 +441,11 @@ class PPUM(_Observing):
         name: str | None = None,
         balance_rule: str = "paper",
     ) -> None:
-        source_weight(0.0, gamma)  # validates gamma
+        self.gamma = ck.scalar(gamma, "gamma", "1/m²", lt=0.0)
         self.balance_rule = check_rule(balance_rule)
-        if ageing_tau is not None and not (np.isfinite(ageing_tau) and ageing_tau > 0):
-            raise ValueError(f"ageing_tau: the evidence-ageing time constant must be > 0 s, got {ageing_tau}")
-        self.gamma = float(gamma)
-        self.ageing_tau = None if ageing_tau is None else float(ageing_tau)
+        self.ageing_tau = (
+            None if ageing_tau is None else ck.scalar(ageing_tau, "ageing_tau", "s, the ageing time constant", gt=0.0)
+        )
         if name is None:
             name = (
                 "ppum"
@@ -452,8 +474,7 @@ class PPUM(_Observing):
 
     def estimate(self, t: float) -> DensityMap:
         """Fused mass of "crowded" at ``t`` (s); cells never seen hold the OLM's mass."""
-        if not np.isfinite(t):
-            raise ValueError(f"t: must be finite seconds, got {t}")
+        t = ck.scalar(t, "t", "s")
         c_f = self.olm.counts(t).ravel()
         s = self.seen.ravel()
         if not s.any():

@@ -23,17 +23,24 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linear_sum_assignment
 
+from memory import _checks as ck
 from memory.grid import as_points
-from memory.kalman import innovation, predict, update
+from memory.kalman import _innovation, _predict, _update
 
 __all__ = ["Tracks", "MultiTargetTracker", "check_detections"]
 
 
 def check_detections(detections: ArrayLike | None, name: str = "detections") -> NDArray[np.float64]:
-    """Return detections as a float ``(N, 2)`` array; ``None`` or an empty array gives ``(0, 2)``."""
+    """Return detections (m) as a float ``(N, 2)`` array; ``None`` or an empty array gives ``(0, 2)``.
+
+    Raises
+    ------
+    ValueError
+        Not of shape ``(N, 2)``, or NaN / infinity; the message starts with ``name``.
+    """
     if detections is None:
         return np.zeros((0, 2))
-    d = np.asarray(detections, dtype=float)
+    d = ck.float_array(detections, name)
     if d.size == 0:
         return np.zeros((0, 2))
     return as_points(d, name)
@@ -54,7 +61,13 @@ class Tracks:
     covariances : ndarray, shape (n, 2, 2)
         Position covariances (m²), the position block of each track's P.
     t : float
-        Time stamp (s).
+        Time stamp (s); NaN only for "no time yet" (a tracker that has not stepped).
+
+    Raises
+    ------
+    ValueError
+        Inconsistent shapes, NaN or infinite positions, velocities or covariances, covariances
+        that are not symmetric positive definite, or an infinite ``t``; the message names the field.
     """
 
     ids: NDArray[np.int64]
@@ -62,6 +75,48 @@ class Tracks:
     velocities: NDArray[np.float64]
     covariances: NDArray[np.float64]
     t: float
+
+    def __post_init__(self) -> None:
+        ids = self.ids if isinstance(self.ids, np.ndarray) else np.asarray(self.ids)
+        if ids.ndim != 1 or (ids.size and ids.dtype.kind not in "iu"):
+            raise ValueError(f"ids: expected a 1-D array of integer identities, got {ck.describe(self.ids)}")
+        n = ids.shape[0]
+        pos = ck.float_array(self.positions, "positions")
+        vel = ck.float_array(self.velocities, "velocities")
+        cov = ck.float_array(self.covariances, "covariances")
+        if pos.shape != (n, 2):
+            raise ValueError(f"positions: expected shape ({n}, 2) in m, got {pos.shape}")
+        if vel.shape != (n, 2):
+            raise ValueError(f"velocities: expected shape ({n}, 2) in m/s, got {vel.shape}")
+        if cov.shape != (n, 2, 2):
+            raise ValueError(f"covariances: expected shape ({n}, 2, 2) in m², got {cov.shape}")
+        ck.all_finite(pos, "positions")
+        ck.all_finite(vel, "velocities")
+        ck.all_finite(cov, "covariances")
+        if n:
+            sxx, syy, sxy = cov[:, 0, 0], cov[:, 1, 1], cov[:, 0, 1]
+            if not (
+                np.all(sxx > 0) and np.all(syy > 0) and np.all(sxx * syy - sxy * sxy > 0)
+                and np.allclose(sxy, cov[:, 1, 0], rtol=1e-9, atol=1e-15)
+            ):
+                raise ValueError("covariances: each must be symmetric positive definite (m²)")
+        t = float("nan") if self.t is None else self.t
+        if not (isinstance(t, float) and np.isnan(t)):
+            t = ck.scalar(t, "t", "s")
+        for name, v in (("ids", ids), ("positions", pos), ("velocities", vel), ("covariances", cov), ("t", t)):
+            object.__setattr__(self, name, v)
+
+    @classmethod
+    def _trusted(
+        cls, ids: NDArray, positions: NDArray, velocities: NDArray, covariances: NDArray, t: float
+    ) -> Tracks:
+        """Build without the checks, for the tracker (its arrays are valid by construction)."""
+        obj = object.__new__(cls)
+        for name, v in (
+            ("ids", ids), ("positions", positions), ("velocities", velocities), ("covariances", covariances), ("t", t)
+        ):
+            object.__setattr__(obj, name, v)
+        return obj
 
     def __len__(self) -> int:
         return int(self.ids.shape[0])
@@ -75,6 +130,7 @@ class Tracks:
 
     @classmethod
     def empty(cls, t: float) -> Tracks:
+        """No tracks at time ``t`` (s; NaN for "no time yet")."""
         return cls(np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2, 2)), t)
 
 
@@ -107,21 +163,12 @@ class MultiTargetTracker:
         death_misses: int = 3,
         velocity_std: float = 1.5,
     ) -> None:
-        for name, v, unit in (
-            ("r", r, "m"),
-            ("gate", gate, "squared Mahalanobis"),
-            ("velocity_std", velocity_std, "m/s"),
-        ):
-            if not (np.isfinite(v) and v > 0):
-                raise ValueError(f"{name}: must be a finite number > 0 ({unit}), got {v}")
-        if not (np.isfinite(q) and q >= 0):
-            raise ValueError(f"q: must be a finite number >= 0 (m²/s³), got {q}")
-        for name, v in (("birth_hits", birth_hits), ("death_misses", death_misses)):
-            if int(v) != v or v < 1:
-                raise ValueError(f"{name}: must be an integer >= 1, got {v}")
-        self.r, self.q, self.gate = float(r), float(q), float(gate)
-        self.birth_hits, self.death_misses = int(birth_hits), int(death_misses)
-        self.velocity_std = float(velocity_std)
+        self.r = ck.scalar(r, "r", "m", gt=0.0)
+        self.q = ck.scalar(q, "q", "m²/s³", ge=0.0)
+        self.gate = ck.scalar(gate, "gate", "squared Mahalanobis distance", gt=0.0)
+        self.birth_hits = ck.integer(birth_hits, "birth_hits", ge=1)
+        self.death_misses = ck.integer(death_misses, "death_misses", ge=1)
+        self.velocity_std = ck.scalar(velocity_std, "velocity_std", "m/s", gt=0.0)
         self.reset()
 
     def reset(self) -> None:
@@ -155,20 +202,18 @@ class MultiTargetTracker:
         Tracks
             The confirmed tracks after the update.
         """
-        if not np.isfinite(t):
-            raise ValueError(f"t: must be a finite time stamp in s, got {t}")
-        t = float(t)
+        t = ck.scalar(t, "t", "s")
         if self.t is not None and t < self.t:
             raise ValueError(f"t: time stamps must not go backwards ({t} s after {self.t} s)")
         z = check_detections(detections)
         if self.t is not None and self.x.shape[0]:
-            self.x, self.P = predict(self.x, self.P, t - self.t, self.q)
+            self.x, self.P = _predict(self.x, self.P, t - self.t, self.q)
         self.t = t
         n, m = self.x.shape[0], z.shape[0]
         matched_t = np.zeros(0, np.int64)
         matched_d = np.zeros(0, np.int64)
         if n and m:
-            s = innovation(self.P, self.r)
+            s = _innovation(self.P, self.r)
             det = s[:, 0, 0] * s[:, 1, 1] - s[:, 0, 1] * s[:, 1, 0]
             dx = z[None, :, 0] - self.x[:, 0, None]
             dy = z[None, :, 1] - self.x[:, 1, None]
@@ -196,7 +241,7 @@ class MultiTargetTracker:
             if mt:
                 matched_t, matched_d = np.concatenate(mt), np.concatenate(md)
         if matched_t.size:
-            xu, pu = update(self.x[matched_t], self.P[matched_t], z[matched_d], self.r)
+            xu, pu = _update(self.x[matched_t], self.P[matched_t], z[matched_d], self.r)
             self.x[matched_t], self.P[matched_t] = xu, pu
         hit = np.zeros(n, bool)
         hit[matched_t] = True
@@ -234,7 +279,7 @@ class MultiTargetTracker:
     def tracks(self) -> Tracks:
         """The confirmed tracks now (no prediction)."""
         c = self.confirmed
-        return Tracks(
+        return Tracks._trusted(
             ids=self.ids[c].copy(),
             positions=self.x[c, :2].copy(),
             velocities=self.x[c, 2:].copy(),

@@ -19,16 +19,30 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from memory import _checks as ck
 from memory.gmm import normalize, rasterize_gmm
 from memory.grid import Grid
 from memory.tracker import MultiTargetTracker, Tracks, check_detections
 
-__all__ = ["WorkingMemory", "check_fov", "check_in_grid"]
+__all__ = ["WorkingMemory", "check_fov", "check_in_grid", "check_tracks"]
 
 
 def check_fov(grid: Grid, fov: ArrayLike, name: str = "fov") -> NDArray[np.bool_]:
-    """Return the field-of-view mask as a ``(ny, nx)`` bool array (True = the sensor sees the cell)."""
-    m = np.asarray(fov)
+    """Return the field-of-view mask as a ``(ny, nx)`` bool array (True = the sensor sees the cell).
+
+    Parameters
+    ----------
+    grid : Grid
+    fov : array_like of bool (or 0/1), shape (ny, nx)
+    name : str
+        The argument's name, for error messages.
+    """
+    if isinstance(fov, np.ndarray) and fov.dtype == bool:
+        m = fov  # the usual case: no conversion, one shape check
+    else:
+        m = np.asarray(fov) if isinstance(fov, np.ndarray) else ck.float_array(fov, name)
+        if m.dtype.kind not in "biuf":
+            raise ck.ArgumentTypeError(f"{name}: must be a boolean mask, got {ck.describe(m)}")
     if m.shape != grid.shape:
         raise ValueError(f"{name}: expected a (ny, nx) = {grid.shape} mask, got shape {m.shape}")
     if m.dtype != bool:
@@ -39,7 +53,7 @@ def check_fov(grid: Grid, fov: ArrayLike, name: str = "fov") -> NDArray[np.bool_
 
 
 def check_in_grid(grid: Grid, points: NDArray[np.float64], name: str = "detections") -> None:
-    """Raise if any point (m) lies outside the grid's rectangle."""
+    """Raise a ``ValueError`` naming ``name`` if any point (m), shape ``(N, 2)``, lies outside the grid."""
     if points.shape[0] == 0:
         return
     inside = grid.contains(points)
@@ -49,6 +63,18 @@ def check_in_grid(grid: Grid, points: NDArray[np.float64], name: str = "detectio
             f"{name}: ({bad[0]:.3f}, {bad[1]:.3f}) m lies outside the map bounds {grid.bounds} "
             f"(x_min, x_max, y_min, y_max); {int((~inside).sum())} of {points.shape[0]} points are outside"
         )
+
+
+def check_tracks(tracks: Tracks, name: str = "tracks") -> Tracks:
+    """Return ``tracks`` after checking it is a :class:`Tracks` with finite positions and covariances.
+
+    :class:`Tracks` checks itself when built; this re-checks (two small vectorised passes) in case
+    its arrays were changed in place afterwards.
+    """
+    ck.instance(tracks, Tracks, name, "a memory.Tracks")
+    if len(tracks) and not (np.isfinite(tracks.positions).all() and np.isfinite(tracks.covariances).all()):
+        raise ValueError(f"{name}: positions and covariances must be finite (NaN or infinity found)")
+    return tracks
 
 
 class WorkingMemory:
@@ -85,18 +111,12 @@ class WorkingMemory:
         n_sigma: float = 4.0,
         person_sigma: float = 0.0,
     ) -> None:
-        if not isinstance(grid, Grid):
-            raise ValueError(f"grid: expected a memory.Grid, got {type(grid).__name__}")
-        if not (np.isfinite(n_sigma) and n_sigma > 0):
-            raise ValueError(f"n_sigma: the truncation radius must be > 0 standard deviations, got {n_sigma}")
-        if not (np.isfinite(person_sigma) and person_sigma >= 0):
-            raise ValueError(
-                f"person_sigma: the extent of a person must be a length >= 0 m, got {person_sigma}"
-            )
-        self.grid = grid
+        self.grid = ck.instance(grid, Grid, "grid", "a memory.Grid")
+        if tracker is not None:
+            ck.instance(tracker, MultiTargetTracker, "tracker", "a memory.MultiTargetTracker")
+        self.n_sigma = ck.scalar(n_sigma, "n_sigma", "standard deviations, the truncation radius", gt=0.0)
+        self.person_sigma = ck.scalar(person_sigma, "person_sigma", "m, the extent of a person", ge=0.0)
         self.tracker = tracker if tracker is not None else MultiTargetTracker()
-        self.n_sigma = float(n_sigma)
-        self.person_sigma = float(person_sigma)
         self.reset()
 
     def reset(self) -> None:
@@ -122,6 +142,7 @@ class WorkingMemory:
         z = check_detections(detections)
         check_in_grid(self.grid, z)
         mask = check_fov(self.grid, fov)
+        t = ck.scalar(t, "t", "s")
         tracks = self.tracker.step(z, t)
         self._set(tracks, mask, float(t))
 
@@ -136,12 +157,10 @@ class WorkingMemory:
         t : float
             Time stamp (s), not earlier than the previous update's.
         """
-        if not isinstance(tracks, Tracks):
-            raise ValueError(f"tracks: expected a memory.Tracks, got {type(tracks).__name__}")
-        if not np.isfinite(t) or (self.t is not None and t < self.t):
-            raise ValueError(
-                f"t: time stamps must be finite and must not go backwards ({t} s after {self.t} s)"
-            )
+        check_tracks(tracks)
+        t = ck.scalar(t, "t", "s")
+        if self.t is not None and t < self.t:
+            raise ValueError(f"t: time stamps must not go backwards ({t} s after {self.t} s)")
         mask = check_fov(self.grid, fov)
         self._set(tracks, mask, float(t))
 
