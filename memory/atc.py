@@ -24,6 +24,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
+from memory import _checks as ck
 from memory.grid import Grid
 
 __all__ = [
@@ -60,23 +61,42 @@ def data_root() -> Path:
 
 
 def atc_dir(data_dir: str | os.PathLike | None = None) -> Path:
-    """The ATC folder inside ``data_dir`` (default :func:`data_root`)."""
-    return Path(data_dir if data_dir is not None else data_root()) / ATC_FOLDER
+    """The ATC folder inside ``data_dir`` (default :func:`data_root`).
+
+    Parameters
+    ----------
+    data_dir : str or os.PathLike, optional
+        Folder holding ``atc_20121024/``.
+    """
+    if data_dir is None:
+        return data_root() / ATC_FOLDER
+    ck.instance(data_dir, (str, os.PathLike), "data_dir", "a path (str or os.PathLike) or None")
+    return Path(data_dir) / ATC_FOLDER
 
 
 def hour_start(hour: int) -> float:
-    """Unix time (s) of ``hour``:00 JST on 2012-10-24."""
-    return _dt.datetime(2012, 10, 24, int(hour), tzinfo=_JST).timestamp()
+    """Unix time (s) of ``hour``:00 JST on 2012-10-24; ``hour`` an integer in 0–23."""
+    return _dt.datetime(2012, 10, 24, ck.integer(hour, "hour", ge=0, le=23), tzinfo=_JST).timestamp()
 
 
 def _check_hours_parts(hours: Sequence[int], parts: Sequence[str]) -> tuple[list[int], list[str]]:
-    hs = [int(h) for h in hours]
-    if not hs or any(h != hh for h, hh in zip(hs, hours, strict=True)) or any(not 0 <= h <= 23 for h in hs):
-        raise ValueError(f"hours: must be a non-empty list of integer hours 0–23 (JST), got {list(hours)}")
+    if isinstance(hours, (str, bytes)) or not isinstance(hours, (Sequence, np.ndarray)):
+        raise ck.ArgumentTypeError(
+            f"hours: must be a sequence of integer hours 0–23 (JST), got {ck.describe(hours)}"
+        )
+    if isinstance(hours, np.ndarray) and hours.ndim != 1:
+        raise ValueError(
+            f"hours: must be a 1-D sequence of integer hours 0–23 (JST), got {ck.describe(hours)}"
+        )
+    hs = [ck.integer(h, "hours", ge=0, le=23) for h in hours]
+    if not hs:
+        raise ValueError("hours: must be a non-empty list of integer hours 0–23 (JST), got an empty one")
     if len(set(hs)) != len(hs):
-        raise ValueError(f"hours: must not repeat an hour, got {list(hours)}")
+        raise ValueError(f"hours: must not repeat an hour, got {hs}")
+    if isinstance(parts, (str, bytes)) or not isinstance(parts, (Sequence, np.ndarray)):
+        raise ck.ArgumentTypeError(f"parts: must be a non-empty subset of {_PARTS}, got {ck.describe(parts)}")
     ps = list(parts)
-    if not ps or any(p not in _PARTS for p in ps):
+    if not ps or any(not isinstance(p, str) or p not in _PARTS for p in ps):
         raise ValueError(f"parts: must be a non-empty subset of {_PARTS}, got {ps}")
     return sorted(hs), ps
 
@@ -92,7 +112,7 @@ def atc_files(
     if missing:
         names = ", ".join(f.name for f in missing)
         raise AtcDataMissing(
-            f"ATC data missing: put {names} (ATC 24 Oct 2012, 1 Hz, from test-bai-cpu/online-mod "
+            f"data_dir: ATC data missing: put {names} (ATC 24 Oct 2012, 1 Hz, from test-bai-cpu/online-mod "
             f"dataset/atc/split_data_random/) into {folder}/ — or point $RHO_BENCH_DATA at a folder "
             f"holding {ATC_FOLDER}/. Only hours 13, 14 and 15 have _train files."
         )
@@ -117,7 +137,14 @@ def load_atc(
 
 
 def atc_grid(cell: float = 1.0) -> Grid:
-    """A grid over the whole ATC area (:data:`ATC_BOUNDS`) with cells of ``cell`` m."""
+    """A grid over the whole ATC area (:data:`ATC_BOUNDS`) with cells of ``cell`` m (> 0).
+
+    Raises
+    ------
+    ValueError
+        ``cell`` not a positive length, or so small that the grid would exceed
+        :data:`memory.grid.MAX_GRID_CELLS` cells.
+    """
     return Grid.from_bounds(*ATC_BOUNDS, cell=cell)
 
 
@@ -156,18 +183,15 @@ def atc_counts(
     counts : ndarray, shape (T, ny, nx)
         Mean number of people present in each cell during each bin.
     """
-    if not isinstance(grid, Grid):
-        raise ValueError(f"grid: expected a memory.Grid, got {type(grid).__name__}")
-    if not (np.isfinite(bin_s) and bin_s > 0):
-        raise ValueError(f"bin_s: the bin width must be > 0 s, got {bin_s}")
+    ck.instance(grid, Grid, "grid", "a memory.Grid")
+    bin_s = ck.scalar(bin_s, "bin_s", "s, the bin width", gt=0.0)
     per_hour = 3600.0 / bin_s
-    if abs(per_hour - round(per_hour)) > 1e-9:
+    if not per_hour < np.inf or abs(per_hour - round(per_hour)) > 1e-9:
         raise ValueError(f"bin_s: must divide 3600 s exactly so bins align with hours, got {bin_s}")
-    if not (np.isfinite(max_gap) and max_gap > 0):
-        raise ValueError(f"max_gap: must be > 0 s, got {max_gap}")
-    if not (np.isfinite(last_sample_s) and last_sample_s >= 0):
-        raise ValueError(f"last_sample_s: must be >= 0 s, got {last_sample_s}")
+    max_gap = ck.scalar(max_gap, "max_gap", "s", gt=0.0)
+    last_sample_s = ck.scalar(last_sample_s, "last_sample_s", "s", ge=0.0)
     hs, _ = _check_hours_parts(hours, parts)
+    ck.max_elements(per_hour * len(hs) * grid.ny * grid.nx, "bin_s", f"{per_hour:g} bins per hour × cells")
     df = load_atc(hs, parts, data_dir)
     nb = int(round(per_hour))
     starts = np.array([hour_start(h) for h in hs])

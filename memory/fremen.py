@@ -16,6 +16,10 @@ so a = 2√(C² + S²) (the component's amplitude, in counts; the DESIGN's "2A" 
 
 The fit is two matrix products, ``(n_periods, T) @ (T, cells)``; a float32 series is fitted in
 float32 (the phase matrix itself is computed in float64 first, so large Unix times stay exact).
+
+Size limits: ``n_periods`` <= :data:`MAX_PERIODS`; :meth:`FreMEn.fit` and :meth:`FreMEn.predict`
+refuse inputs whose intermediates (``(1 + 2 n_periods) × max(T, cells)``, ``len(t) × cells``) would
+exceed :data:`memory._checks.MAX_ARRAY_ELEMENTS` elements.
 """
 
 from __future__ import annotations
@@ -23,7 +27,12 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["FreMEn"]
+from memory import _checks as ck
+
+__all__ = ["FreMEn", "MAX_PERIODS"]
+
+MAX_PERIODS = 10_000
+"""Largest number of candidate periods ``n_periods`` of a :class:`FreMEn`."""
 
 
 class FreMEn:
@@ -50,15 +59,10 @@ class FreMEn:
     """
 
     def __init__(self, order: int = 2, n_periods: int = 24, t_max: float | None = None) -> None:
-        if int(n_periods) != n_periods or n_periods < 1:
-            raise ValueError(f"n_periods: must be an integer >= 1, got {n_periods}")
-        if int(order) != order or not 0 <= order <= n_periods:
-            raise ValueError(f"order: must be an integer in [0, n_periods={n_periods}], got {order}")
-        if t_max is not None and not (np.isfinite(t_max) and t_max > 0):
-            raise ValueError(f"t_max: must be a positive period in s, got {t_max}")
-        self.order = int(order)
-        self.n_periods = int(n_periods)
-        self.t_max = None if t_max is None else float(t_max)
+        n_periods = ck.integer(n_periods, "n_periods", ge=1, le=MAX_PERIODS)
+        self.order = ck.integer(order, "order", ge=0, le=n_periods)
+        self.n_periods = n_periods
+        self.t_max = None if t_max is None else ck.scalar(t_max, "t_max", "s, the longest period", gt=0.0)
         self.mean: NDArray | None = None
 
     # ------------------------------------------------------------------------------------
@@ -78,19 +82,27 @@ class FreMEn:
         FreMEn
             ``self``.
         """
-        t = np.asarray(times, dtype=float).reshape(-1)
-        c = np.asarray(counts)
-        if c.dtype != np.float32:
-            c = c.astype(float, copy=False)
+        t = ck.float_array(times, "times").reshape(-1)
+        c = (
+            counts
+            if isinstance(counts, np.ndarray) and counts.dtype == np.float32
+            else ck.float_array(counts, "counts")
+        )
         if t.shape[0] < 2:
             raise ValueError(f"times: need at least 2 time stamps, got {t.shape[0]}")
-        if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        if not np.isfinite(t).all() or np.any(np.diff(t) <= 0):
             raise ValueError("times: must be finite and strictly increasing (s)")
-        if c.ndim != 3 or c.shape[0] != t.shape[0]:
-            raise ValueError(f"counts: expected shape (T={t.shape[0]}, ny, nx), got {c.shape}")
+        if c.ndim != 3 or c.shape[0] != t.shape[0] or c.shape[1] == 0 or c.shape[2] == 0:
+            raise ValueError(
+                f"counts: expected shape (T={t.shape[0]}, ny, nx) with ny, nx >= 1, got {c.shape}"
+            )
         n_t, ny, nx = c.shape
+        rows = 1 + 2 * (self.n_periods if self.order else 0)
+        ck.max_elements(float(rows) * max(n_t, ny * nx), "counts", f"a fit with {rows - 1} period terms")
         s = c.reshape(n_t, ny * nx)
         t_max = self.t_max if self.t_max is not None else float(t[-1] - t[0] + np.median(np.diff(t)))
+        if not np.isfinite(t_max):
+            raise ValueError(f"times: their span overflows (first {t[0]:g} s, last {t[-1]:g} s)")
         cand = t_max / np.arange(1, self.n_periods + 1)
         self.candidate_periods = cand
         self.shape = (ny, nx)
@@ -156,15 +168,21 @@ class FreMEn:
     def predict(self, t: float | ArrayLike) -> NDArray[np.float64]:
         """Predicted counts at time(s) ``t`` (s), clipped at 0.
 
+        Parameters
+        ----------
+        t : float or array_like of float
+            Finite time(s) (s); any shape is read as a flat list of times.
+
         Returns
         -------
         ndarray
             Shape ``(ny, nx)`` for a scalar ``t``, ``(len(t), ny, nx)`` for an array.
         """
         self._check_fitted()
-        tt = np.asarray(t, dtype=float)
-        if not np.all(np.isfinite(tt)):
+        tt = np.asarray(ck.scalar(t, "t", "s")) if type(t) is float else ck.float_array(t, "t")
+        if not np.isfinite(tt).all():
             raise ValueError("t: must be finite seconds")
+        ck.max_elements(float(tt.size) * self.mean.size, "t", "predicting len(t) × cells counts")
         scalar = tt.ndim == 0
         tt = tt.reshape(-1)
         mu = self.mean.reshape(-1)

@@ -107,7 +107,9 @@ class Grid:
             )
         far = max(abs(ox), abs(oy), abs(ox + nx * cell), abs(oy + ny * cell))
         if not np.isfinite(far):
-            raise ValueError(f"cell: the far corner of {ny} × {nx} cells of {cell:g} m from {self.origin} overflows")
+            raise ValueError(
+                f"cell: the far corner of {ny} × {nx} cells of {cell:g} m from {self.origin} overflows"
+            )
         if cell <= _MIN_RELATIVE_CELL * far:
             raise ValueError(
                 f"cell: {cell:g} m is too small to be resolved at coordinates of {far:g} m "
@@ -150,14 +152,16 @@ class Grid:
         if not (fx <= MAX_GRID_CELLS and fy <= MAX_GRID_CELLS and fx * fy <= 4.0 * MAX_GRID_CELLS):
             raise ValueError(
                 f"cell: {cell:g} m cells over {xmax - xmin:g} m × {ymax - ymin:g} m would be about "
-                f"{fx * fy:.3g} cells, more than the maximum MAX_GRID_CELLS = {MAX_GRID_CELLS:,}; use larger cells"
+                f"{fx * fy:.3g} cells, more than the maximum MAX_GRID_CELLS = {MAX_GRID_CELLS:,}; "
+                "use larger cells"
             )
         nx = max(1, int(np.ceil(fx - 1e-9)))
         ny = max(1, int(np.ceil(fy - 1e-9)))
         if nx * ny > MAX_GRID_CELLS:
             raise ValueError(
                 f"cell: {cell:g} m cells over {xmax - xmin:g} m × {ymax - ymin:g} m would be "
-                f"{ny} × {nx} = {nx * ny:,} cells, more than the maximum MAX_GRID_CELLS = {MAX_GRID_CELLS:,}; "
+                f"{ny} × {nx} = {nx * ny:,} cells, more than the maximum "
+                f"MAX_GRID_CELLS = {MAX_GRID_CELLS:,}; "
                 "use larger cells"
             )
         return cls((xmin, ymin), cell, (ny, nx))
@@ -261,7 +265,10 @@ class Grid:
         if idx.ndim != 2 or idx.shape[1] != 2:
             raise ValueError(f"index: expected shape (N, 2) of (row, col), got {idx.shape}")
         if idx.size and (
-            idx[:, 0].min() < 0 or idx[:, 0].max() >= self.ny or idx[:, 1].min() < 0 or idx[:, 1].max() >= self.nx
+            idx[:, 0].min() < 0
+            or idx[:, 0].max() >= self.ny
+            or idx[:, 1].min() < 0
+            or idx[:, 1].max() >= self.nx
         ):
             raise ValueError(f"index: (row, col) must lie in [0, {self.ny}) × [0, {self.nx}) for this grid")
         x = self.origin[0] + (idx[:, 1] + 0.5) * self.cell

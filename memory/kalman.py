@@ -45,7 +45,9 @@ def _check_states(x: ArrayLike, p: ArrayLike) -> tuple[NDArray[np.float64], NDAr
 def _check_covariances(p: ArrayLike, n: int | None = None) -> NDArray[np.float64]:
     pa = ck.float_array(p, "p")
     if pa.ndim != 3 or pa.shape[1:] != (4, 4) or (n is not None and pa.shape[0] != n):
-        raise ValueError(f"p: expected covariances of shape ({'n' if n is None else n}, 4, 4), got {pa.shape}")
+        raise ValueError(
+            f"p: expected covariances of shape ({'n' if n is None else n}, 4, 4), got {pa.shape}"
+        )
     ck.all_finite(pa, "p")
     return pa
 

@@ -138,7 +138,8 @@ class OfflineMemory:
         ck.instance(grid, Grid, "grid", "a memory.Grid")
         if not callable(getattr(model, "predict", None)):
             raise ck.ArgumentTypeError(
-                f"model: needs a predict(t) method returning (ny, nx) people per cell, got {ck.describe(model)}"
+                "model: needs a predict(t) method returning (ny, nx) people per cell, "
+                f"got {ck.describe(model)}"
             )
         self.grid = grid
         self.model = model
@@ -444,7 +445,9 @@ class PPUM(_Observing):
         self.gamma = ck.scalar(gamma, "gamma", "1/m²", lt=0.0)
         self.balance_rule = check_rule(balance_rule)
         self.ageing_tau = (
-            None if ageing_tau is None else ck.scalar(ageing_tau, "ageing_tau", "s, the ageing time constant", gt=0.0)
+            None
+            if ageing_tau is None
+            else ck.scalar(ageing_tau, "ageing_tau", "s, the ageing time constant", gt=0.0)
         )
         if name is None:
             name = (

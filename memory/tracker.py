@@ -96,14 +96,22 @@ class Tracks:
         if n:
             sxx, syy, sxy = cov[:, 0, 0], cov[:, 1, 1], cov[:, 0, 1]
             if not (
-                np.all(sxx > 0) and np.all(syy > 0) and np.all(sxx * syy - sxy * sxy > 0)
+                np.all(sxx > 0)
+                and np.all(syy > 0)
+                and np.all(sxx * syy - sxy * sxy > 0)
                 and np.allclose(sxy, cov[:, 1, 0], rtol=1e-9, atol=1e-15)
             ):
                 raise ValueError("covariances: each must be symmetric positive definite (m²)")
         t = float("nan") if self.t is None else self.t
         if not (isinstance(t, float) and np.isnan(t)):
             t = ck.scalar(t, "t", "s")
-        for name, v in (("ids", ids), ("positions", pos), ("velocities", vel), ("covariances", cov), ("t", t)):
+        for name, v in (
+            ("ids", ids),
+            ("positions", pos),
+            ("velocities", vel),
+            ("covariances", cov),
+            ("t", t),
+        ):
             object.__setattr__(self, name, v)
 
     @classmethod
@@ -113,7 +121,11 @@ class Tracks:
         """Build without the checks, for the tracker (its arrays are valid by construction)."""
         obj = object.__new__(cls)
         for name, v in (
-            ("ids", ids), ("positions", positions), ("velocities", velocities), ("covariances", covariances), ("t", t)
+            ("ids", ids),
+            ("positions", positions),
+            ("velocities", velocities),
+            ("covariances", covariances),
+            ("t", t),
         ):
             object.__setattr__(obj, name, v)
         return obj
