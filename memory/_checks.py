@@ -16,6 +16,9 @@ Size limits
 MAX_GRID_CELLS : int
     Largest number of cells ``ny · nx`` of a :class:`memory.grid.Grid`: 20 000 000 (one float64 map
     of that size is 160 MB, and a memory keeps several).
+MAX_SCALE : float
+    Largest noise scale accepted where its square (or cube) is taken: a standard deviation
+    (m, m/s) or a noise density (m²/s³) of at most 1e100, so r², q·dt³ and the like stay finite.
 MAX_ARRAY_ELEMENTS : int
     Largest array (number of elements) a memory function allocates for its own results or
     intermediates: 100 000 000 (800 MB in float64). Inputs that would need more are refused
@@ -33,6 +36,7 @@ from numpy.typing import ArrayLike, NDArray
 __all__ = [
     "MAX_GRID_CELLS",
     "MAX_ARRAY_ELEMENTS",
+    "MAX_SCALE",
     "ArgumentTypeError",
     "describe",
     "scalar",
@@ -48,6 +52,9 @@ __all__ = [
 
 MAX_GRID_CELLS = 20_000_000
 """Largest number of cells ``ny · nx`` a :class:`memory.grid.Grid` may have."""
+
+MAX_SCALE = 1e100
+"""Largest standard deviation (m, m/s) or noise density (m²/s³) accepted (its square stays finite)."""
 
 MAX_ARRAY_ELEMENTS = 100_000_000
 """Largest array (elements) a :mod:`memory` function allocates for a result or an intermediate."""

@@ -79,23 +79,21 @@ def hour_start(hour: int) -> float:
     return _dt.datetime(2012, 10, 24, ck.integer(hour, "hour", ge=0, le=23), tzinfo=_JST).timestamp()
 
 
+def _sequence(x: object, name: str, what: str) -> list:
+    if isinstance(x, (str, bytes)) or not isinstance(x, (Sequence, np.ndarray)):
+        raise ck.ArgumentTypeError(f"{name}: must be a sequence of {what}, got {ck.describe(x)}")
+    if isinstance(x, np.ndarray) and x.ndim != 1:
+        raise ValueError(f"{name}: must be a 1-D sequence of {what}, got {ck.describe(x)}")
+    return list(x)
+
+
 def _check_hours_parts(hours: Sequence[int], parts: Sequence[str]) -> tuple[list[int], list[str]]:
-    if isinstance(hours, (str, bytes)) or not isinstance(hours, (Sequence, np.ndarray)):
-        raise ck.ArgumentTypeError(
-            f"hours: must be a sequence of integer hours 0–23 (JST), got {ck.describe(hours)}"
-        )
-    if isinstance(hours, np.ndarray) and hours.ndim != 1:
-        raise ValueError(
-            f"hours: must be a 1-D sequence of integer hours 0–23 (JST), got {ck.describe(hours)}"
-        )
-    hs = [ck.integer(h, "hours", ge=0, le=23) for h in hours]
+    hs = [ck.integer(h, "hours", ge=0, le=23) for h in _sequence(hours, "hours", "integer hours 0–23 (JST)")]
     if not hs:
         raise ValueError("hours: must be a non-empty list of integer hours 0–23 (JST), got an empty one")
     if len(set(hs)) != len(hs):
         raise ValueError(f"hours: must not repeat an hour, got {hs}")
-    if isinstance(parts, (str, bytes)) or not isinstance(parts, (Sequence, np.ndarray)):
-        raise ck.ArgumentTypeError(f"parts: must be a non-empty subset of {_PARTS}, got {ck.describe(parts)}")
-    ps = list(parts)
+    ps = _sequence(parts, "parts", f"names from {_PARTS}")
     if not ps or any(not isinstance(p, str) or p not in _PARTS for p in ps):
         raise ValueError(f"parts: must be a non-empty subset of {_PARTS}, got {ps}")
     return sorted(hs), ps

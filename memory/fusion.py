@@ -112,12 +112,12 @@ def source_weight(mean_variance: ArrayLike, gamma: float = -1.0) -> NDArray[np.f
     return float(w) if w.ndim == 0 else w
 
 
-def check_rule(rule: str) -> str:
-    """Return ``rule`` after checking it is one of :data:`BALANCE_RULES`."""
+def check_rule(rule: str, name: str = "rule") -> str:
+    """Return ``rule`` after checking it is one of :data:`BALANCE_RULES` (``name`` labels errors)."""
     if not isinstance(rule, str):
-        raise ck.ArgumentTypeError(f"rule: must be one of {BALANCE_RULES}, got {ck.describe(rule)}")
+        raise ck.ArgumentTypeError(f"{name}: must be one of {BALANCE_RULES}, got {ck.describe(rule)}")
     if rule not in BALANCE_RULES:
-        raise ValueError(f"rule: the balance rule must be one of {BALANCE_RULES}, got {rule!r}")
+        raise ValueError(f"{name}: the balance rule must be one of {BALANCE_RULES}, got {rule!r}")
     return rule
 
 

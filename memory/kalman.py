@@ -21,7 +21,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from memory import _checks as ck
 
-__all__ = ["cv_model", "predict", "update", "innovation", "KalmanCV", "H"]
+__all__ = ["cv_model", "predict", "update", "innovation", "KalmanCV", "H", "MAX_STEP_S"]
+
+MAX_STEP_S = 1e12
+"""Longest prediction step ``dt`` (s) :func:`cv_model` accepts (about 31 700 years; beyond some 1e102 s
+``dt³`` overflows)."""
 
 H = np.hstack([np.eye(2), np.zeros((2, 2))])
 """Measurement matrix (2, 4): the position block of the state."""
@@ -29,8 +33,8 @@ H = np.hstack([np.eye(2), np.zeros((2, 2))])
 
 def _check_positive(value: float, name: str, unit: str, allow_zero: bool = False) -> float:
     if allow_zero:
-        return ck.scalar(value, name, unit, ge=0.0)
-    return ck.scalar(value, name, unit, gt=0.0)
+        return ck.scalar(value, name, unit, ge=0.0, le=ck.MAX_SCALE)
+    return ck.scalar(value, name, unit, gt=0.0, le=ck.MAX_SCALE)
 
 
 def _check_states(x: ArrayLike, p: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -58,11 +62,11 @@ def cv_model(dt: float, q: float) -> tuple[NDArray[np.float64], NDArray[np.float
     Parameters
     ----------
     dt : float
-        Step (s), >= 0.
+        Step (s), 0 <= dt <= :data:`MAX_STEP_S`.
     q : float
         Acceleration noise spectral density per axis (m²/s³), >= 0.
     """
-    dt = _check_positive(dt, "dt", "s", allow_zero=True)
+    dt = ck.scalar(dt, "dt", "s", ge=0.0, le=MAX_STEP_S)
     q = _check_positive(q, "q", "m²/s³", allow_zero=True)
     f = np.eye(4)
     f[0, 2] = f[1, 3] = dt

@@ -442,8 +442,9 @@ class PPUM(_Observing):
         name: str | None = None,
         balance_rule: str = "paper",
     ) -> None:
+        _check_mode(mode, rho_c)  # before ``mode`` goes into the default name
         self.gamma = ck.scalar(gamma, "gamma", "1/m²", lt=0.0)
-        self.balance_rule = check_rule(balance_rule)
+        self.balance_rule = check_rule(balance_rule, "balance_rule")
         self.ageing_tau = (
             None
             if ageing_tau is None

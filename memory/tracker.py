@@ -25,7 +25,7 @@ from scipy.optimize import linear_sum_assignment
 
 from memory import _checks as ck
 from memory.grid import as_points
-from memory.kalman import _innovation, _predict, _update
+from memory.kalman import MAX_STEP_S, _innovation, _predict, _update
 
 __all__ = ["Tracks", "MultiTargetTracker", "check_detections"]
 
@@ -175,12 +175,12 @@ class MultiTargetTracker:
         death_misses: int = 3,
         velocity_std: float = 1.5,
     ) -> None:
-        self.r = ck.scalar(r, "r", "m", gt=0.0)
-        self.q = ck.scalar(q, "q", "m²/s³", ge=0.0)
+        self.r = ck.scalar(r, "r", "m", gt=0.0, le=ck.MAX_SCALE)
+        self.q = ck.scalar(q, "q", "m²/s³", ge=0.0, le=ck.MAX_SCALE)
         self.gate = ck.scalar(gate, "gate", "squared Mahalanobis distance", gt=0.0)
         self.birth_hits = ck.integer(birth_hits, "birth_hits", ge=1)
         self.death_misses = ck.integer(death_misses, "death_misses", ge=1)
-        self.velocity_std = ck.scalar(velocity_std, "velocity_std", "m/s", gt=0.0)
+        self.velocity_std = ck.scalar(velocity_std, "velocity_std", "m/s", gt=0.0, le=ck.MAX_SCALE)
         self.reset()
 
     def reset(self) -> None:
@@ -207,7 +207,8 @@ class MultiTargetTracker:
         detections : array_like, shape (N, 2), or None
             Detected positions (m). ``None`` or an empty array: nobody detected.
         t : float
-            Time stamp (s); must not be earlier than the previous call's.
+            Time stamp (s); must not be earlier than the previous call's, nor more than
+            :data:`memory.kalman.MAX_STEP_S` later.
 
         Returns
         -------
@@ -217,6 +218,8 @@ class MultiTargetTracker:
         t = ck.scalar(t, "t", "s")
         if self.t is not None and t < self.t:
             raise ValueError(f"t: time stamps must not go backwards ({t} s after {self.t} s)")
+        if self.t is not None and not t - self.t <= MAX_STEP_S:
+            raise ValueError(f"t: {t} s is more than MAX_STEP_S = {MAX_STEP_S:g} s after the previous step")
         z = check_detections(detections)
         if self.t is not None and self.x.shape[0]:
             self.x, self.P = _predict(self.x, self.P, t - self.t, self.q)

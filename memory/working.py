@@ -115,7 +115,9 @@ class WorkingMemory:
         if tracker is not None:
             ck.instance(tracker, MultiTargetTracker, "tracker", "a memory.MultiTargetTracker")
         self.n_sigma = ck.scalar(n_sigma, "n_sigma", "standard deviations, the truncation radius", gt=0.0)
-        self.person_sigma = ck.scalar(person_sigma, "person_sigma", "m, the extent of a person", ge=0.0)
+        self.person_sigma = ck.scalar(
+            person_sigma, "person_sigma", "m, the extent of a person", ge=0.0, le=ck.MAX_SCALE
+        )
         self.tracker = tracker if tracker is not None else MultiTargetTracker()
         self.reset()
 
