@@ -1,8 +1,14 @@
 """PPUM crowd memory: grids, tracking, working memory, off-line memory, fusion, PUM.
 
 This package imports nothing else of rho-bench.
+
+Bad input to any public function or constructor raises a ``ValueError`` (or
+:class:`ArgumentTypeError`, a ``TypeError`` that is also a ``ValueError``, for a wrong type) whose
+message starts with the argument's name; sizes are bounded by :data:`MAX_GRID_CELLS` and the other
+limits documented in :mod:`memory._checks`.
 """
 
+from memory._checks import MAX_ARRAY_ELEMENTS, MAX_GRID_CELLS, ArgumentTypeError
 from memory.fremen import FreMEn
 from memory.fusion import (
     BPA_MODES,
@@ -21,6 +27,7 @@ from memory.tracker import MultiTargetTracker, Tracks
 from memory.working import WorkingMemory
 
 __all__ = [
+    "ArgumentTypeError",
     "BPA_MODES",
     "CountModel",
     "CrowdMemory",
@@ -28,6 +35,8 @@ __all__ = [
     "FreMEn",
     "Grid",
     "KalmanCV",
+    "MAX_ARRAY_ELEMENTS",
+    "MAX_GRID_CELLS",
     "MultiTargetTracker",
     "OfflineMemory",
     "OfflineOnly",
