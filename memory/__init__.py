@@ -21,12 +21,15 @@ from memory.fusion import (
 )
 from memory.gmm import normalize, rasterize_gmm, rasterize_gmm_dense, truncation_loss
 from memory.grid import DensityMap, Grid, SplineData, as_points
+from memory.hypertime import WarpedHypertime, warp_time
 from memory.kalman import KalmanCV
 from memory.memories import PPUM, PUM, CountModel, CrowdMemory, OfflineMemory, OfflineOnly, StaticCounts
 from memory.tracker import MultiTargetTracker, Tracks
 from memory.working import WorkingMemory
 
 __all__ = [
+    "WarpedHypertime",
+    "warp_time",
     "ArgumentTypeError",
     "BPA_MODES",
     "CountModel",
