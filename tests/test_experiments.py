@@ -132,3 +132,12 @@ def test_list_has_the_harness_sections(capsys):
     assert "quick" in data["experiments"] and "case2" in data["scenarios"]
     assert data["planners"] == ["rho", "astar", "cg1", "cg2"] and "ppum" in data["memories"]
     assert data["backends"]
+
+
+def test_a_task_named_by_import_path_is_rejected_and_never_runs(tmp_path, capsys):
+    """An experiment file names registered tasks only: ``builtins:print`` is not imported or called."""
+    from rho_bench.experiments import parse_experiment
+
+    with pytest.raises(ValueError, match=r"runs\[0\]: task: must be one of plan, random-map, memory-eval"):
+        parse_experiment({"runs": [{"task": "builtins:print", "scenario": "random"}]})
+    assert capsys.readouterr().out == ""
