@@ -40,7 +40,7 @@ def _build_store(root) -> ResultStore:
                         spec,
                         status="stalled" if failed else "reached",
                         plan_time_s=float(rng.uniform(0.01, 0.5)),
-                        path_cost=float(rng.uniform(30, 40)),
+                        eq31_cost=float(rng.uniform(30, 40)),
                         path_length_m=float(rng.uniform(25, 30)),
                         travel_time_s=float(base + crowd * 0.3 + rng.normal(0, 3)),
                         path=path,

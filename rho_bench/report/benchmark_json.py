@@ -8,7 +8,7 @@ Recipe::
 Each benchmark becomes one row: ``experiment = "benchmark"``, ``scenario`` = its group,
 ``label`` = ``extra_info["label"]``, else ``planner/backend`` from ``extra_info``, else the
 benchmark's name; ``plan_time_s`` = the median round time (s); ``status`` = ``extra_info["status"]``
-(``"ok"`` if absent); ``path_cost`` / ``path_length_m`` from ``extra_info["cost"]`` / ``["length"]``.
+(``"ok"`` if absent); ``eq31_cost`` / ``path_length_m`` from ``extra_info["cost"]`` / ``["length"]``.
 The charged time of a failed benchmark is ``extra_info["time_limit_s"]`` if given, else the largest
 round time seen in its group.
 """
@@ -71,7 +71,7 @@ def benchmark_rows(data: dict[str, Any]) -> pd.DataFrame:
                 "bench_mean_s": float(stats["mean"]),
                 "bench_stddev_s": float(stats["stddev"]),
                 "bench_rounds": int(stats["rounds"]),
-                "path_cost": _num(info.get("cost")),
+                "eq31_cost": _num(info.get("cost")),
                 "path_length_m": _num(info.get("length", info.get("length_m"))),
                 "iterations": info.get("iterations"),
                 "cpu": cpu,

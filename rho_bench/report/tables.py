@@ -59,11 +59,26 @@ def _label_key(label: str) -> tuple[int, str]:
     return (_PLANNER_ORDER.get(label.split("/")[0].split("+")[0], 9), label)
 
 
+#: The memory a planner's label leaves unsaid (its own in the planner registry, or none).
+_OWN_MEMORY = {"rho": "ppum", "astar": "truth"}
+
+
 def plan_runs(df: pd.DataFrame) -> pd.DataFrame:
-    """Rows of plan runs (a planner set)."""
+    """Rows of plan runs (a planner set); a baseline's label names its memory (``cg1+olm``).
+
+    CG1 and CG2 are one search on two memories, so their rows are told apart by memory; RHO's label
+    names a memory only when it is not PPUM.
+    """
     if not len(df) or "planner" not in df:
         return df.iloc[0:0]
-    return df[df["planner"].notna() & df["task"].isin(PLAN_TASKS)]
+    runs = df[df["planner"].notna() & df["task"].isin(PLAN_TASKS)]
+    if "memory" not in runs or not len(runs):
+        return runs
+    mem = runs["memory"]
+    named = mem.notna() & ~mem.isin(["map", "none"]) & (mem != runs["planner"].map(_OWN_MEMORY))
+    runs = runs.copy()
+    runs.loc[named, "label"] = runs.loc[named, "label"] + "+" + mem[named].astype(str)
+    return runs
 
 
 def run_overview(df: pd.DataFrame) -> list[Table]:
@@ -98,7 +113,7 @@ def _group_name(experiment: str, scenario: object, crowd: object) -> str:
 
 def solver_summary(df: pd.DataFrame) -> list[Table]:
     """Per planner/back-end: success rate, SGM plan time (normalised, failures charged the limit),
-    mean path cost, length and travel times over successful runs; one table per experiment, scenario
+    mean eq. 31 cost, length and travel times over successful runs; one table per experiment, scenario
     and crowd size."""
     runs = plan_runs(df)
     tables: list[Table] = []
@@ -120,7 +135,7 @@ def solver_summary(df: pd.DataFrame) -> list[Table]:
                     "success %": _fmt(100.0 * ok.mean(), 1),
                     "SGM plan time (s)": _fmt(sgms[label], 4),
                     "SGM normalised": _fmt(sgms[label] / best if best > 0 else math.nan, 2),
-                    "path cost": _fmt(good["path_cost"].mean(), 2),
+                    "eq. 31 cost": _fmt(good["eq31_cost"].mean(), 2),
                     "length (m)": _fmt(good["path_length_m"].mean(), 2),
                     "travel time (s)": _fmt(good["travel_time_s"].mean(), 2),
                     "closed loop (s)": _fmt(good["closed_loop_time_s"].mean(), 2),
@@ -166,7 +181,7 @@ def table_ii(df: pd.DataFrame) -> list[Table]:
     labels = sorted(runs["label"].unique(), key=_label_key)
     rows = []
     for label in labels:
-        planner = label.split("/")[0]
+        planner = label.split("/")[0].split("+")[0]
         row = {"planner": label}
         for c in crowds:
             h = runs[(runs["label"] == label) & (runs["crowd"] == c)]
@@ -334,7 +349,7 @@ def benchmark_tables(df: pd.DataFrame) -> list[Table]:
                     "stddev (ms)": _fmt(1e3 * r["bench_stddev_s"], 3),
                     "rounds": int(r["bench_rounds"]),
                     "status": r["status"],
-                    "cost": _fmt(r["path_cost"], 3) if r["path_cost"] is not None else "–",
+                    "cost": _fmt(r["eq31_cost"], 3) if r["eq31_cost"] is not None else "–",
                     "length (m)": _fmt(r["path_length_m"], 3) if r["path_length_m"] is not None else "–",
                 }
             )

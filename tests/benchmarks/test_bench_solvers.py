@@ -4,7 +4,7 @@ Run with ``pytest tests/benchmarks/test_bench_solvers.py --benchmark-only`` (add
 ``--benchmark-json FILE`` to keep the numbers). Each benchmark group is one back-end (its warm
 sub-problem and its whole plan); group ``yardstick`` holds a pure-Python-heap 8-connected A* on the
 same map, the target the fastest back-end's whole plan should meet. ``extra_info`` records status,
-cost (``path_cost``), length and inner iterations. In the normal suite (``--benchmark-disable``) each
+cost (``eq31_cost``), length and inner iterations. In the normal suite (``--benchmark-disable``) each
 benchmark runs once and its result is checked; back-ends outside the ``qp`` family then run only the
 sub-problem (their whole plans are covered by ``tests/test_planner_rho.py``).
 """
@@ -19,7 +19,7 @@ import pytest
 
 import solvers
 from formulations import Params, Shape, SubProblem, is_path_clear
-from rho_bench.evaluation.metrics import weighted_length
+from rho_bench.evaluation.metrics import eq31_cost
 from rho_bench.planners.rho import RHOConfig, RHOPlanner
 from rho_bench.worlds.random_map import random_world
 
@@ -122,7 +122,7 @@ def test_whole_plan(benchmark, name):
         {
             "kind": "plan",
             "status": r.status,
-            "cost": weighted_length(r.path, WORLD.density, CFG.alpha),
+            "cost": eq31_cost(r.path, WORLD.goal, WORLD.density, CFG.alpha),
             "length_m": r.length_m,
             "iterations": r.n_iterations,
             "inner_iterations": r.inner_iterations,
