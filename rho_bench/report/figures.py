@@ -159,9 +159,7 @@ def path_example(
     for _, row in same.sort_values("label").iterrows():
         p = np.asarray(json.loads(row["path"]), dtype=float).reshape(-1, 2)
         if p.shape[0] >= 2:
-            mem = row.get("memory")
-            mem = f" + {mem}" if isinstance(mem, str) and mem not in ("map", "truth") else ""
-            paths[f"{row['label']}{mem} ({row['status']})"] = p
+            paths[f"{row['label']} ({row['status']})"] = p  # the label names a baseline's memory
     desc = f"seed {int(first['seed'])}"
     for k in ("crowd", "n_a", "t_plan_s"):
         v = first.get(k)
