@@ -115,7 +115,8 @@ def test_every_baseline_path_is_exactly_clear(seed, planner):
     assert raw.status == res.status
     if raw.status == "reached":
         assert is_path_clear(raw.path, world.obstacles, world.d_safe)
-        assert res.length_m <= raw.length_m + 1e-9 or planner is not astar
+        if planner is astar:  # shortcutting a shortest grid path never lengthens it
+            assert res.length_m <= raw.length_m + 1e-9
 
 
 def test_random_maps_mostly_solvable():

@@ -99,5 +99,7 @@ def test_atc_fremen_vs_mean_on_held_out_hour():
         pred = model.predict(t_test)
         assert pred.shape == c_test.shape and np.all(pred >= 0)
         results[name] = float(np.sqrt(np.mean((pred - c_test) ** 2)))
-    print("\nATC 24 Oct 2012, 2 m cells, 60 s bins, fit 13-15 h, predict 15-16 h; RMSE people/cell:", results)
     assert all(np.isfinite(v) and v > 0 for v in results.values())
+    # order 0 is the per-cell mean of the fitted hours, whatever the held-out hour holds
+    mean_pred = FreMEn(order=0).fit(t_fit, c_fit).predict(t_test)
+    assert np.allclose(mean_pred, np.broadcast_to(c_fit.mean(axis=0), c_test.shape))

@@ -21,10 +21,10 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
-from rho_bench.evaluation.memory_errors import PAPER_TABLE_I
 from rho_bench.experiments.config import validate_specs
 from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.tasks import execute
+from rho_bench.report.paper import TABLE_I
 from rho_bench.worlds.memories import MEMORIES, MEMORY_NAMES
 
 __all__ = ["register", "run"]
@@ -104,17 +104,14 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps({k: float(v.mean()) for k, v in means.items()}))
     else:
-        col = None
-        if args.scenario.startswith("case1-anomaly"):
-            col = 0 if args.scenario.endswith("1") else 1
         seeds = f"seed {args.seed}" if args.seeds == 1 else f"seeds {args.seed}-{args.seed + args.seeds - 1}"
         print(f"memory-eval {args.scenario} ({seeds}): average RMSE over the evaluated window")
         print("(estimate and ground truth both normalised to sum 1 over the grid, Remark 1)")
         print(f"{'memory':<28}{'RMSE':>12}{'± 95% CI':>12}{'paper':>10}")
         for k, v in means.items():
             ci = _ci95(v)
-            paper = PAPER_TABLE_I.get(k)
-            ps = f"{paper[col]:.4f}" if (paper and col is not None) else "-"
+            paper = TABLE_I.get(k, {}).get(args.scenario)
+            ps = f"{paper:.4f}" if paper is not None else "-"
             cis = "-" if math.isnan(ci) else f"{ci:.5f}"
             print(f"{k:<28}{v.mean():>12.5f}{cis:>12}{ps:>10}")
     if args.plot:

@@ -40,10 +40,8 @@ from rho_bench.worlds.scenario import Scenario, load_scenario
 from rho_bench.worlds.sensor import Sensor
 from rho_bench.worlds.truth import DEFAULT_SIGMA, normalized, truth_function
 
-__all__ = ["MemoryErrors", "memory_errors", "score_memories", "rmse", "PAPER_TABLE_I"]
+__all__ = ["MemoryErrors", "memory_errors", "score_memories", "rmse"]
 
-#: The paper's Table I (average RMSE): {memory: (Anomaly 1, Anomaly 2)}.
-PAPER_TABLE_I = {"olm": (0.0118, 0.0112), "pum": (0.0098, 0.0086), "ppum": (0.0076, 0.0083)}
 
 
 def rmse(a: DensityMap | NDArray, b: DensityMap | NDArray) -> float:
