@@ -21,6 +21,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="rho-bench",
         description="Crowd-aware path planning: PPUM memory, RHO planner, baselines, benchmarks.",
     )
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
         importlib.import_module(f"rho_bench.commands.{name}").register(sub)
@@ -36,8 +37,16 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
-    except ValueError as exc:  # bad input: one clear line, no traceback
+    except (ValueError, TypeError) as exc:  # bad input: one clear line, no traceback
+        if args.debug:
+            raise
         print(f"rho-bench {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # the environment: a missing, unreadable or unwritable path
+        if args.debug:
+            raise
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"rho-bench {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
-from rho_bench.experiments.config import validate_specs
+from rho_bench.experiments.config import MAX_SEED, MAX_SEEDS, validate_specs
 from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.tasks import execute
 from rho_bench.report.paper import TABLE_I
@@ -78,8 +78,11 @@ def _ci95(v: np.ndarray) -> float:
 
 def run(args: argparse.Namespace) -> int:
     """Run the evaluation on the task road (task ``memory-eval``) and print the table (or JSON)."""
-    if args.seeds < 1:
-        raise ValueError(f"--seeds: must be >= 1, got {args.seeds}")
+    if not 1 <= args.seeds <= MAX_SEEDS:
+        raise ValueError(f"--seeds: must be in [1, {MAX_SEEDS}], got {args.seeds}")
+    if args.seed + args.seeds - 1 > MAX_SEED:
+        last = args.seed + args.seeds - 1
+        raise ValueError(f"--seed: seeds {args.seed}..{last} pass the largest seed {MAX_SEED}")
     if args.plot and not Path(args.plot).resolve().parent.is_dir():
         raise ValueError(f"--plot: folder {str(Path(args.plot).parent)!r} does not exist")
     names = tuple(MEMORY_NAMES) if not args.memories else tuple(s.strip() for s in args.memories.split(","))

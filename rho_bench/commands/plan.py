@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from rho_bench.evaluation.yardsticks import DEFAULT_YARDSTICK, YARDSTICKS
-from rho_bench.experiments.config import validate_specs
+from rho_bench.experiments.config import MAX_CROWD, MAX_DURATION_S, MAX_SEED, MAX_T_PLAN_S, validate_specs
 from rho_bench.experiments.rows import SNAPSHOT_KEY, plan_json
 from rho_bench.experiments.runner import make_row
 from rho_bench.experiments.spec import RunSpec
@@ -33,10 +33,6 @@ from rho_bench.report.plots import plot_paths
 from rho_bench.worlds.catalog import scenario_kind
 
 __all__ = ["register", "main", "build_specs", "plan_rows"]
-
-#: Longest simulated time ``--duration`` accepts (s): one day.
-MAX_DURATION_S = 86_400.0
-
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``plan`` sub-command."""
@@ -78,7 +74,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--duration",
         type=float,
         default=None,
-        help="simulated time (s, at most one day); scenario default (case2: 75 s). The closed loop needs "
+        help="simulated time (s, at most 7200); scenario default (case2: 75 s). The closed loop needs "
         "the crowd table to outlast the drive: e.g. 120 for case2 at t_plan = 30 s",
     )
     p.add_argument(
@@ -106,6 +102,10 @@ def build_specs(args: argparse.Namespace) -> list[RunSpec]:
     ValueError
         Naming the first bad argument.
     """
+    if args.seed > MAX_SEED:
+        raise ValueError(f"--seed: must be in [0, {MAX_SEED}], got {args.seed}")
+    if args.crowd is not None and args.crowd > MAX_CROWD:
+        raise ValueError(f"--crowd: must be in [0, {MAX_CROWD}] people, got {args.crowd}")
     planners = parse_planners(args.planner)
     if args.scenario is None:
         for name in ("crowd", "memory", "t_plan", "duration"):
@@ -125,8 +125,8 @@ def build_specs(args: argparse.Namespace) -> list[RunSpec]:
         if not (math.isfinite(args.duration) and 0 < args.duration <= MAX_DURATION_S):
             raise ValueError(f"--duration: must be in (0, {MAX_DURATION_S:g}] s, got {args.duration}")
         options["duration"] = float(args.duration)
-    if args.t_plan is not None and not (math.isfinite(args.t_plan) and args.t_plan >= 0):
-        raise ValueError(f"--t-plan: must be a finite time >= 0 s, got {args.t_plan}")
+    if args.t_plan is not None and not (math.isfinite(args.t_plan) and 0 <= args.t_plan <= MAX_T_PLAN_S):
+        raise ValueError(f"--t-plan: must be in [0, {MAX_T_PLAN_S:g}] s, got {args.t_plan}")
     specs = [
         RunSpec(
             experiment="plan",

@@ -6,6 +6,7 @@ import argparse
 import shlex
 import sys
 
+from rho_bench.commands.run import check_out_dir
 from rho_bench.report import read_benchmark_json, write_report
 
 __all__ = ["register", "main"]
@@ -43,6 +44,7 @@ def main(args: argparse.Namespace) -> int:
 
     if (args.results is None) == (args.from_benchmark_json is None):
         raise ValueError("results: give either RESULTS or --from-benchmark-json FILE")
+    check_out_dir(args.out)
     command = "rho-bench " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     source = read_benchmark_json(args.from_benchmark_json) if args.from_benchmark_json else args.results
     path = write_report(source, out=args.out, command=command, figures=not args.no_figures)

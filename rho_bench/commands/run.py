@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
 import sys
+from pathlib import Path
 
 from rho_bench.experiments.runner import EXECUTORS, run_experiment
 
@@ -36,8 +38,29 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=main)
 
 
+def check_out_dir(out: str, flag: str = "--out") -> None:
+    """``out`` must be a folder, or not exist yet with an existing, writable parent.
+
+    Raises
+    ------
+    ValueError
+        Naming ``flag`` and the path.
+    """
+    p = Path(out)
+    if p.exists() and not p.is_dir():
+        raise ValueError(f"{flag}: {out!r} is a file, not a folder")
+    parent = p if p.exists() else p.resolve().parent
+    while not parent.exists():
+        parent = parent.parent
+    if not os.access(parent, os.W_OK):
+        raise ValueError(f"{flag}: {str(parent)!r} is not writable")
+
+
 def main(args: argparse.Namespace) -> int:
     """Run the experiment; exit code 0 even if some runs failed (their status is stored)."""
+    check_out_dir(args.out)
+    if args.workers < 1 or args.workers > 256:
+        raise ValueError(f"--workers: must be in [1, 256], got {args.workers}")
     command = "rho-bench " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else None
     summary = run_experiment(
         args.experiment,

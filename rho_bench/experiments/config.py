@@ -25,6 +25,7 @@ lists the allowed ones; nothing runs before the whole file is valid.
 from __future__ import annotations
 
 import itertools
+import math
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -48,6 +49,21 @@ __all__ = [
     "validate_specs",
 ]
 
+
+#: Documented maxima: nothing beyond them is run (a typo of a few zeros must not start a year-long
+#: sweep or exhaust memory). Evaluated seeds stay below 1,000,000 so that no training run of the OLM
+#: (:func:`rho_bench.worlds.memories.training_seed`) reuses an evaluated run.
+MAX_SEED: int = 999_999
+#: Seeds per block, and runs per experiment after expansion.
+MAX_SEEDS: int = 10_000
+MAX_RUNS: int = 1_000_000
+#: Per-run wall-time limit (s): one day.
+MAX_TIME_LIMIT_S: float = 86_400.0
+#: People in a crowd, observed anomalies (Case 3.2), simulated time of a scenario (s), planning time (s).
+MAX_CROWD: int = 10_000
+MAX_N_A: int = 1_000
+MAX_DURATION_S: float = 7_200.0
+MAX_T_PLAN_S: float = MAX_DURATION_S
 
 _TOP_KEYS = ("name", "description", "time_limit_s", "seeds", "seed_start", "runs")
 _BLOCK_KEYS = (
@@ -120,8 +136,10 @@ class Experiment:
         -------
         list of RunSpec
         """
-        if seeds is not None and (isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1):
-            raise ValueError(f"seeds: must be an integer >= 1, got {seeds!r}")
+        if seeds is not None and (
+            isinstance(seeds, bool) or not isinstance(seeds, int) or not 1 <= seeds <= MAX_SEEDS
+        ):
+            raise ValueError(f"--seeds: must be an integer in [1, {MAX_SEEDS}], got {seeds!r}")
         out: list[RunSpec] = []
         seen: set[str] = set()
         for block in self.blocks:
@@ -154,6 +172,8 @@ class Experiment:
                         if spec.key not in seen:
                             seen.add(spec.key)
                             out.append(spec)
+                            if len(out) > MAX_RUNS:
+                                raise ValueError(f"experiment {self.name!r}: more than {MAX_RUNS:,} runs")
         return out
 
 
@@ -241,7 +261,12 @@ def load_experiment(name_or_path: str | Path) -> Experiment:
     if p.suffix == ".toml" or (p.is_file() and str(name_or_path) not in builtin_experiments()):
         if not p.is_file():
             raise ValueError(f"experiment: no such file {str(p)!r}")
-        text = p.read_text(encoding="utf-8")
+        try:
+            text = p.read_text(encoding="utf-8")
+        except UnicodeDecodeError as exc:
+            raise ValueError(f"{p}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+        except OSError as exc:
+            raise ValueError(f"{p}: cannot be read ({exc.strerror})") from None
         default_name, source = p.stem, str(p)
     else:
         names = builtin_experiments()
@@ -292,11 +317,14 @@ def parse_experiment(data: dict[str, Any], default_name: str = "experiment", sou
             if p is not None and TASKS.get(task).plans and p not in PLANNERS:
                 raise ValueError(f"{bw}: planner: unknown {p!r}; allowed: {', '.join(PLANNERS.names())}")
         for c in axes["crowd"]:
-            if c is not None and c < 0:
-                raise ValueError(f"{bw}: crowd: must be >= 0 people, got {c}")
+            if c is not None and not 0 <= c <= MAX_CROWD:
+                raise ValueError(f"{bw}: crowd: must be in [0, {MAX_CROWD}] people, got {c}")
         for c in axes["n_a"]:
-            if c is not None and c < 0:
-                raise ValueError(f"{bw}: n_a: must be >= 0, got {c}")
+            if c is not None and not 0 <= c <= MAX_N_A:
+                raise ValueError(f"{bw}: n_a: must be in [0, {MAX_N_A}], got {c}")
+        for c in axes["t_plan_s"]:
+            if c is not None and not (math.isfinite(c) and 0 <= c <= MAX_T_PLAN_S):
+                raise ValueError(f"{bw}: t_plan_s: must be in [0, {MAX_T_PLAN_S:g}] s, got {c}")
         b_start = _nonneg_int(raw.get("seed_start", seed_start), "seed_start", bw)
         b_seeds = (
             _seeds(raw["seeds"], b_start, "seeds", bw)
@@ -310,6 +338,12 @@ def parse_experiment(data: dict[str, Any], default_name: str = "experiment", sou
         for k, v in options.items():
             if not isinstance(v, str | int | float | bool):
                 raise ValueError(f"{bw}: options.{k}: must be a string, number or boolean, got {v!r}")
+            if isinstance(v, float) and not math.isfinite(v):
+                raise ValueError(f"{bw}: options.{k}: must be finite, got {v!r}")
+        if "duration" in options:
+            d = options["duration"]
+            if isinstance(d, bool) or not isinstance(d, int | float) or not 0 < d <= MAX_DURATION_S:
+                raise ValueError(f"{bw}: options.duration: must be in (0, {MAX_DURATION_S:g}] s, got {d!r}")
         blocks.append(Block(task, axes, b_seeds, limit, tuple(sorted(options.items()))))
     return Experiment(name, description.strip(), time_limit, tuple(blocks), source, data)
 
@@ -336,26 +370,30 @@ def _axis(v: Any, name: str, types: tuple[type, ...], where: str) -> tuple[Any, 
 
 
 def _positive(v: Any, name: str, where: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not v > 0:
-        raise ValueError(f"{where}: {name}: must be a number > 0 (s), got {v!r}")
+    if isinstance(v, bool) or not isinstance(v, int | float) or not 0 < v <= MAX_TIME_LIMIT_S:
+        raise ValueError(f"{where}: {name}: must be a number in (0, {MAX_TIME_LIMIT_S:g}] s, got {v!r}")
     return float(v)
 
 
 def _nonneg_int(v: Any, name: str, where: str) -> int:
-    if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-        raise ValueError(f"{where}: {name}: must be an integer >= 0, got {v!r}")
+    if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= MAX_SEED:
+        raise ValueError(f"{where}: {name}: must be an integer in [0, {MAX_SEED}], got {v!r}")
     return v
 
 
 def _seeds(v: Any, start: int, name: str, where: str) -> tuple[int, ...]:
     if isinstance(v, list):
-        if not v or any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in v):
-            raise ValueError(f"{where}: {name}: a list of seeds must hold integers >= 0, got {v!r}")
+        if not v or any(isinstance(s, bool) or not isinstance(s, int) or not 0 <= s <= MAX_SEED for s in v):
+            raise ValueError(f"{where}: {name}: seeds must be integers in [0, {MAX_SEED}], got {v!r}")
+        if len(v) > MAX_SEEDS:
+            raise ValueError(f"{where}: {name}: at most {MAX_SEEDS} seeds, got {len(v)}")
         if len(set(v)) != len(v):
             raise ValueError(f"{where}: {name}: duplicate seeds in {v!r}")
         return tuple(v)
-    if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-        raise ValueError(f"{where}: {name}: must be a count >= 1 or a list of seeds, got {v!r}")
+    if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= MAX_SEEDS:
+        raise ValueError(f"{where}: {name}: must be a count in [1, {MAX_SEEDS}] or a list, got {v!r}")
+    if start + v - 1 > MAX_SEED:
+        raise ValueError(f"{where}: {name}: seeds {start}..{start + v - 1} pass the largest seed {MAX_SEED}")
     return tuple(range(start, start + v))
 
 

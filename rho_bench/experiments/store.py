@@ -31,6 +31,8 @@ from rho_bench.experiments.snapshots import write_snapshot
 
 __all__ = ["COLUMNS", "ResultStore", "read_results", "HARNESS_STATUSES", "SUCCESS_STATUSES"]
 
+#: Columns a result table must have for a report (every row the runner writes has them).
+REQUIRED_COLUMNS: tuple[str, ...] = ("run_key", "experiment", "task", "status")
 #: Statuses the harness itself sets (the others come from the run functions).
 HARNESS_STATUSES = ("error", "timeout")
 #: Statuses that count as success: a plan that reached the goal collision-free, an evaluation that ran.
@@ -250,9 +252,15 @@ def read_results(path: str | Path) -> pd.DataFrame:
     elif p.is_file() and p.suffix == ".parquet":
         df = pq.read_table(p).to_pandas()
     elif p.is_file() and p.suffix == ".csv":
-        df = pd.read_csv(p)
+        try:
+            df = pd.read_csv(p)
+        except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+            raise ValueError(f"results: {str(p)!r} is not a readable CSV table ({exc})") from None
     else:
         raise ValueError(f"results: {str(p)!r} is neither a result directory nor a .parquet/.csv file")
-    if "run_key" not in df.columns:
-        raise ValueError(f"results: {str(p)!r} has no 'run_key' column; not a rho-bench result table")
+    missing = [c for c in REQUIRED_COLUMNS if c not in df.columns]
+    if missing:
+        raise ValueError(
+            f"results: {str(p)!r} lacks the column(s) {', '.join(missing)}; not a rho-bench result table"
+        )
     return df

@@ -13,7 +13,7 @@ entry point in the group ``rho_bench.planners``: a callable returning ``{name: P
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 from rho_bench.planners import astar, cg1, cg2, rho
@@ -54,7 +54,17 @@ class PlannerKind:
 
 #: Every planner, built-ins first.
 PLANNERS: Registry[PlannerKind] = Registry("planner", "rho_bench.planners")
-PLANNERS.add("rho", PlannerKind("rho", rho.plan_rho, "ppum", True, "receding-horizon optimisation (paper)"))
+
+
+def _plan_rho(world: World, backend: str = "qp-daqp", **options: Any) -> PlanResult:
+    """RHO; ``options`` that are :class:`~rho_bench.planners.rho.RHOConfig` fields configure the planner,
+    the others go to the back-end."""
+    names = {f.name for f in fields(rho.RHOConfig)}
+    config = rho.RHOConfig(**{k: v for k, v in options.items() if k in names})
+    return rho.plan_rho(world, backend, config, **{k: v for k, v in options.items() if k not in names})
+
+
+PLANNERS.add("rho", PlannerKind("rho", _plan_rho, "ppum", True, "receding-horizon optimisation (paper)"))
 PLANNERS.add("astar", PlannerKind("astar", astar.plan, None, False, "shortest grid path (A*)"))
 PLANNERS.add("cg1", PlannerKind("cg1", cg1.plan, "olm", False, "congestion-aware A* (Zhang 2020)"))
 PLANNERS.add("cg2", PlannerKind("cg2", cg2.plan, "pum", False, "congestion-aware A* on PUM (Ge 2023)"))

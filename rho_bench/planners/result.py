@@ -8,19 +8,24 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["PlanStatus", "STATUSES", "IterationRecord", "PlanResult"]
+__all__ = ["PlanStatus", "STATUSES", "STATUS_MEANINGS", "IterationRecord", "PlanResult"]
 
-PlanStatus = Literal["reached", "stalled", "infeasible", "solver_error", "timeout", "no_path"]
-#: Every status a :class:`PlanResult` may carry. ``reached`` is the only success, and only if the
-#: exact clearance check of :mod:`formulations.obstacles` passed on the whole path.
-STATUSES: tuple[str, ...] = (
-    "reached",
-    "stalled",
-    "infeasible",
-    "solver_error",
-    "timeout",
-    "no_path",
-)
+PlanStatus = Literal[
+    "reached", "stalled", "max_iterations", "infeasible", "solver_error", "timeout", "no_path"
+]
+#: What each plan status means — the one place they are documented. ``reached`` is the only success.
+STATUS_MEANINGS: dict[str, str] = {
+    "reached": "the path ends at the goal and the exact clearance check passed on every segment "
+    "(start == goal: a one-point path)",
+    "stalled": "RHO: the end-to-goal distance stopped improving (a local minimum the restarts did not leave)",
+    "max_iterations": "an iteration cap was hit before the goal: RHO's own, or a sub-problem solver's",
+    "timeout": "a time cap was hit: a sub-problem solver's, or the harness's per-run limit",
+    "infeasible": "a sub-problem had no feasible point, or the finished path failed the exact check",
+    "solver_error": "a solver raised or returned no usable point",
+    "no_path": "grid planners: no obstacle-free grid path joins start and goal",
+}
+#: Every status a :class:`PlanResult` may carry (:data:`STATUS_MEANINGS`).
+STATUSES: tuple[str, ...] = tuple(STATUS_MEANINGS)
 
 
 @dataclass

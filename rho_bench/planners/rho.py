@@ -32,6 +32,10 @@ from solvers.base import Backend, Compiled, SubSolution
 __all__ = ["RHOConfig", "RHOPlanner", "plan_rho"]
 
 
+#: Largest iteration cap (and stall / restart window) :class:`RHOConfig` accepts.
+MAX_ITERATIONS: int = 100_000
+
+
 @dataclass(frozen=True)
 class RHOConfig:
     """Tunable parameters of the receding-horizon planner (defaults for a 20 m map, 0.1 m grid).
@@ -91,8 +95,10 @@ class RHOConfig:
             raise ValueError(f"alpha: must be finite and >= 0, got {self.alpha}")
         for name in ("max_iterations", "stall_window", "restart_after"):
             v = getattr(self, name)
-            if int(v) != v or v < 1:
-                raise ValueError(f"{name}: must be an integer >= 1, got {v}")
+            if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v) or int(v) != v:
+                raise ValueError(f"{name}: must be an integer >= 1, got {v!r}")
+            if not 1 <= v <= MAX_ITERATIONS:
+                raise ValueError(f"{name}: must lie in [1, {MAX_ITERATIONS}], got {v}")
         if self.density_scale not in ("max", "none"):
             raise ValueError(f"density_scale: must be 'max' or 'none', got {self.density_scale!r}")
 
@@ -222,7 +228,9 @@ class RHOPlanner:
             end_dist = float(np.linalg.norm(W[-1] - goal)) if np.isfinite(W).all() else float("nan")
             records.append(IterationRecord(sol.solve_time_s, sol.iterations, end_dist, sol.status))
             if not usable:
-                if sol.status in ("infeasible",) or (np.isfinite(W).all() and not sol.feasible):
+                if sol.status in ("max_iterations", "timeout"):  # a cap is not a proof of infeasibility
+                    status = sol.status
+                elif sol.status in ("infeasible",) or (np.isfinite(W).all() and not sol.feasible):
                     status = "infeasible"
                 else:
                     status = "solver_error"
@@ -255,8 +263,8 @@ class RHOPlanner:
             near = d_e2g <= cfg.d_r
             warm = None if (near or stuck) else self._shift(sp, W, goal, d_e2g, R, circles)
         else:
-            status = "stalled"
-            message = f"iteration cap {cfg.max_iterations} reached"
+            status = "max_iterations"
+            message = f"iteration cap {cfg.max_iterations} reached before the goal"
         P = _dedupe(np.asarray(path))
         plan_time = time.perf_counter() - t0
         if status == "reached" and not is_path_clear(P, world.obstacles, d_safe):

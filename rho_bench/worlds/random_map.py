@@ -16,6 +16,9 @@ __all__ = ["random_world", "crowd_field", "random_circles", "MAP_SIZE", "START",
 
 #: Side of the square map (m).
 MAP_SIZE = 20.0
+#: Largest map side (m) and number of grid cells :func:`random_world` accepts.
+MAX_SIZE = 1000.0
+MAX_CELLS = 4_000_000
 #: Fixed start and goal (m), in opposite corners.
 START = (1.0, 1.0)
 GOAL = (19.0, 19.0)
@@ -109,10 +112,19 @@ def random_world(
         Start ``(1, 1)`` and goal ``(19, 19)`` scaled to ``size``, obstacles kept ≥ 1 m away from
         both, the crowd field in people/m².
     """
-    if int(n_obstacles) != n_obstacles or n_obstacles < 0:
-        raise ValueError(f"n_obstacles: must be an integer >= 0, got {n_obstacles}")
-    if not size > 4:
-        raise ValueError(f"size: the map side must be > 4 m, got {size}")
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise ValueError(f"seed: must be an integer >= 0, got {seed!r}")
+    for name, v, hi in (("n_obstacles", n_obstacles, 1000), ("n_blobs", n_blobs, 1000)):
+        if isinstance(v, bool) or not isinstance(v, int | np.integer) or not 0 <= v <= hi:
+            raise ValueError(f"{name}: must be an integer in [0, {hi}], got {v!r}")
+    if not (isinstance(size, int | float) and np.isfinite(size) and 4 < size <= MAX_SIZE):
+        raise ValueError(f"size: the map side must be in (4, {MAX_SIZE:g}] m, got {size!r}")
+    if not (isinstance(cell, int | float) and np.isfinite(cell) and 0 < cell <= size / 4):
+        raise ValueError(f"cell: must be in (0, size / 4] m, got {cell!r}")
+    if (size / cell) ** 2 > MAX_CELLS:
+        raise ValueError(f"cell: {cell} m on a {size} m map gives more than {MAX_CELLS:,} cells")
+    if not (isinstance(d_safe, int | float) and np.isfinite(d_safe) and 0 <= d_safe < size / 8):
+        raise ValueError(f"d_safe: must be in [0, size / 8) m, got {d_safe!r}")
     rng = np.random.default_rng(seed)
     k = size / MAP_SIZE
     start = (START[0] * k, START[1] * k)

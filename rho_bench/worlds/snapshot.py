@@ -47,6 +47,8 @@ class World:
             if p.shape != (2,) or not np.all(np.isfinite(p)):
                 raise ValueError(f"{name}: expected a finite (x, y) in m, got {getattr(self, name)}")
             object.__setattr__(self, name, p)
+        if not np.isfinite(self.density.values).all():
+            raise ValueError("density: the crowd map holds NaN or infinite values")
         if not (np.isfinite(self.d_safe) and self.d_safe >= 0):
             raise ValueError(f"d_safe: must be a finite length >= 0 m, got {self.d_safe}")
         if self.bounds is None:
