@@ -43,8 +43,8 @@ def test_bad_experiment_file_cli_prints_one_line(tmp_path, capsys):
 @pytest.mark.parametrize(
     ("patch", "message"),
     [
-        ({"seeds": 0}, "seeds: must be a count >= 1"),
-        ({"time_limit_s": -1}, "time_limit_s: must be a number > 0"),
+        ({"seeds": 0}, r"seeds: must be a count in \[1, 10000\]"),
+        ({"time_limit_s": -1}, r"time_limit_s: must be a number in \(0, 86400\] s"),
         ({"runs": [{"planner": "dijkstra"}]}, "planner: unknown 'dijkstra'"),
         ({"runs": [{"crowd": "many"}]}, "crowd: expected int"),
         ({"runs": [{"task": "nothing"}]}, "task: must be one of plan, random-map, memory-eval"),
