@@ -10,7 +10,7 @@ import pytest
 import solvers
 from formulations import Obstacles, is_path_clear
 from memory.grid import DensityMap
-from rho_bench.evaluation.metrics import weighted_length as path_cost
+from rho_bench.evaluation.metrics import weighted_length
 from rho_bench.planners import PlanResult, RHOConfig, RHOPlanner, plan_rho
 from rho_bench.worlds import World
 from rho_bench.worlds.random_map import random_world
@@ -50,8 +50,8 @@ def test_plan_is_deterministic_and_avoids_the_crowd():
     assert blind.success
     # weighting the crowd trades length for less exposure
     assert (
-        path_cost(a.path, w.density, 1.0) - a.length_m
-        < path_cost(blind.path, w.density, 1.0) - blind.length_m
+        weighted_length(a.path, w.density, 1.0) - a.length_m
+        < weighted_length(blind.path, w.density, 1.0) - blind.length_m
     )
 
 

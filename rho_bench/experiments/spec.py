@@ -22,7 +22,7 @@ class RunSpec:
         Name of the experiment the run belongs to.
     task : str
         Which run function executes it: a built-in kind (``"plan"``, ``"random-map"``,
-        ``"memory-eval"``) or an import path ``"package.module:function"``.
+        ``"memory-eval"``) or a plug-in registered in :data:`rho_bench.experiments.tasks.TASKS`.
     scenario : str or None
         Scenario name (``"case2"``, ``"case1-anomaly1"``, ``"random"``, ...).
     crowd : int or None
