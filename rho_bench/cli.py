@@ -11,27 +11,46 @@ import argparse
 import importlib
 import sys
 
-#: Sub-command modules, in the order ``--help`` lists them.
-COMMANDS = ("run", "report", "plan", "memory_eval", "list")
+from rho_bench.commands import COMMANDS
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The top-level parser with every available sub-command."""
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The top-level parser.
+
+    Parameters
+    ----------
+    only : str, optional
+        Import and register the full parser of this sub-command alone; the others are listed by name
+        and help only (what ``rho-bench --help`` needs). Default: every sub-command in full.
+    """
     parser = argparse.ArgumentParser(
         prog="rho-bench",
         description="Crowd-aware path planning: PPUM memory, RHO planner, baselines, benchmarks.",
     )
     parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMANDS:
-        importlib.import_module(f"rho_bench.commands.{name}").register(sub)
+    for name, (module, text) in COMMANDS.items():
+        if only is None or name == only:
+            importlib.import_module(f"rho_bench.commands.{module}").register(sub)
+        else:
+            sub.add_parser(name, help=text)
     return parser
+
+
+def _command_of(argv: list[str]) -> str | None:
+    """The sub-command named in ``argv`` (the first word that is not an option), if any."""
+    for a in argv:
+        if not a.startswith("-"):
+            return a if a in COMMANDS else None
+    return None
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit code."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    words = sys.argv[1:] if argv is None else list(argv)
+    command = _command_of(words)
+    parser = build_parser(only=command) if command is not None else build_parser(only="")
+    args = parser.parse_args(words)
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
@@ -42,6 +61,9 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"rho-bench {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # output piped into `head` and the like
+        sys.stderr.close()
+        return 0
     except OSError as exc:  # the environment: a missing, unreadable or unwritable path
         if args.debug:
             raise
@@ -51,9 +73,6 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:  # output piped into `head` and the like
-        sys.stderr.close()
-        return 0
 
 
 if __name__ == "__main__":

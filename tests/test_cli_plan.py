@@ -92,3 +92,22 @@ def test_plan_json_is_clean_json_for_every_qp_backend(name, capfd):
     assert main(["plan", "--backend", name, "--seed", "7", "--json"]) == 0
     out = capfd.readouterr().out
     assert json.loads(out)["status"] == "reached"
+
+
+def test_help_imports_no_command_and_no_solver():
+    """``rho-bench --help`` lists the commands from a table: it imports neither them nor any solver."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, contextlib, io\n"
+        "from rho_bench.cli import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()) as out:\n"
+        "    try:\n        main(['--help'])\n    except SystemExit:\n        pass\n"
+        "assert 'memory-eval' in out.getvalue()\n"
+        "names = ('solvers', 'casadi', 'cvxpy', 'matplotlib', 'rho_bench.commands.plan')\n"
+        "heavy = [m for m in names if m in sys.modules]\n"
+        "print(','.join(heavy))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == ""

@@ -11,6 +11,7 @@ import argparse
 import json
 
 import solvers
+from rho_bench.commands import COMMANDS
 from rho_bench.evaluation.yardsticks import YARDSTICKS
 from rho_bench.experiments.config import builtin_experiments
 from rho_bench.experiments.tasks import TASKS
@@ -56,7 +57,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``list`` sub-command."""
     p = subparsers.add_parser(
         "list",
-        help="list back-ends, planners, memories, yardsticks, scenarios, experiments and tasks",
+        help=COMMANDS["list"][1],
         description="List what can be used here: every registry of rho-bench, with descriptions.",
     )
     p.add_argument("--json", action="store_true", help='print JSON, e.g. {"backends": [...], ...}')

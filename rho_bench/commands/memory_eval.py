@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
+from rho_bench.commands import COMMANDS
 from rho_bench.experiments.config import MAX_SEED, MAX_SEEDS, validate_specs
 from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.tasks import execute
@@ -44,7 +45,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``memory-eval`` sub-command."""
     p = subparsers.add_parser(
         "memory-eval",
-        help="average RMSE of OLM / PUM / PPUM against ground truth (Table I)",
+        help=COMMANDS["memory-eval"][1],
         description=(
             "Fit the OLM on regular runs, let the robot's sensor observe the evaluated run, and print "
             "each memory's average RMSE against ground truth over the evaluated window (both maps "

@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from rho_bench.commands import COMMANDS
 from rho_bench.evaluation.yardsticks import DEFAULT_YARDSTICK, YARDSTICKS
 from rho_bench.experiments.config import MAX_CROWD, MAX_DURATION_S, MAX_SEED, MAX_T_PLAN_S, validate_specs
 from rho_bench.experiments.rows import SNAPSHOT_KEY, plan_json
@@ -38,7 +39,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``plan`` sub-command."""
     p = subparsers.add_parser(
         "plan",
-        help="plan with RHO and/or the baselines on a random map or a scenario instance, and score",
+        help=COMMANDS["plan"][1],
         description=(
             "Plan a crowd-aware path and score it (length, eq. 31 cost, travel time under a yardstick, "
             "the ORCA closed loop on scenarios). Default: RHO on the built-in random 20 m x 20 m map "

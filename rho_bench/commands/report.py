@@ -6,6 +6,7 @@ import argparse
 import shlex
 import sys
 
+from rho_bench.commands import COMMANDS
 from rho_bench.commands.run import check_out_dir
 from rho_bench.report import read_benchmark_json, write_report
 
@@ -16,7 +17,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``report`` sub-command."""
     p = subparsers.add_parser(
         "report",
-        help="write the Markdown + PNG report of stored results",
+        help=COMMANDS["report"][1],
         description=(
             "Write OUT/report.md (solver comparison, the paper's Tables I-IV beside ours, figures), "
             "its PNG figures and OUT/results.csv from a result store written by `rho-bench run`, a "

@@ -8,6 +8,7 @@ import shlex
 import sys
 from pathlib import Path
 
+from rho_bench.commands import COMMANDS
 from rho_bench.experiments.runner import EXECUTORS, run_experiment
 
 __all__ = ["register", "main"]
@@ -17,7 +18,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``run`` sub-command."""
     p = subparsers.add_parser(
         "run",
-        help="run an experiment (built-in name or TOML file) into a result store",
+        help=COMMANDS["run"][1],
         description=(
             "Run every run of an experiment and store one row per run (Parquet parts under OUT/parts). "
             "Runs already stored are skipped, so a killed sweep restarts where it stopped; --rerun "
