@@ -12,7 +12,7 @@ import importlib
 import sys
 
 #: Sub-command modules, in the order ``--help`` lists them.
-COMMANDS = ("run", "report", "plan", "memory_eval", "list")
+COMMANDS = ("run", "report", "plan", "memory_eval", "export_qps", "list")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -25,14 +25,22 @@ feasible). ``κ`` (``margin``, default 1e-6 m) absorbs the QP solvers' own toler
 returned point passes the exact 1e-6 m check. Dense matrices are used throughout: at n = 10 and
 ≤ 20 nearby obstacles (≤ 19 variables, a few dozen rows) dense beats sparse; sparse-only solvers get
 ``scipy.sparse`` copies.
+
+**Recording the QPs.** ``with recording(callback): ...`` calls ``callback(QPRecord)`` after every QP
+this family hands to ``qpsolvers`` in the current thread or task (a :class:`contextvars.ContextVar`),
+with the problem exactly as the solver saw it (dense, in scaled units) and the solver's answer; see
+:class:`QPRecord`. It is read-only (copies are passed) and changes no number; unused, it costs one
+context-variable lookup per QP. ``rho-bench export-qps`` uses it to write a QP test set.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import warnings
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
+from contextvars import ContextVar
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -61,7 +69,9 @@ __all__ = [
     "QPOptions",
     "QPBackend",
     "QPCompiled",
+    "QPRecord",
     "backends",
+    "recording",
     "SOLVER_DEFAULTS",
     "SOLVER_MARGIN",
     "SUPPORTED",
@@ -95,6 +105,66 @@ EXCLUDED: dict[str, str] = {
 SUPPORTED: tuple[str, ...] = tuple(s for s in SOLVER_DEFAULTS if s not in EXCLUDED)
 _I2 = np.eye(2)
 _SPARSE_ONLY = {"clarabel", "osqp", "highs", "scs"}
+
+
+@dataclass(frozen=True)
+class QPRecord:
+    """One QP of the sequential QP as its solver saw it, and the answer (what :func:`recording` reports).
+
+    Variables are ``z = [Δ_2, ..., Δ_n, t_1, ..., t_k, σ] / scale`` (step of the free waypoints, the
+    length gauges when the length row is active, the slack), all divided by ``scale``.
+
+    Attributes
+    ----------
+    solver : str
+        The qpsolvers solver name.
+    iteration : int
+        Outer SQP iteration within the sub-problem (1 = the first QP of a sub-problem).
+    problem : qpsolvers.Problem
+        ``min ½ zᵀPz + qᵀz  s.t.  Gz ≤ h, lb ≤ z ≤ ub`` with dense ``P`` (nv × nv), ``q`` (nv,),
+        ``G`` (m × nv), ``h`` (m,), ``lb``/``ub`` (nv,), ``A``/``b`` None; copies.
+    solution : qpsolvers.Solution
+        The solver's answer (``found``, ``x`` in the scaled variables, ``obj``, duals).
+    accepted : bool
+        Whether the back-end used the answer (found, finite, and within its row tolerance).
+    scale : float
+        Unit of the variables (m): the step is ``scale · z``.
+    """
+
+    solver: str
+    iteration: int
+    problem: qpsolvers.Problem
+    solution: qpsolvers.Solution
+    accepted: bool
+    scale: float
+
+
+_RECORDER: ContextVar[Callable[[QPRecord], None] | None] = ContextVar("qp_sqp_recorder", default=None)
+
+
+@contextlib.contextmanager
+def recording(recorder: Callable[[QPRecord], None]) -> Iterator[None]:
+    """Within the block, call ``recorder(record)`` after every QP solved by this family.
+
+    Parameters
+    ----------
+    recorder : callable
+        Takes one :class:`QPRecord`; it must not raise (an exception would end the solve as a
+        ``solver_error``). Its time counts in the sub-problem's ``solve_time_s``.
+
+    Examples
+    --------
+    >>> records = []
+    >>> with recording(records.append):                      # doctest: +SKIP
+    ...     RHOPlanner("qp-daqp").plan(random_world(0))
+    """
+    if not callable(recorder):
+        raise TypeError(f"recorder: must be callable, got {type(recorder).__name__}")
+    token = _RECORDER.set(recorder)
+    try:
+        yield
+    finally:
+        _RECORDER.reset(token)
 
 
 @dataclass(frozen=True)
@@ -352,7 +422,7 @@ class QPCompiled(CompiledBase):
                 ub[2 * k : 2 * k + k] = 2.0 * S + 1.0
             lb[isig] = 0.0
             ub[isig] = V + S + 1.0  # a bounded slack keeps interior-point solvers well scaled
-            z, zrow = self._qp(P, q, G, h, lb, ub, S)
+            z, zrow = self._qp(P, q, G, h, lb, ub, S, it)
             if z is None:
                 qp_failures += 1
                 if qp_failures >= 4 or rho < opt.xtol:
@@ -455,11 +525,33 @@ class QPCompiled(CompiledBase):
         Bf[self._ridge_idx] += self.opt.ridge
         return g, B
 
-    def _qp(self, P, q, G, h, lb, ub, scale: float = 1.0):
+    def _qp(self, P, q, G, h, lb, ub, scale: float = 1.0, iteration: int = 0):
         """Solve the QP in units of ``scale`` (m): ``Δ = scale · z``; rows divided by ``scale``.
 
         Returns the step and the row multipliers of the unscaled problem, or ``(None, None)``.
+        Reports the QP to the active :func:`recording` recorder, if any.
         """
+        recorder = _RECORDER.get()
+        if recorder is None:
+            return self._qp_solve(P, q, G, h, lb, ub, scale)[:2]
+        z, zd, problem, sol = self._qp_solve(P, q, G, h, lb, ub, scale)
+        dense = qpsolvers.Problem(
+            problem.P.toarray() if spa.issparse(problem.P) else np.array(problem.P),
+            np.array(problem.q),
+            np.array(G),
+            np.array(problem.h),
+            None,
+            None,
+            np.array(problem.lb),
+            np.array(problem.ub),
+        )
+        if self.solver == "highs":  # it was handed the lower triangle (see _qp_solve); record the QP
+            dense.P = P * (scale * scale)
+        recorder(QPRecord(self.solver, int(iteration), dense, sol, z is not None, float(scale)))
+        return z, zd
+
+    def _qp_solve(self, P, q, G, h, lb, ub, scale: float):
+        """:meth:`_qp`'s work; also returns the ``qpsolvers`` problem and solution."""
         Ps = P * (scale * scale)
         qs = q * scale
         hs = h / scale
@@ -478,18 +570,18 @@ class QPCompiled(CompiledBase):
             warnings.simplefilter("ignore")
             sol = qpsolvers.solve_problem(problem, solver=self.solver, **self.solver_kwargs)
         if not sol.found or sol.x is None or not np.isfinite(sol.x).all():
-            return None, None
+            return None, None, problem, sol
         z = sol.x * scale
         # reject clearly infeasible returns (some solvers report found with loose tolerances)
         tol = self.row_tol
         if (G @ z - h > tol).any() or (z < lb - tol).any() or (z > ub + tol).any():
-            return None, None
+            return None, None, problem, sol
         zd = None
         if sol.z is not None and np.size(sol.z) == G.shape[0]:
             zz = np.asarray(sol.z, dtype=float) / scale
             if np.isfinite(zz).all():
                 zd = np.maximum(zz, 0.0)
-        return z, zd
+        return z, zd, problem, sol
 
 
 _HIGHS_QUIET = False
