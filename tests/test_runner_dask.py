@@ -1,9 +1,11 @@
 """The distributed path: ``rho-bench run … --executor dask --scheduler tcp://…`` against a real scheduler.
 
-A one-worker ``distributed.LocalCluster`` is started on 127.0.0.1 over TCP (in this process,
-``processes=False``: no worker process to spawn; the runner's Dask task still runs each spec in its
-own isolated child, as on a remote worker), the command line is given its scheduler address, and
-the stored rows must equal a serial run's (timings, the machine and the sweep's identity aside).
+A one-worker, one-thread ``distributed.LocalCluster`` is started on 127.0.0.1 over TCP, its worker in
+this process (``processes=False``: a worker process took ~25 s to start and stop here; the runner's
+Dask task still runs each spec in the isolated child it keeps per worker thread, as on a remote
+worker), the command line is given its scheduler address, and the stored rows must equal a serial
+run's (timings, the machine and the sweep's identity aside). The fixture ends that child and closes
+the cluster.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import pandas as pd
 import pytest
 
 from rho_bench.cli import main
+from rho_bench.experiments import runner
 from rho_bench.experiments.rows import TIMING_COLUMNS
 from rho_bench.experiments.store import read_results
 
@@ -51,6 +54,18 @@ def cluster():
         dashboard_address=None,
     ) as c:
         yield c
+        with distributed.Client(c) as client:  # end the worker thread's isolated child, then the cluster
+            client.submit(_close_isolated_child, pure=False).result(timeout=30)
+
+
+def _close_isolated_child() -> bool:
+    """Runs on the worker thread: close the child :func:`rho_bench.experiments.runner._dask_task` keeps."""
+    worker = getattr(runner._local, "worker", None)
+    if worker is None:
+        return False
+    worker.close()
+    runner._local.worker = None
+    return True
 
 
 def test_run_on_a_dask_scheduler_stores_the_serial_rows(tmp_path, cluster, capsys):
