@@ -7,5 +7,6 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "report": ("report", "write the Markdown + PNG report of stored results"),
     "plan": ("plan", "plan with RHO and/or the baselines on a random map or a scenario instance, and score"),
     "memory-eval": ("memory_eval", "average RMSE of OLM / PUM / PPUM against ground truth (Table I)"),
+    "export-qps": ("export_qps", "write every QP met along RHO plans (.npz each + index.csv): a QP test set"),
     "list": ("list", "list back-ends, planners, memories, yardsticks, scenarios, experiments and tasks"),
 }
