@@ -146,6 +146,28 @@ class FreMEn:
         self._as = self._amp * np.sin(self._phase)
         return self
 
+    # The fitted state as plain arrays (for the on-disk cache of rho_bench.worlds.disk_cache).
+    _STATE = ("mean", "candidate_periods", "_idx", "_amp", "_phase", "_omega_cand", "_ac", "_as")
+
+    def to_arrays(self) -> tuple[dict, dict[str, NDArray]]:
+        """The fitted model as ``(params, arrays)``: JSON-able settings and its state arrays.
+
+        :meth:`from_arrays` rebuilds a model whose :meth:`predict` is bit-identical.
+        """
+        self._check_fitted()
+        params = {"order": self.order, "n_periods": self.n_periods, "t_max": self.t_max}
+        params["shape"] = list(self.shape)
+        return params, {name.lstrip("_"): np.asarray(getattr(self, name)) for name in self._STATE}
+
+    @classmethod
+    def from_arrays(cls, params: dict, arrays: dict[str, NDArray]) -> FreMEn:
+        """The fitted model stored by :meth:`to_arrays`."""
+        model = cls(order=params["order"], n_periods=params["n_periods"], t_max=params["t_max"])
+        model.shape = (int(params["shape"][0]), int(params["shape"][1]))
+        for name in cls._STATE:
+            setattr(model, name, np.asarray(arrays[name.lstrip("_")]))
+        return model
+
     def _check_fitted(self) -> None:
         if self.mean is None:
             raise ValueError("model: call fit(times, counts) before predict or reading the components")

@@ -11,6 +11,8 @@ import argparse
 import importlib
 import sys
 
+from rho_bench.worlds.disk_cache import settings as cache_settings
+
 #: Sub-command modules, in the order ``--help`` lists them.
 COMMANDS = ("run", "report", "plan", "memory_eval", "list")
 
@@ -36,7 +38,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(args.func(args) or 0)
+        with cache_settings(getattr(args, "cache_dir", None), getattr(args, "no_cache", False)):
+            return int(args.func(args) or 0)
     except (ValueError, TypeError) as exc:  # bad input: one clear line, no traceback
         if args.debug:
             raise

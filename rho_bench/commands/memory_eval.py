@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
+from rho_bench.commands.cache_args import add_cache_arguments
 from rho_bench.experiments.config import MAX_SEED, MAX_SEEDS, validate_specs
 from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.tasks import execute
@@ -67,6 +68,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=20.0,
         help="real-atc: minutes of the hour evaluated (default 20)",
     )
+    add_cache_arguments(p)
     p.set_defaults(func=run)
 
 

@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from rho_bench.commands.cache_args import add_cache_arguments
 from rho_bench.evaluation.yardsticks import DEFAULT_YARDSTICK, YARDSTICKS
 from rho_bench.experiments.config import MAX_CROWD, MAX_DURATION_S, MAX_SEED, MAX_T_PLAN_S, validate_specs
 from rho_bench.experiments.rows import SNAPSHOT_KEY, plan_json
@@ -81,6 +82,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--yardstick", default=DEFAULT_YARDSTICK, help="travel-time model (`rho-bench list` names them)"
     )
     p.add_argument("--no-closed-loop", action="store_true", help="skip the ORCA closed-loop check")
+    add_cache_arguments(p)
     p.set_defaults(func=main)
 
 

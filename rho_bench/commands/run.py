@@ -8,6 +8,7 @@ import shlex
 import sys
 from pathlib import Path
 
+from rho_bench.commands.cache_args import add_cache_arguments
 from rho_bench.experiments.runner import EXECUTORS, run_experiment
 
 __all__ = ["register", "main"]
@@ -35,6 +36,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--rerun", action="store_true", help="redo runs that are already stored")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_cache_arguments(p)
     p.set_defaults(func=main)
 
 

@@ -31,6 +31,7 @@ import pandas as pd
 from memory import PPUM, PUM, FreMEn, Grid, OfflineMemory, OfflineOnly, WorkingMemory
 from rho_bench.registry import Registry
 from rho_bench.worlds.crowd_sim import simulate
+from rho_bench.worlds.disk_cache import cached_fremen, cached_simulation
 from rho_bench.worlds.scenario import Scenario
 from rho_bench.worlds.sensor import Sensor
 from rho_bench.worlds.trajectories import positions_at
@@ -72,8 +73,16 @@ def training_seed(seed: int, k: int) -> int:
 def simulate_cached(
     scenario: Scenario, seed: int, duration: float | None, anomaly: bool, layout_seed: int | None
 ) -> pd.DataFrame:
-    """:func:`~rho_bench.worlds.crowd_sim.simulate`, memoised (16 runs). Do not modify the result."""
-    return simulate(scenario, seed, duration=duration, anomaly=anomaly, layout_seed=layout_seed)
+    """:func:`~rho_bench.worlds.crowd_sim.simulate`, memoised (16 runs) and cached on disk
+    (:func:`~rho_bench.worlds.disk_cache.cached_simulation`). Do not modify the result."""
+    return cached_simulation(
+        scenario,
+        seed,
+        duration,
+        anomaly,
+        layout_seed,
+        lambda: simulate(scenario, seed, duration=duration, anomaly=anomaly, layout_seed=layout_seed),
+    )
 
 
 def fit_olm(
@@ -110,15 +119,23 @@ def fit_olm(
         raise ValueError(f"runs: need at least 1 regular run, got {n}")
     T = float(scenario.duration if duration is None else duration)
     lseed = int(seed if layout_seed is None else layout_seed)
+    if not (np.isfinite(sigma) and sigma >= 0):
+        raise ValueError(f"sigma: must be a finite length >= 0 m, got {sigma}")
     bin_dt = scenario.evaluation.train_bin
-    times, counts = [], []
-    for k in range(n):
-        df = simulate_cached(scenario, training_seed(seed, k), T, False, lseed)
-        tk, ck = kernel_count_series(df, g, bin_dt, 0.0, T, sigma)
-        times.append(tk + k * T)
-        counts.append(ck)
-    model = FreMEn(order=FREMEN_ORDER, n_periods=FREMEN_PERIODS, t_max=T)
-    model.fit(np.concatenate(times), np.concatenate(counts))
+
+    def fit() -> FreMEn:
+        times, counts = [], []
+        for k in range(n):
+            df = simulate_cached(scenario, training_seed(seed, k), T, False, lseed)
+            tk, ck = kernel_count_series(df, g, bin_dt, 0.0, T, sigma)
+            times.append(tk + k * T)
+            counts.append(ck)
+        model = FreMEn(order=FREMEN_ORDER, n_periods=FREMEN_PERIODS, t_max=T)
+        return model.fit(np.concatenate(times), np.concatenate(counts))
+
+    model = cached_fremen(
+        scenario, seed, g, n, T, lseed, float(sigma), FREMEN_ORDER, FREMEN_PERIODS, fit, _FIT_CODE
+    )
     return OfflineMemory(g, model)
 
 
@@ -148,6 +165,10 @@ def kernel_count_series(
         per_bin[k] += 1
     counts *= grid.cell_area / np.maximum(per_bin, 1)[:, None, None]
     return t0 + (np.arange(nb) + 0.5) * bin_dt, counts
+
+
+#: The functions whose source is part of the OLM cache's code version.
+_FIT_CODE = (training_seed, fit_olm, kernel_count_series)
 
 
 @dataclass(frozen=True)
