@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -12,8 +13,12 @@ from rho_bench.worlds.disk_cache import ENV_DIR, ENV_OFF
 
 @pytest.fixture(scope="session")
 def world_cache_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The session's world-cache folder (shared by every test, so later tests find warm entries)."""
-    return tmp_path_factory.mktemp("rho-bench-cache")
+    """The session's world-cache folder (shared by every test, so later tests find warm entries).
+
+    ``RHO_BENCH_TEST_CACHE=DIR`` makes it ``DIR`` instead, to run the tests on a warm cache.
+    """
+    given = os.environ.get("RHO_BENCH_TEST_CACHE")
+    return Path(given) if given else tmp_path_factory.mktemp("rho-bench-cache")
 
 
 @pytest.fixture(autouse=True)

@@ -236,6 +236,7 @@ def store_entry(
             np.savez(f, **arrays, **{_META: np.array(meta)})
             f.flush()
             os.fsync(f.fileno())
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the entry the usual mode
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):
@@ -247,6 +248,16 @@ def store_entry(
             os.fsync(dfd)
         finally:
             os.close(dfd)
+
+
+def _read_umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+#: The process's umask, read once at import (``os.umask`` can only be read by setting it).
+_UMASK = _read_umask()
 
 
 def load_entry(path: Path, key: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, NDArray]] | None:
