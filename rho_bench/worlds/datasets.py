@@ -10,12 +10,21 @@ README describes the files). Velocities come from finite differences per id
 - Edinburgh (``edinburgh_forum/tracks.*.txt``): pixels → m at 24.7 mm/px (the README's scale),
   image y flipped so y points up (``y = (480 − y_px) × 0.0247``); ``t = frame / 9`` s (the README's
   ≈ 9 fps), relative to the file's first frame 0.
+
+Every loader also takes a path (an :class:`os.PathLike`) to a file of its format anywhere, and
+:func:`load_atc_file` reads one ATC CSV. **Recorded scenes** (:data:`RECORDED_DATASETS`): a scene is
+``<dataset>/<scene>``, ``<dataset>`` a folder of the data folder (``eth_ucy``, ``edinburgh_forum``,
+``atc_20121024``) and ``<scene>`` a file stem in it (``biwi_hotel``, ``tracks.24Aug``,
+``atc-1024-13_test``); the folder picks the format, so a file a user drops into a folder is a scene
+(:func:`recorded_scenes`, :func:`scene_path`, :func:`load_scene`).
 """
 
 from __future__ import annotations
 
+import os
 import re
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +40,12 @@ __all__ = [
     "load_atc_hours",
     "load_eth_ucy",
     "load_edinburgh",
+    "load_atc_file",
+    "RecordedDataset",
+    "RECORDED_DATASETS",
+    "recorded_scenes",
+    "scene_path",
+    "load_scene",
     "EDINBURGH_M_PER_PX",
     "EDINBURGH_FPS",
     "ETH_UCY_S_PER_FRAME",
@@ -60,6 +75,31 @@ def _file(sub: str, name: str) -> Path:
             "or set RHO_BENCH_DATA to the folder that holds it (see its README.md)."
         )
     return p
+
+
+def _existing(p: Path) -> Path:
+    if not p.is_file():
+        raise DataMissing(f"{p.name}: not found at {p}")
+    return p
+
+
+def load_atc_file(path: str | os.PathLike) -> pd.DataFrame:
+    """One ATC CSV anywhere (no header; ``time, person_id, x, y, velocity, motion_angle``) as a
+    trajectory table: ``t`` Unix time (s), ``id``, ``x, y`` (m), ``vx, vy`` (m/s, by finite
+    differences). Rows repeating a ``(t, id)`` are dropped."""
+    f = _existing(Path(path))
+    try:
+        d = pd.read_csv(f, header=None, names=list(atc.ATC_COLUMNS))
+    except (pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        what = "time, person_id, x, y, velocity, motion_angle"
+        raise ValueError(f"{f.name}: not an ATC CSV ({what}): {exc}") from None
+    cols = d[["time", "person_id", "x", "y"]]
+    if not len(d) or cols.isna().to_numpy().any():
+        raise ValueError(f"{f.name}: not an ATC CSV: expected numeric time, person_id, x, y as columns 1-4")
+    d = d.rename(columns={"time": "t", "person_id": "id"})[["t", "id", "x", "y"]]
+    d["id"] = d["id"].astype(np.int64)
+    d = d.drop_duplicates(["t", "id"]).sort_values(["t", "id"], kind="stable").reset_index(drop=True)
+    return add_velocities(d)
 
 
 def load_atc(hour: int, part: str = "both") -> pd.DataFrame:
@@ -99,13 +139,28 @@ def load_atc_hours(hours: Sequence[int], part: str = "both") -> pd.DataFrame:
     return add_velocities(d)
 
 
-def load_eth_ucy(name: str) -> pd.DataFrame:
-    """An ETH/UCY scene (``biwi_eth``, ``biwi_hotel``, ``crowds_zara01``, ``crowds_zara03``,
-    ``students001``, ``uni_examples``; with or without ``.txt``) as a trajectory table
-    (``t = frame × 0.04`` s, ``x, y`` m)."""
-    fname = name if name.endswith(".txt") else f"{name}.txt"
-    f = _file("eth_ucy", fname)
-    d = pd.read_csv(f, sep=r"\s+", header=None, names=["frame", "id", "x", "y"], engine="c")
+def load_eth_ucy(name: str | os.PathLike) -> pd.DataFrame:
+    """An ETH/UCY scene as a trajectory table (``t = frame × 0.04`` s, ``x, y`` m).
+
+    Parameters
+    ----------
+    name : str or os.PathLike
+        A scene of ``eth_ucy/`` (``biwi_eth``, ``biwi_hotel``, ``crowds_zara01``, ``crowds_zara03``,
+        ``students001``, ``uni_examples``; with or without ``.txt``), or the path of any file in
+        that format (whitespace-separated ``frame ped_id x y``, no header).
+    """
+    if isinstance(name, os.PathLike):
+        f = _existing(Path(name))
+        fname = f.name
+    else:
+        fname = name if name.endswith(".txt") else f"{name}.txt"
+        f = _file("eth_ucy", fname)
+    try:
+        d = pd.read_csv(f, sep=r"\s+", header=None, names=["frame", "id", "x", "y"], engine="c")
+    except (pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        raise ValueError(f"{fname}: not an ETH/UCY file (frame ped_id x y): {exc}") from None
+    if d.shape[1] != 4 or d.isna().to_numpy().any() or not d.shape[0]:
+        raise ValueError(f"{fname}: not an ETH/UCY file: expected 4 numeric columns frame ped_id x y")
     out = pd.DataFrame(
         {
             "t": d["frame"].to_numpy(dtype=float) * ETH_UCY_S_PER_FRAME,
@@ -120,12 +175,24 @@ def load_eth_ucy(name: str) -> pd.DataFrame:
 _TRACK = re.compile(r"TRACK\.R(\d+)\s*=\s*\[(.*?\])\s*\]\s*;", re.S)
 
 
-def load_edinburgh(day: str) -> pd.DataFrame:
-    """An Edinburgh Informatics Forum day file (``24Aug``, ``01Jul``, ``01Aug``, or the file name)
-    as a trajectory table: ``id`` = k of ``TRACK.Rk``, pixels → m and frames → s as the module
-    docstring states."""
-    fname = day if day.startswith("tracks.") else f"tracks.{day}.txt"
-    f = _file("edinburgh_forum", fname)
+def load_edinburgh(day: str | os.PathLike) -> pd.DataFrame:
+    """An Edinburgh Informatics Forum day file as a trajectory table.
+
+    ``id`` = k of ``TRACK.Rk``, pixels → m and frames → s as the module docstring states.
+
+    Parameters
+    ----------
+    day : str or os.PathLike
+        ``24Aug``, ``01Jul``, ``01Aug`` or a file name of ``edinburgh_forum/`` (``tracks.24Aug`` with
+        or without ``.txt``), or the path of any file in that format.
+    """
+    if isinstance(day, os.PathLike):
+        f = _existing(Path(day))
+        fname = f.name
+    else:
+        fname = day if day.startswith("tracks.") else f"tracks.{day}.txt"
+        fname = fname if fname.endswith(".txt") else f"{fname}.txt"
+        f = _file("edinburgh_forum", fname)
     text = f.read_text(encoding="utf-8", errors="replace")
     ids, xs, ys, ts = [], [], [], []
     for m in _TRACK.finditer(text):
@@ -150,3 +217,98 @@ def load_edinburgh(day: str) -> pd.DataFrame:
         }
     )
     return add_velocities(d)
+
+
+# ----------------------------------------------------------------------------------------------------
+# recorded scenes: <dataset folder>/<file stem>
+# ----------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RecordedDataset:
+    """One folder of the data folder whose files are scenes of one format.
+
+    Attributes
+    ----------
+    folder : str
+        Folder name inside the data folder.
+    suffix : str
+        File name ending of a scene (``.txt``, ``.csv``); the scene name is the name without it.
+    load : callable
+        ``load(path) -> DataFrame``: the trajectory table ``t, id, x, y, vx, vy`` (s, m, m/s).
+    format : str
+        One line naming the format (for error messages).
+    """
+
+    folder: str
+    suffix: str
+    load: Callable[[os.PathLike], pd.DataFrame]
+    format: str
+
+
+#: The dataset folders a recorded scene can come from, by folder name.
+RECORDED_DATASETS: dict[str, RecordedDataset] = {
+    "eth_ucy": RecordedDataset(
+        "eth_ucy", ".txt", load_eth_ucy, "ETH/UCY: whitespace-separated frame ped_id x y (m), 2.5 Hz"
+    ),
+    "edinburgh_forum": RecordedDataset(
+        "edinburgh_forum", ".txt", load_edinburgh, "Edinburgh Forum tracks file (TRACK.Rk=[[x y frame];...];)"
+    ),
+    "atc_20121024": RecordedDataset(
+        "atc_20121024", ".csv", load_atc_file, "ATC CSV: time (Unix s), person_id, x, y (m), velocity, angle"
+    ),
+}
+
+
+def _dataset(dataset: str) -> RecordedDataset:
+    if dataset not in RECORDED_DATASETS:
+        raise ValueError(
+            f"recorded: unknown dataset folder {dataset!r}; known: {', '.join(RECORDED_DATASETS)} "
+            f"(folders of the data folder {data_dir()})"
+        )
+    return RECORDED_DATASETS[dataset]
+
+
+def recorded_scenes() -> list[tuple[str, str]]:
+    """Every ``(dataset, scene)`` found in the data folder (sorted per dataset; none if it is absent)."""
+    out: list[tuple[str, str]] = []
+    base = data_dir()
+    for name, ds in RECORDED_DATASETS.items():
+        folder = base / name
+        if folder.is_dir():
+            files = [p for p in folder.iterdir() if p.is_file() and p.name.endswith(ds.suffix)]
+            stems = sorted(p.name[: -len(ds.suffix)] for p in files)
+            out.extend((name, s) for s in stems if s)
+    return out
+
+
+def scene_path(dataset: str, scene: str) -> Path:
+    """The file of scene ``<dataset>/<scene>``: ``<data folder>/<dataset>/<scene><suffix>``.
+
+    Raises
+    ------
+    ValueError
+        On an unknown dataset folder (the message lists the known ones).
+    DataMissing
+        If the file is not there (the message says what to put where, and the scenes found).
+    """
+    ds = _dataset(dataset)
+    if not scene or "/" in scene or "\\" in scene or scene in (".", ".."):
+        raise ValueError(f"recorded: scene must be a file stem in {dataset}/, got {scene!r}")
+    folder = data_dir() / ds.folder
+    p = folder / f"{scene}{ds.suffix}"
+    if not p.is_file():
+        found = [s for d, s in recorded_scenes() if d == dataset]
+        raise DataMissing(
+            f"recorded:{dataset}/{scene}: no file {p.name} in {folder}; put a file in {ds.format} "
+            f"format there, or set RHO_BENCH_DATA to a data folder holding {dataset}/{p.name}; "
+            f"scenes found in {dataset}/: {', '.join(found) or '(none)'}"
+        )
+    return p
+
+
+def load_scene(dataset: str, scene: str) -> pd.DataFrame:
+    """The trajectory table (``t, id, x, y, vx, vy``; s, m, m/s) of scene ``<dataset>/<scene>``,
+    read by the loader of the dataset folder's format (see :func:`scene_path` for the errors)."""
+    p = scene_path(dataset, scene)
+    return RECORDED_DATASETS[dataset].load(p)
