@@ -1,5 +1,7 @@
 """``rho-bench list``: every registry, i.e. what this machine can run.
 
+Scenarios are the registered ones followed by the recorded scenes found in the data folder now
+(``recorded:<dataset>/<scene>``, one per scene file; see :mod:`rho_bench.worlds.catalog`).
 ``--json`` prints ``{"backends": [...], "planners": [...], "memories": [...], "yardsticks": [...],
 "scenarios": [...], "experiments": [...], "tasks": [...]}``; the text form adds a one-line description
 of each entry and the back-end families or plug-ins that failed to load, with the reason.
@@ -15,7 +17,7 @@ from rho_bench.evaluation.yardsticks import YARDSTICKS
 from rho_bench.experiments.config import builtin_experiments
 from rho_bench.experiments.tasks import TASKS
 from rho_bench.planners.registry import PLANNERS
-from rho_bench.worlds.catalog import SCENARIOS
+from rho_bench.worlds.catalog import SCENARIOS, all_scenarios
 from rho_bench.worlds.memories import MEMORIES
 
 __all__ = ["register", "main", "collect", "describe"]
@@ -28,7 +30,7 @@ def collect() -> dict[str, list[str]]:
         "planners": PLANNERS.names(),
         "memories": MEMORIES.names(),
         "yardsticks": YARDSTICKS.names(),
-        "scenarios": SCENARIOS.names(),
+        "scenarios": list(all_scenarios()),
         "experiments": list(builtin_experiments()),
         "tasks": TASKS.names(),
     }
@@ -46,7 +48,7 @@ def describe() -> dict[str, dict[str, str]]:
         "planners": planners,
         "memories": {n: k.description for n, k in MEMORIES.entries().items()},
         "yardsticks": {n: k.description for n, k in YARDSTICKS.entries().items()},
-        "scenarios": {n: f"{k.kind}: {k.description}" for n, k in SCENARIOS.entries().items()},
+        "scenarios": {n: f"{k.kind}: {k.description}" for n, k in all_scenarios().items()},
         "experiments": builtin_experiments(),
         "tasks": {n: k.description for n, k in TASKS.entries().items()},
     }

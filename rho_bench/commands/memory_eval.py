@@ -9,6 +9,12 @@ Examples::
     rho-bench memory-eval --scenario case1-anomaly2 --seed 0 --seeds 10      # mean ± 95 % CI
     rho-bench memory-eval --scenario case1-anomaly1 --seed 0 --json --plot fig9.png
     rho-bench memory-eval --scenario real-atc --fit-hours 13,14 --eval-hour 15
+    rho-bench memory-eval --scenario recorded:eth_ucy/biwi_hotel --json         # a recorded scene
+
+A recorded scene ``recorded:<dataset>/<scene>`` is any scene file of a dataset folder of the data
+folder (``rho-bench list`` shows those found); its OLM is fitted on the first ``--fit-fraction``
+(60 %) of the recording and the rest (or its first ``--eval-minutes``) is observed and scored
+(:func:`rho_bench.evaluation.real_crowds.evaluate_recorded_errors`).
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ from rho_bench.experiments.config import MAX_SEED, MAX_SEEDS, validate_specs
 from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.tasks import execute
 from rho_bench.report.paper import TABLE_I
+from rho_bench.worlds.catalog import RECORDED_PREFIX
 from rho_bench.worlds.memories import MEMORIES, MEMORY_NAMES
 
 __all__ = ["register", "run"]
@@ -51,7 +58,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "normalised to sum 1, Remark 1)."
         ),
     )
-    p.add_argument("--scenario", required=True, help="built-in scenario name, a .toml path, or real-atc")
+    p.add_argument(
+        "--scenario",
+        required=True,
+        help="built-in scenario name, a .toml path, real-atc, or recorded:<dataset>/<scene>",
+    )
     p.add_argument("--seed", type=_nonneg_int, default=0, help="seed of the evaluated run (default 0)")
     p.add_argument(
         "--seeds", type=int, default=1, help="evaluate seeds seed … seed+K-1 and report mean ± 95 %% CI"
@@ -64,8 +75,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--eval-minutes",
         type=float,
-        default=20.0,
-        help="real-atc: minutes of the hour evaluated (default 20)",
+        default=None,
+        help="real-atc: minutes of the hour evaluated (default 20); "
+        "recorded:...: minutes evaluated after the split (default: the whole rest)",
+    )
+    p.add_argument(
+        "--fit-fraction",
+        type=float,
+        default=None,
+        help="recorded:...: share of the recording's span that fits the OLM (default 0.6)",
+    )
+    p.add_argument(
+        "--fremen-order",
+        type=int,
+        default=None,
+        help="recorded:...: FreMEn components per cell of the OLM (default 2; 0 = per-cell mean)",
     )
     p.set_defaults(func=run)
 
@@ -90,7 +114,16 @@ def run(args: argparse.Namespace) -> int:
         MEMORIES.get(n)
     options: dict[str, object] = {"memories": ",".join(names)}
     if args.scenario == "real-atc":
-        options.update(fit_hours=args.fit_hours, eval_hour=args.eval_hour, minutes=args.eval_minutes)
+        minutes = 20.0 if args.eval_minutes is None else args.eval_minutes
+        options.update(fit_hours=args.fit_hours, eval_hour=args.eval_hour, minutes=minutes)
+    elif args.scenario.startswith(RECORDED_PREFIX):
+        for key, value in (
+            ("minutes", args.eval_minutes),
+            ("fit_fraction", args.fit_fraction),
+            ("fremen_order", args.fremen_order),
+        ):
+            if value is not None:
+                options[key] = value
     specs = [
         RunSpec(
             experiment="memory-eval",

@@ -182,7 +182,8 @@ def validate_specs(specs: list[RunSpec]) -> None:
 
     Tasks, planners, memories, scenarios and yardsticks must be registered; back-ends in
     ``solvers.available()``; ``random-map`` runs use ``"random"``, ``plan`` runs a simulated
-    scenario, ``memory-eval`` runs a simulated scenario or ``"real-atc"``.
+    scenario, ``memory-eval`` runs a simulated scenario, ``"real-atc"`` or ``recorded:<dataset>/<scene>``
+    (a scene file of the data folder, checked to exist).
 
     Raises
     ------

@@ -28,7 +28,8 @@ Options a spec may carry (``options = {...}`` in an experiment block), all other
 - ``duration`` (float, s): simulated time of the scenario (its default otherwise);
 - ``yardstick`` (str, default ``weidmann``): the travel-time model (``rho-bench list``);
 - memory evaluations: ``train_runs`` (int), ``memories`` (comma-separated names), and for ``real-atc``
-  ``fit_hours`` ("13,14"), ``eval_hour`` (15), ``minutes`` (20.0).
+  ``fit_hours`` ("13,14"), ``eval_hour`` (15), ``minutes`` (20.0); for ``recorded:<dataset>/<scene>``
+  ``fit_fraction`` (0.6), ``minutes`` (default: the whole evaluated part), ``fremen_order`` (2).
 
 Per-process caches keep the last few instances, so the runs of one instance (every planner and
 back-end on one seed) that land on the same worker build it once (see :func:`affinity_key`).
@@ -47,7 +48,7 @@ from typing import Any
 import numpy as np
 
 from rho_bench.evaluation.memory_errors import MemoryErrors, memory_errors
-from rho_bench.evaluation.real_crowds import evaluate_real_atc_errors
+from rho_bench.evaluation.real_crowds import evaluate_real_atc_errors, evaluate_recorded_errors
 from rho_bench.evaluation.scoring import score_plan, scoring_for_instance, scoring_for_static
 from rho_bench.evaluation.yardsticks import DEFAULT_YARDSTICK, YARDSTICKS
 from rho_bench.experiments.rows import SNAPSHOT_KEY, clean_row, plan_columns
@@ -55,6 +56,7 @@ from rho_bench.experiments.snapshots import snapshot_id, snapshot_of_maps, snaps
 from rho_bench.experiments.spec import RunSpec
 from rho_bench.planners.registry import PLANNERS, planner_memory, run_planner
 from rho_bench.registry import Registry
+from rho_bench.worlds.catalog import RECORDED_PREFIX, parse_recorded
 from rho_bench.worlds.instances import Instance, corridor_endpoints, make_instance
 from rho_bench.worlds.random_map import random_world
 from rho_bench.worlds.scenario import load_scenario
@@ -289,6 +291,15 @@ def _memory_errors(spec: RunSpec) -> MemoryErrors:
         if "minutes" in opts:
             kw["minutes"] = float(opts["minutes"])
         return evaluate_real_atc_errors(seed=int(spec.seed), **kw)
+    if spec.scenario and spec.scenario.startswith(RECORDED_PREFIX):
+        dataset, scene = parse_recorded(spec.scenario)
+        for key, cast in (("fit_fraction", float), ("minutes", float), ("fremen_order", int)):
+            if key in opts:
+                try:
+                    kw[key] = cast(opts[key])
+                except (TypeError, ValueError):
+                    raise ValueError(f"{key}: expected a number, got {opts[key]!r}") from None
+        return evaluate_recorded_errors(dataset, scene, seed=int(spec.seed), **kw)
     if not spec.scenario:
         raise ValueError(f"scenario: run {spec.key!r} needs one")
     if "train_runs" in opts:
@@ -297,7 +308,8 @@ def _memory_errors(spec: RunSpec) -> MemoryErrors:
 
 
 def run_memory_eval(spec: RunSpec) -> dict[str, Any]:
-    """Memory errors of the line-up on a simulated (Case 1) or recorded (``real-atc``) world.
+    """Memory errors of the line-up on a simulated (Case 1) or recorded (``real-atc``,
+    ``recorded:<dataset>/<scene>``) world.
 
     Columns: ``rmse_<memory>`` (average RMSE), ``curve_t`` (JSON list of s since the anomaly was
     observed), ``curve_rmse_<memory>`` (JSON lists), ``status = "ok"``; the snapshot holds the truth
@@ -311,7 +323,7 @@ def run_memory_eval(spec: RunSpec) -> dict[str, Any]:
         v = np.asarray(values, dtype=float)
         out[f"rmse_{name}"] = float(np.mean(v))
         out[f"curve_rmse_{name}"] = json.dumps([float(f"{x:.6g}") for x in v])
-    if errs.maps and spec.scenario != "real-atc":
+    if errs.maps and spec.scenario != "real-atc" and not spec.scenario.startswith(RECORDED_PREFIX):
         grid = load_scenario(spec.scenario).make_grid()
         sid = snapshot_id("memory-eval", spec.scenario, spec.seed, errs.maps_t)
         out[SNAPSHOT_KEY] = snapshot_of_maps(sid, grid, errs.maps, t=float(errs.maps_t or 0.0))

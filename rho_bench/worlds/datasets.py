@@ -300,8 +300,8 @@ def scene_path(dataset: str, scene: str) -> Path:
     if not p.is_file():
         found = [s for d, s in recorded_scenes() if d == dataset]
         raise DataMissing(
-            f"recorded:{dataset}/{scene}: no file {p.name} in {folder}; put a file in {ds.format} "
-            f"format there, or set RHO_BENCH_DATA to a data folder holding {dataset}/{p.name}; "
+            f"recorded:{dataset}/{scene}: no file {p.name} in {folder}; put a file of the folder's "
+            f"format ({ds.format}) there, or set RHO_BENCH_DATA to a data folder holding {dataset}/{p.name}; "
             f"scenes found in {dataset}/: {', '.join(found) or '(none)'}"
         )
     return p
