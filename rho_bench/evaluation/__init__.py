@@ -7,7 +7,8 @@
 - :mod:`~rho_bench.evaluation.metrics` — path metrics (length, eq. 31 cost, clearance, ...);
 - :mod:`~rho_bench.evaluation.closed_loop` — the ORCA closed loop through a replayed crowd;
 - :mod:`~rho_bench.evaluation.memory_errors` and :mod:`~rho_bench.evaluation.real_crowds` — memory
-  errors against ground truth (Case 1, the recorded ATC crowd).
+  errors against ground truth (Case 1, the recorded ATC crowd, any recorded scene
+  ``recorded:<dataset>/<scene>``).
 
 A new yardstick is one model plus one ``YARDSTICKS.add`` line. Imports worlds and planners only.
 """

@@ -15,7 +15,9 @@ For one scenario and seed:
    ``sqrt(mean_cells (p̂_mem − p̂_truth)²)``;
 4. the average over the window is each memory's score.
 
-The real-data variant (``real-atc``) is :func:`rho_bench.evaluation.real_crowds.evaluate_real_atc`.
+The real-data variants are in :mod:`rho_bench.evaluation.real_crowds`: ``real-atc``
+(:func:`~rho_bench.evaluation.real_crowds.evaluate_real_atc_errors`) and any recorded scene
+``recorded:<dataset>/<scene>`` (:func:`~rho_bench.evaluation.real_crowds.evaluate_recorded_errors`).
 """
 
 from __future__ import annotations
