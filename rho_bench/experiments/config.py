@@ -39,6 +39,7 @@ from rho_bench.experiments.tasks import TASKS
 from rho_bench.planners.registry import PLANNERS
 from rho_bench.worlds.catalog import SCENARIOS, scenario_kind
 from rho_bench.worlds.memories import MEMORIES
+from rho_bench.worlds.scenario import MAX_DURATION_S as SCENARIO_MAX_DURATION_S
 
 __all__ = [
     "Block",
@@ -62,7 +63,7 @@ MAX_TIME_LIMIT_S: float = 86_400.0
 #: People in a crowd, observed anomalies (Case 3.2), simulated time of a scenario (s), planning time (s).
 MAX_CROWD: int = 10_000
 MAX_N_A: int = 1_000
-MAX_DURATION_S: float = 7_200.0
+MAX_DURATION_S: float = SCENARIO_MAX_DURATION_S
 MAX_T_PLAN_S: float = MAX_DURATION_S
 
 _TOP_KEYS = ("name", "description", "time_limit_s", "seeds", "seed_start", "runs")
@@ -182,7 +183,8 @@ def validate_specs(specs: list[RunSpec]) -> None:
 
     Tasks, planners, memories, scenarios and yardsticks must be registered; back-ends in
     ``solvers.available()``; ``random-map`` runs use ``"random"``, ``plan`` runs a simulated
-    scenario, ``memory-eval`` runs a simulated scenario or ``"real-atc"``.
+    scenario, ``memory-eval`` runs a simulated scenario, ``"real-atc"`` or ``recorded:<dataset>/<scene>``
+    (a scene file of the data folder, checked to exist).
 
     Raises
     ------

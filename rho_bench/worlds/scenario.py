@@ -47,6 +47,9 @@ __all__ = [
     "parse_scenario",
 ]
 
+#: Longest simulated time a scenario may ask for (s): two hours (the city of Case 3.2 is one).
+MAX_DURATION_S: float = 7_200.0
+
 INF = math.inf
 
 
@@ -129,6 +132,8 @@ def _build(cls: type, data: dict, path: str) -> Any:
 
 
 def _pos(path: str, v: float, strict: bool = True) -> None:
+    if not math.isfinite(v):
+        _fail(path, f"must be finite, got {v}")
     if strict and not v > 0:
         _fail(path, f"must be > 0, got {v}")
     if not strict and not v >= 0:
@@ -468,6 +473,8 @@ class Scenario:
 
     def _check(self, path: str) -> None:
         _pos("duration", self.duration)
+        if self.duration > MAX_DURATION_S:
+            _fail("duration", f"must be <= {MAX_DURATION_S:g} s, got {self.duration}")
         if not 0 < self.sim_dt <= 0.1:
             _fail("sim_dt", f"must be in (0, 0.1] s (JuPedSim step), got {self.sim_dt}")
         _pos("sample_dt", self.sample_dt)
