@@ -240,7 +240,6 @@ def _dask(specs: Sequence[RunSpec], workers: int, scheduler: str | None) -> Iter
 
 
 def _blas_env() -> dict[str, str]:
-
     return BLAS_ENV
 
 
