@@ -60,6 +60,7 @@ __all__ = [
     "failed",
     "guarded_solve",
     "prepare_warm_start",
+    "SolveClock",
 ]
 
 #: Every status a :class:`SubSolution` may carry, and what it means (the one place they are defined).
@@ -108,6 +109,19 @@ class SubSolution:
         ``violation ≤ 1e-6`` m.
     message : str
         Solver message (why it failed), or empty.
+    solver_time_s : float
+        Wall time (s) spent inside the solver's own calls (``qpsolvers.solve_problem``, the CasADi
+        ``nlpsol`` call, ``cvxpy.Problem.solve``), part of ``solve_time_s``; 0 if not measured.
+    solver_own_time_s : float
+        The time (s) the solver itself reports for those calls (DAQP's set-up + solve time, IPOPT's
+        ``t_wall_total``, CVXPY's ``solver_stats.solve_time``), NaN if it reports none.
+    check_time_s : float
+        Wall time (s) of exact checks: those the family runs inside its loop (part of
+        ``solve_time_s``) plus the final ``SubProblem.evaluate`` of :func:`finish` (outside it).
+    final_check_time_s : float
+        The part of ``check_time_s`` (s) spent in :func:`finish`'s final check.
+    solver_calls : int
+        Number of solver calls (QPs, NLP solves, convex solves) behind ``solver_time_s``.
     """
 
     x: NDArray[np.float64]
@@ -120,6 +134,11 @@ class SubSolution:
     violation: float = 0.0
     feasible: bool = True
     message: str = ""
+    solver_time_s: float = 0.0
+    solver_own_time_s: float = float("nan")
+    check_time_s: float = 0.0
+    final_check_time_s: float = 0.0
+    solver_calls: int = 0
 
     def __post_init__(self) -> None:
         if self.status not in SUB_STATUSES:
@@ -129,6 +148,73 @@ class SubSolution:
     def success(self) -> bool:
         """Status ``optimal`` or ``feasible`` *and* the point passes the exact check (1e-6 m)."""
         return self.status in SUCCESS_STATUSES and self.feasible
+
+    @property
+    def model_time_s(self) -> float:
+        """Our layer's share of ``solve_time_s`` (s): model assembly, parameter updates, merit
+        evaluations, warm-start handling — everything but the solver calls and in-loop exact checks."""
+        inner_checks = max(self.check_time_s - self.final_check_time_s, 0.0)
+        return max(self.solve_time_s - self.solver_time_s - inner_checks, 0.0)
+
+
+class SolveClock:
+    """Accumulates the time a family spends in its solver's calls and in exact checks (s).
+
+    A family creates one per solve, wraps each solver call in ``with clock.solver():`` (adding the
+    solver's self-reported time to :attr:`own_s` when it has one) and each in-loop exact check in
+    ``with clock.check():``, and passes it to :func:`finish`, which copies the totals into the
+    :class:`SubSolution`. Costs two ``perf_counter`` calls per block.
+
+    Attributes
+    ----------
+    solver_s : float
+        Wall time inside solver calls (s).
+    own_s : float
+        Time the solver reported for itself (s), NaN until one is added.
+    check_s : float
+        Wall time of in-loop exact checks (s).
+    calls : int
+        Solver calls timed.
+    """
+
+    __slots__ = ("solver_s", "own_s", "check_s", "calls", "_t")
+
+    def __init__(self) -> None:
+        self.solver_s = 0.0
+        self.own_s = float("nan")
+        self.check_s = 0.0
+        self.calls = 0
+        self._t = 0.0
+
+    def add_own(self, seconds: float) -> None:
+        """Add a self-reported solver time (s); NaN or negative values are ignored."""
+        if seconds >= 0.0:  # False for NaN
+            self.own_s = seconds if self.own_s != self.own_s else self.own_s + seconds
+
+    def solver(self) -> _Block:
+        """Context manager timing one solver call into :attr:`solver_s`."""
+        return _Block(self, "solver_s", True)
+
+    def check(self) -> _Block:
+        """Context manager timing one exact check into :attr:`check_s`."""
+        return _Block(self, "check_s", False)
+
+
+class _Block:
+    __slots__ = ("clock", "attr", "count", "t0")
+
+    def __init__(self, clock: SolveClock, attr: str, count: bool) -> None:
+        self.clock, self.attr, self.count, self.t0 = clock, attr, count, 0.0
+
+    def __enter__(self) -> _Block:
+        self.t0 = time.perf_counter()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        c = self.clock
+        setattr(c, self.attr, getattr(c, self.attr) + time.perf_counter() - self.t0)
+        if self.count:
+            c.calls += 1
 
 
 @runtime_checkable
@@ -166,6 +252,7 @@ def finish(
     build_time_s: float,
     message: str = "",
     tol: float = 1e-6,
+    clock: SolveClock | None = None,
 ) -> SubSolution:
     """Build a :class:`SubSolution`: stop the clock started at ``t0`` (``time.perf_counter()``),
     then take the cost and the exact violation of ``x`` from ``SubProblem.evaluate``.
@@ -180,6 +267,8 @@ def finish(
         turns a success claim into ``solver_error``.
     tol : float
         Exact-check tolerance (m).
+    clock : SolveClock, optional
+        The family's solver and check times for this solve (:class:`SubSolution` profile fields).
     """
     solve_time = time.perf_counter() - t0
     nx = subproblem.nx
@@ -190,7 +279,9 @@ def finish(
         if xa.shape != (nx,):
             xa = np.full(nx, np.nan)
             message = message or f"solver returned a vector of the wrong size ({np.size(x)} != {nx})"
+    t_check = time.perf_counter()
     cost, viol = subproblem.evaluate(xa, params)
+    final_check = time.perf_counter() - t_check
     feasible = bool(viol <= tol)
     if not np.isfinite(xa).all() and status in SUCCESS_STATUSES:
         status = "solver_error"
@@ -206,6 +297,11 @@ def finish(
         violation=float(viol),
         feasible=feasible,
         message=message,
+        solver_time_s=clock.solver_s if clock is not None else 0.0,
+        solver_own_time_s=clock.own_s if clock is not None else float("nan"),
+        check_time_s=(clock.check_s if clock is not None else 0.0) + final_check,
+        final_check_time_s=final_check,
+        solver_calls=clock.calls if clock is not None else 0,
     )
 
 

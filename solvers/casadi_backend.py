@@ -33,6 +33,7 @@ from formulations.obstacles import point_segment_distance
 from solvers.base import (
     BackendBase,
     CompiledBase,
+    SolveClock,
     WarmMemory,
     check_bool,
     check_choice,
@@ -230,6 +231,7 @@ class CasadiCompiled(CompiledBase):
         #: ``(x, lam_g, lam_x)`` of the last solve with a finite point, or None.
         self._last: tuple[NDArray, NDArray, NDArray] | None = None
         self._memory = WarmMemory()
+        self._clock = SolveClock()  # the current solve's (replaced at the start of each)
         self._rebuild(self.options.window_m)
 
     def _rebuild(self, reach: float | None) -> None:
@@ -292,17 +294,21 @@ class CasadiCompiled(CompiledBase):
 
     def _run(self, solver: ca.Function, args: dict[str, Any]) -> tuple[NDArray, str, bool, int, str, Any]:
         lam_g0, lam_x0 = args.get("lam_g0", self._lam0[0]), args.get("lam_x0", self._lam0[1])
-        out = solver(
-            x0=args["x0"],
-            lam_g0=lam_g0,
-            lam_x0=lam_x0,
-            lbx=args["lbx"],
-            ubx=args["ubx"],
-            small=args["small"],
-            C=args["C"],
-        )
+        with self._clock.solver():
+            out = solver(
+                x0=args["x0"],
+                lam_g0=lam_g0,
+                lam_x0=lam_x0,
+                lbx=args["lbx"],
+                ubx=args["ubx"],
+                small=args["small"],
+                C=args["C"],
+            )
         self.last_objective = float(out["f"])
         stats = solver.stats()
+        own = stats.get("t_wall_total")
+        if isinstance(own, int | float):
+            self._clock.add_own(float(own))
         x = np.asarray(out["x"], dtype=float).reshape(-1)
         return_status = str(stats.get("return_status", "unknown"))
         status, early = map_status(return_status, bool(stats.get("success", False)))
@@ -315,6 +321,7 @@ class CasadiCompiled(CompiledBase):
     def _solve(self, params: Any, warm_start: NDArray[np.float64] | None, t0: float) -> Any:
         sp = self.subproblem
         opt = self.options
+        self._clock = clock = SolveClock()
         if opt.warm_start == "none":
             warm_start = None
         if params.length_max < (sp.n - 1) * ex.LENGTH_EPS:
@@ -377,7 +384,8 @@ class CasadiCompiled(CompiledBase):
             xr, st, early_r, it, rs, lam = run
             iters += it
             notes.append(f"{label}: {rs}")
-            viol = sp.violation(xr, params) if np.all(np.isfinite(xr)) else np.inf
+            with clock.check():
+                viol = sp.violation(xr, params) if np.all(np.isfinite(xr)) else np.inf
             if best is None or viol < best[0]:
                 best = (viol, run)
             if viol <= self.tol and (st == "optimal" or early_r):
@@ -396,7 +404,7 @@ class CasadiCompiled(CompiledBase):
             msg = "" if status == "optimal" else f"{self.plugin}: {return_status}"
         else:
             msg = f"{self.plugin}: " + "; ".join(notes)
-        sol = finish(sp, params, x, status, iters, t0, self.build_time_s, message + msg)
+        sol = finish(sp, params, x, status, iters, t0, self.build_time_s, message + msg, clock=clock)
         if early and sol.feasible:
             sol = replace(sol, status="feasible")
         if np.all(np.isfinite(x)):

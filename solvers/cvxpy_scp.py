@@ -65,6 +65,7 @@ from formulations.subproblem import Params
 from solvers.base import (
     BackendBase,
     CompiledBase,
+    SolveClock,
     SubSolution,
     check_bool,
     check_float,
@@ -261,6 +262,7 @@ class CvxpyCompiled(CompiledBase):
         )
         #: set to a list to record ``(iteration, predicted, actual, step, radius, violation)``
         self.trace: list | None = None
+        self._clock = SolveClock()  # the current solve's (replaced at the start of each)
         self._warm_up()
 
     def _warm_up(self) -> None:
@@ -288,11 +290,13 @@ class CvxpyCompiled(CompiledBase):
         W = x.reshape(-1, 2)
         length = float(np.linalg.norm(W[0] - params.start) + np.linalg.norm(np.diff(W, axis=0), axis=1).sum())
         p = local.params if length <= local.reach else params
-        cost, v = sp.evaluate(x, p)
+        with self._clock.check():
+            cost, v = sp.evaluate(x, p)
         return cost + self.options.penalty * v, v
 
     def _solve(self, params: Params, warm_start: NDArray | None, t0: float) -> SubSolution:
         sp, opt, mdl = self.subproblem, self.options, self.model
+        self._clock = clock = SolveClock()
         x = prepare_warm_start(sp, params, warm_start)
         if self.cold_first:  # CVXPY keeps the last solution per solver name in this private cache
             mdl.problem._solver_cache.pop(self.solver, None)
@@ -307,15 +311,18 @@ class CvxpyCompiled(CompiledBase):
             Wk = x.reshape(-1, 2)
             try:
                 mk = mdl.set_point(Wk, local.params, step_max, length_max, delta, self.margin)
-                with warnings.catch_warnings():  # "inaccurate": the exact merit below judges the point
+                with clock.solver(), warnings.catch_warnings():  # "inaccurate": the exact merit judges
                     warnings.simplefilter("ignore", UserWarning)
                     mdl.problem.solve(solver=self.solver, warm_start=self.warm, **self.solver_kwargs)
+                own = getattr(mdl.problem.solver_stats, "solve_time", None)
+                if isinstance(own, int | float):
+                    clock.add_own(float(own))
                 Wn, model_status = mdl.W.value, mdl.problem.status
             except cp.error.SolverError as exc:  # the solver reported a failure: like a rejected step
                 Wn, model_status = None, f"SolverError: {exc}"
             except Exception as exc:  # anything else is a bug in the solver stack: a status, no raise
                 msg = f"{self.solver} raised {type(exc).__name__}: {exc}"
-                return finish(sp, params, x, "solver_error", it, t0, self.build_time_s, msg)
+                return finish(sp, params, x, "solver_error", it, t0, self.build_time_s, msg, clock=clock)
             if model_status not in _USABLE or Wn is None:
                 fails += 1
                 delta *= 0.25
@@ -379,7 +386,7 @@ class CvxpyCompiled(CompiledBase):
             message = message or f"stopped after {it} convex solves"
         else:
             status = "max_iterations" if it >= opt.max_iter else "infeasible"
-        return finish(sp, params, x, status, it, t0, self.build_time_s, message)
+        return finish(sp, params, x, status, it, t0, self.build_time_s, message, clock=clock)
 
 
 class CvxpyBackend(BackendBase):

@@ -55,6 +55,7 @@ from formulations.subproblem import Params
 from solvers.base import (
     BackendBase,
     CompiledBase,
+    SolveClock,
     SubSolution,
     WarmMemory,
     check_float,
@@ -268,6 +269,7 @@ class QPCompiled(CompiledBase):
         self._up_idx = blk(ar[:-1], ar[1:]).reshape(-1)
         self._lo_idx = blk(ar[1:], ar[:-1]).reshape(-1)
         self._ridge_idx = np.arange(2 * k) * (2 * k + 1)
+        self._clock = SolveClock()  # the current solve's (replaced at the start of each)
 
     # ---- evaluation helpers ----------------------------------------------------------------
     def _geometry(self, W: NDArray, O: NDArray, R: NDArray, S: float, L: float):
@@ -297,6 +299,7 @@ class QPCompiled(CompiledBase):
         opt = self.opt
         k = self.k
         x = prepare_warm_start(sp, params, warm_start)
+        self._clock = clock = SolveClock()
         start, goal = params.start, params.goal
         beta = params.beta
         S, L = params.step_max, params.length_max
@@ -480,7 +483,7 @@ class QPCompiled(CompiledBase):
         if status == "max_iterations" and V <= 1e-9:
             status = "feasible"
         # cost and exact violation of the returned point: the formulation's (finish)
-        return finish(sp, params, xs, status, it, t0, self.build_time_s, message)
+        return finish(sp, params, xs, status, it, t0, self.build_time_s, message, clock=clock)
 
     def _model(self, W, D, ell, goal, beta, field_: SplineField, lam):
         k = self.k
@@ -566,7 +569,7 @@ class QPCompiled(CompiledBase):
         else:
             Pm, Gm = Ps, G
         problem = qpsolvers.Problem(Pm, qs, Gm, hs, None, None, lbs, ubs)
-        with warnings.catch_warnings():
+        with self._clock.solver(), warnings.catch_warnings():
             warnings.simplefilter("ignore")
             sol = qpsolvers.solve_problem(problem, solver=self.solver, **self.solver_kwargs)
         if not sol.found or sol.x is None or not np.isfinite(sol.x).all():

@@ -13,6 +13,7 @@ import pandas as pd
 import pytest
 
 from rho_bench.experiments import ResultStore, load_experiment, read_results, run_experiment
+from rho_bench.experiments.rows import PROFILE_COLUMNS
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -83,6 +84,7 @@ backend = "qp-daqp"
 """
 
 TIMING = {
+    *PROFILE_COLUMNS,
     "wall_time_s",
     "started_at",
     "finished_at",

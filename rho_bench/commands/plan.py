@@ -30,6 +30,7 @@ from rho_bench.experiments.runner import make_row
 from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.tasks import execute
 from rho_bench.planners.registry import PLANNERS, parse_planners
+from rho_bench.planners.result import PROFILE_EXTRA, PROFILE_PARTS
 from rho_bench.planners.rho import RHOConfig
 from rho_bench.report.plots import plot_paths
 from rho_bench.worlds.catalog import scenario_kind
@@ -83,6 +84,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--yardstick", default=DEFAULT_YARDSTICK, help="travel-time model (`rho-bench list` names them)"
     )
     p.add_argument("--no-closed-loop", action="store_true", help="skip the ORCA closed-loop check")
+    p.add_argument(
+        "--profile",
+        action="store_true",
+        help="also print where each plan's time went: model building, solver, exact checks, the rest",
+    )
     add_cache_arguments(p)
     p.set_defaults(func=main)
 
@@ -188,6 +194,38 @@ def _print_table(outs: list[dict[str, Any]], title: str) -> None:
         )
 
 
+#: Labels of the profile lines (:data:`PROFILE_PARTS` then :data:`PROFILE_EXTRA`).
+_PROFILE_LABELS = {
+    "model": "model building (back-end layer)",
+    "solver": "solver calls",
+    "checks": "exact checks (sub-problems)",
+    "setup": "sub-problem set-up",
+    "shift": "warm-start shift",
+    "rest": "the rest of the loop",
+    "solver_own": "  solver's own reported time",
+    "path_check": "  exact check of the path (after the clock)",
+}
+
+
+def _print_profile(outs: list[dict[str, Any]]) -> None:
+    """Per plan: each part of ``plan_time_s`` (rows' ``profile_*_s`` columns) in ms and %."""
+    for o in outs:
+        total = o.get("plan_time_s") or 0.0
+        parts = {k: o.get(f"profile_{k}_s") for k in (*PROFILE_PARTS, *PROFILE_EXTRA)}
+        print(f"profile  {o['label']}: plan {1e3 * total:.1f} ms")
+        if all(v is None for v in parts.values()):
+            print("  (this planner keeps no profile)")
+            continue
+        for k, v in parts.items():
+            if isinstance(v, int | float) and math.isfinite(v):
+                pct = f"{100 * v / total:5.1f} %" if total > 0 else "    – %"
+                print(f"  {_PROFILE_LABELS[k]:<44} {1e3 * v:8.2f} ms  {pct}")
+        calls = o.get("inner_iterations")
+        if isinstance(calls, int) and calls > 0:
+            layer, solver = 1e3 * (parts["model"] or 0.0) / calls, 1e3 * (parts["solver"] or 0.0) / calls
+            print(f"  {'per inner iteration: layer / solver':<44} {layer:8.3f} ms / {solver:.3f} ms")
+
+
 def main(args: argparse.Namespace) -> int:
     """Plan, print (text or JSON), optionally plot; exit code 0 if every planner reached the goal."""
     if args.plot and not Path(args.plot).resolve().parent.is_dir():
@@ -209,6 +247,8 @@ def main(args: argparse.Namespace) -> int:
         print(json.dumps(outs[0] if len(outs) == 1 else outs))
     else:
         _print_table(outs, title)
+        if args.profile:
+            _print_profile(outs)
     if args.plot:
         snap = rows[0].get(SNAPSHOT_KEY)
         paths = {

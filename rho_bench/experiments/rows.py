@@ -15,14 +15,17 @@ import math
 from typing import Any
 
 from rho_bench.experiments.snapshots import MapSnapshot
-from rho_bench.planners.result import PlanResult
+from rho_bench.planners.result import PROFILE_EXTRA, PROFILE_PARTS, PlanResult
 
-__all__ = ["plan_columns", "clean_row", "plan_json", "SNAPSHOT_KEY", "TIMING_COLUMNS"]
+__all__ = ["plan_columns", "clean_row", "plan_json", "SNAPSHOT_KEY", "TIMING_COLUMNS", "PROFILE_COLUMNS"]
 
 #: Row key under which a task hands its :class:`MapSnapshot` to the store.
 SNAPSHOT_KEY = "_snapshot"
+#: The plan's time split (s), one column per :attr:`PlanResult.profile` key (None for grid planners).
+PROFILE_COLUMNS: tuple[str, ...] = tuple(f"profile_{k}_s" for k in (*PROFILE_PARTS, *PROFILE_EXTRA))
 #: Columns that measure time and so differ from run to run of the same spec.
 TIMING_COLUMNS: tuple[str, ...] = (
+    *PROFILE_COLUMNS,
     "plan_time_s",
     "build_time_s",
     "solve_time_s",
@@ -38,8 +41,11 @@ def plan_columns(result: PlanResult) -> dict[str, Any]:
     """The planner's columns: status, timings (s), iterations, length (m), the path as JSON.
 
     The path is stored as JSON ``[[x, y], ...]`` (m, 9 decimals, so the exact clearance check passes
-    on the stored path too) for reports to draw and users to check.
+    on the stored path too) for reports to draw and users to check. ``profile_<part>_s`` (s) is the
+    plan's time split (:attr:`PlanResult.profile`; NaN where the planner keeps none).
     """
+    keys = (*PROFILE_PARTS, *PROFILE_EXTRA)
+    prof = {f"profile_{k}_s": float(result.profile.get(k, float("nan"))) for k in keys}
     return {
         "status": result.status,
         "message": result.message or "",
@@ -51,6 +57,7 @@ def plan_columns(result: PlanResult) -> dict[str, Any]:
         "inner_iterations": int(result.inner_iterations),
         "path_length_m": float(result.length_m),
         "path": json.dumps([[round(float(x), 9), round(float(y), 9)] for x, y in result.path]),
+        **prof,
     }
 
 

@@ -8,7 +8,16 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["PlanStatus", "STATUSES", "STATUS_MEANINGS", "IterationRecord", "PlanResult"]
+__all__ = [
+    "PlanStatus",
+    "STATUSES",
+    "STATUS_MEANINGS",
+    "PROFILE_PARTS",
+    "PROFILE_EXTRA",
+    "IterationRecord",
+    "PlanResult",
+    "profile_from_iterations",
+]
 
 PlanStatus = Literal[
     "reached", "stalled", "max_iterations", "infeasible", "solver_error", "timeout", "no_path"
@@ -42,12 +51,42 @@ class IterationRecord:
         Distance (m) from the sub-path's end to the goal after this iteration.
     status : str
         The sub-problem's status as the back-end reported it.
+    model_time_s : float
+        The back-end layer's share of ``solve_time_s`` (s): model assembly, parameter updates, merit
+        evaluations (:attr:`solvers.base.SubSolution.model_time_s`).
+    solver_time_s : float
+        Wall time inside the solver's own calls (s), part of ``solve_time_s``.
+    solver_own_time_s : float
+        The time the solver reports for itself (s), NaN if it reports none.
+    check_time_s : float
+        Exact checks of the sub-problem (s): the back-end's in-loop ones and the final one.
+    solver_calls : int
+        Solver calls (QPs, NLP or convex solves) in this iteration.
+    setup_time_s : float
+        Planner-side set-up of the sub-problem (s): building its parameters, their validation and the
+        call into the back-end, outside ``solve_time_s`` and the checks.
+    shift_time_s : float
+        Building the next warm start (s): the shifted sub-path.
     """
 
     solve_time_s: float
     iterations: int
     d_e2g: float
     status: str = "optimal"
+    model_time_s: float = 0.0
+    solver_time_s: float = 0.0
+    solver_own_time_s: float = float("nan")
+    check_time_s: float = 0.0
+    solver_calls: int = 0
+    setup_time_s: float = 0.0
+    shift_time_s: float = 0.0
+
+
+#: Keys of :attr:`PlanResult.profile` (s) whose sum is ``plan_time_s``, in print order.
+PROFILE_PARTS: tuple[str, ...] = ("model", "solver", "checks", "setup", "shift", "rest")
+#: Further keys of :attr:`PlanResult.profile` (s), outside that sum: the solver's self-reported time
+#: (a part of ``solver``) and the exact check of the finished path (after the plan's clock stops).
+PROFILE_EXTRA: tuple[str, ...] = ("solver_own", "path_check")
 
 
 @dataclass
@@ -71,6 +110,11 @@ class PlanResult:
     iterations : list of IterationRecord
     message : str
         Why it failed, or empty.
+    profile : dict of str to float
+        Where ``plan_time_s`` went (s), RHO only (empty for grid planners): the keys of
+        :data:`PROFILE_PARTS` (model building in the back-end layer, solver calls, exact checks,
+        sub-problem set-up, warm-start shift, the rest of the loop) sum to ``plan_time_s``; the keys of
+        :data:`PROFILE_EXTRA` are outside that sum (``solver_own`` NaN when the solver reports no time).
     """
 
     planner: str
@@ -81,6 +125,7 @@ class PlanResult:
     build_time_s: float = 0.0
     iterations: list[IterationRecord] = field(default_factory=list)
     message: str = ""
+    profile: dict[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.status not in STATUSES:
@@ -122,3 +167,28 @@ class PlanResult:
         d["length_m"] = self.length_m
         d["success"] = self.success
         return d
+
+
+def profile_from_iterations(
+    records: list[IterationRecord], plan_time_s: float, path_check_s: float = 0.0
+) -> dict[str, float]:
+    """:attr:`PlanResult.profile` (s) from a plan's iteration records and its total time.
+
+    ``rest`` is ``plan_time_s`` minus the other parts (the loop's own bookkeeping), never below 0.
+    """
+    model = float(sum(r.model_time_s for r in records))
+    solver = float(sum(r.solver_time_s for r in records))
+    checks = float(sum(r.check_time_s for r in records))
+    setup = float(sum(r.setup_time_s for r in records))
+    shift = float(sum(r.shift_time_s for r in records))
+    owns = [r.solver_own_time_s for r in records if r.solver_own_time_s == r.solver_own_time_s]
+    return {
+        "model": model,
+        "solver": solver,
+        "checks": checks,
+        "setup": setup,
+        "shift": shift,
+        "rest": max(float(plan_time_s) - model - solver - checks - setup - shift, 0.0),
+        "solver_own": float(sum(owns)) if owns else float("nan"),
+        "path_check": float(path_check_s),
+    }

@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 import solvers
 from formulations.obstacles import is_path_clear, path_clearance
 from formulations.subproblem import Params, Shape, SubProblem
-from rho_bench.planners.result import IterationRecord, PlanResult
+from rho_bench.planners.result import IterationRecord, PlanResult, profile_from_iterations
 from rho_bench.worlds.snapshot import World
 from solvers.base import Backend, Compiled, SubSolution
 
@@ -201,6 +201,7 @@ class RHOPlanner:
         best = d_e2g
         best_at = 0
         for c in range(cfg.max_iterations):
+            t_setup = time.perf_counter()
             params = Params(
                 start=cur,
                 goal=goal,
@@ -216,6 +217,7 @@ class RHOPlanner:
             )
             try:
                 sol: SubSolution = compiled.solve(params, warm)
+                t_back = time.perf_counter()
             except ValueError:
                 raise
             except Exception as exc:  # a back-end that raises is a solver error, never a crash
@@ -226,7 +228,20 @@ class RHOPlanner:
                 sol.feasible and np.isfinite(W).all() and sol.status in ("optimal", "feasible")
             )
             end_dist = float(np.linalg.norm(W[-1] - goal)) if np.isfinite(W).all() else float("nan")
-            records.append(IterationRecord(sol.solve_time_s, sol.iterations, end_dist, sol.status))
+            inner = sol.solve_time_s + sol.final_check_time_s  # the rest of the call is set-up
+            rec = IterationRecord(
+                sol.solve_time_s,
+                sol.iterations,
+                end_dist,
+                sol.status,
+                model_time_s=sol.model_time_s,
+                solver_time_s=sol.solver_time_s,
+                solver_own_time_s=sol.solver_own_time_s,
+                check_time_s=sol.check_time_s,
+                solver_calls=sol.solver_calls,
+                setup_time_s=max(t_back - t_setup - inner, 0.0),
+            )
+            records.append(rec)
             if not usable:
                 if sol.status in ("max_iterations", "timeout"):  # a cap is not a proof of infeasibility
                     status = sol.status
@@ -261,17 +276,21 @@ class RHOPlanner:
             # deflected around obstacles), a different basin. Both: no warm start.
             stuck = c - best_at >= cfg.restart_after and (c - best_at) % cfg.restart_after == 0
             near = d_e2g <= cfg.d_r
+            t_shift = time.perf_counter()
             warm = None if (near or stuck) else self._shift(sp, W, goal, d_e2g, R, circles)
+            rec.shift_time_s = time.perf_counter() - t_shift
         else:
             status = "max_iterations"
             message = f"iteration cap {cfg.max_iterations} reached before the goal"
         P = _dedupe(np.asarray(path))
         plan_time = time.perf_counter() - t0
+        t_check = time.perf_counter()
         if status == "reached" and not is_path_clear(P, world.obstacles, d_safe):
             clr = path_clearance(P, world.obstacles)
             k = int(np.argmin(clr))
             status = "infeasible"
             message = f"exact check failed: segment {k} keeps {clr[k]:.6f} m < d_safe = {d_safe} m"
+        path_check = time.perf_counter() - t_check
         return PlanResult(
             planner="rho",
             status=status,
@@ -281,6 +300,7 @@ class RHOPlanner:
             build_time_s=build,
             iterations=records,
             message=message,
+            profile=profile_from_iterations(records, plan_time, path_check),
         )
 
     def _shift(self, sp: SubProblem, W: NDArray, goal: NDArray, d_e2g: float, R: NDArray, circles: NDArray):

@@ -4,10 +4,10 @@ Each benchmark times :func:`rho_bench.experiments.tasks.execute` on a run spec â
 ``rho-bench plan`` and ``rho-bench run`` call â€” so the figures are those of the rows a sweep stores
 (plan, exact check, travel time). Run with ``pytest tests/benchmarks/test_bench_plans.py
 --benchmark-only``; ``extra_info`` holds the row's planner, backend, status, cost, length and the
-time split (``plan_time_s`` of the planner, the rest scoring), so ``rho-bench report
---from-benchmark-json FILE`` can turn ``--benchmark-json FILE`` into the report's solver table. In the
-normal suite (``--benchmark-disable``) each plan runs once and its row is checked (the slower-to-compile
-back-ends only with benchmarks enabled).
+time split (``plan_time_s`` of the planner, the rest scoring; ``profile_<part>_s`` of the plan), so
+``rho-bench report --from-benchmark-json FILE`` can turn ``--benchmark-json FILE`` into the report's
+solver table. In the normal suite (``--benchmark-disable``) each plan runs once and its row is checked
+(the slower-to-compile back-ends only with benchmarks enabled).
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ import json
 import numpy as np
 import pytest
 
+from rho_bench.experiments.rows import PROFILE_COLUMNS
 from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.tasks import execute
 from rho_bench.planners.result import STATUSES
@@ -62,6 +63,8 @@ def test_plan(benchmark, scenario, planner, backend):
             "length": row.get("path_length_m"),
             "iterations": row.get("iterations"),
             "plan_time_s": row.get("plan_time_s"),
+            # the plan's time split (s; None for grid planners): model, solver, checks, set-up, ...
+            **{c: row.get(c) for c in PROFILE_COLUMNS},
         }
     )
     assert row["status"] in STATUSES, row.get("message")

@@ -4,7 +4,8 @@ Run with ``pytest tests/benchmarks/test_bench_solvers.py --benchmark-only`` (add
 ``--benchmark-json FILE`` to keep the numbers). Each benchmark group is one back-end (its warm
 sub-problem and its whole plan); group ``yardstick`` holds a pure-Python-heap 8-connected A* on the
 same map, the target the fastest back-end's whole plan should meet. ``extra_info`` records status,
-cost (``eq31_cost``), length and inner iterations. In the normal suite (``--benchmark-disable``) each
+cost (``eq31_cost``), length, inner iterations and, for whole plans, the plan's time split
+(``profile_<part>_s``, :attr:`PlanResult.profile`). In the normal suite (``--benchmark-disable``) each
 benchmark runs once and its result is checked; back-ends outside the ``qp`` family then run only the
 sub-problem (their whole plans are covered by ``tests/test_planner_rho.py``).
 """
@@ -20,6 +21,7 @@ import pytest
 import solvers
 from formulations import Params, Shape, SubProblem, is_path_clear
 from rho_bench.evaluation.metrics import eq31_cost
+from rho_bench.planners.result import PROFILE_PARTS
 from rho_bench.planners.rho import RHOConfig, RHOPlanner
 from rho_bench.worlds.random_map import random_world
 
@@ -126,9 +128,12 @@ def test_whole_plan(benchmark, name):
             "length_m": r.length_m,
             "iterations": r.n_iterations,
             "inner_iterations": r.inner_iterations,
+            # the time split of the last timed plan (s): model, solver, checks, set-up, shift, rest
+            **{f"profile_{k}_s": v for k, v in r.profile.items()},
         }
     )
     assert r.success, r.message
+    assert abs(sum(r.profile[k] for k in PROFILE_PARTS) - r.plan_time_s) <= 1e-6 + 1e-3 * r.plan_time_s
 
 
 def test_astar_yardstick(benchmark):
