@@ -36,6 +36,7 @@ context-variable lookup per QP. ``rho-bench export-qps`` uses it to write a QP t
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import os
 import sys
 import warnings
@@ -269,7 +270,18 @@ class QPCompiled(CompiledBase):
         self._up_idx = blk(ar[:-1], ar[1:]).reshape(-1)
         self._lo_idx = blk(ar[1:], ar[:-1]).reshape(-1)
         self._ridge_idx = np.arange(2 * k) * (2 * k + 1)
+        ne = self._edges[0].size
+        self._len_rows = (np.repeat(np.arange(k), ne), np.tile(np.arange(ne), k))  # gauge rows (s, e)
         self._clock = SolveClock()  # the current solve's (replaced at the start of each)
+        # DAQP is called directly (same arrays as through qpsolvers); buffers for its bounds
+        self._daqp = _daqp_solve_function() if self.solver == "daqp" else None
+        self._bounds_buffers(3 * k + 1 + 2 * k * self._edges[0].size + 1 + 2 * k * self.subproblem.m)
+
+    def _bounds_buffers(self, rows: int) -> None:
+        """(Re)allocate DAQP's bound and sense vectors for up to ``rows`` entries (boxes + rows)."""
+        self._bu = np.empty(rows)
+        self._bl = np.full(rows, -1e30)
+        self._sense = np.zeros(rows, dtype=ctypes.c_int)
 
     # ---- evaluation helpers ----------------------------------------------------------------
     def _geometry(self, W: NDArray, O: NDArray, R: NDArray, S: float, L: float):
@@ -321,7 +333,7 @@ class QPCompiled(CompiledBase):
             x = sp.initial_guess(params)
             W = np.vstack([start, x.reshape(k, 2)])
             D, ell, E, dist, V = self._geometry(W, O, R, S, L)
-        f = sp.cost(W[1:].reshape(-1), params)
+        f = _cost(W, goal, beta, params.density)
         phi = f + mu * V
         rho = 0.5 * S if opt.trust_radius is None else opt.trust_radius
         rho_max = 2.0 * S
@@ -357,67 +369,70 @@ class QPCompiled(CompiledBase):
             Ny = U[:, 1:2] * cph + U[:, 0:1] * sph
             nd = Nx * D[:, 0:1] + Ny * D[:, 1:2]  # n·d_s at the current point
             reach = 2.0 * np.sqrt(2.0) * rho
-            rows_G: list[NDArray] = []
-            rows_h: list[NDArray] = []
+            # one dense (m × nv) G, filled in place in the order: step rows, gauge rows (+ Σ t ≤ L),
+            # clearance rows of the segments' first end points (s ≥ 1), then of their second ones
             # step rows: n·(Δ_{s+1} − Δ_s) − σ ≤ S c_e − κ − n·d_s (only edges within reach)
             ss, ee = np.nonzero(nd + reach >= S * c_e[None, :] - kappa)
             n_step = ss.size
+            nl = k * phi_e.size if use_len else 0
+            n_len = nl + 1 if use_len else 0
+            sel_s = sel_j = None
+            n_c1 = n_c2 = 0
+            if dist is not None:
+                sel_s, sel_j = np.nonzero(dist <= R[None, :] + reach + opt.reach)
+                first = sel_s >= 1
+                n_c1 = int(np.count_nonzero(first))
+                n_c2 = sel_s.size
+            m_rows = n_step + n_len + n_c1 + n_c2
+            G = np.zeros((m_rows, nv))
+            h = np.empty(m_rows)
             if n_step:
-                Gs = np.zeros((n_step, nv))
                 r = np.arange(n_step)
                 nx_, ny_ = Nx[ss, ee], Ny[ss, ee]
-                Gs[r, 2 * ss] = nx_
-                Gs[r, 2 * ss + 1] = ny_
+                c2 = 2 * ss
+                G[r, c2] = nx_
+                G[r, c2 + 1] = ny_
                 m1 = ss >= 1
-                Gs[r[m1], 2 * ss[m1] - 2] = -nx_[m1]
-                Gs[r[m1], 2 * ss[m1] - 1] = -ny_[m1]
-                Gs[:, isig] = -1.0
-                rows_G.append(Gs)
-                rows_h.append(S * c_e[ee] - kappa - nd[ss, ee])
+                G[r[m1], c2[m1] - 2] = -nx_[m1]
+                G[r[m1], c2[m1] - 1] = -ny_[m1]
+                G[:n_step, isig] = -1.0
+                h[:n_step] = S * c_e[ee] - kappa - nd[ss, ee]
             if use_len:
                 # gauge rows: n·(d_s + Δd_s) ≤ c_e t_s + σ, and Σ t_s ≤ L − κ + σ
-                sl = np.repeat(np.arange(k), phi_e.size)
-                el = np.tile(np.arange(phi_e.size), k)
-                nl = sl.size
-                Gl = np.zeros((nl + 1, nv))
-                r = np.arange(nl)
+                sl, el = self._len_rows
+                r = n_step + np.arange(nl)
                 nx_, ny_ = Nx[sl, el], Ny[sl, el]
-                Gl[r, 2 * sl] = nx_
-                Gl[r, 2 * sl + 1] = ny_
+                G[r, 2 * sl] = nx_
+                G[r, 2 * sl + 1] = ny_
                 m1 = sl >= 1
-                Gl[r[m1], 2 * sl[m1] - 2] = -nx_[m1]
-                Gl[r[m1], 2 * sl[m1] - 1] = -ny_[m1]
-                Gl[r, 2 * k + sl] = -c_e[el]
-                Gl[:nl, isig] = -1.0
-                Gl[nl, 2 * k : 2 * k + k] = 1.0
-                Gl[nl, isig] = -1.0
-                rows_G.append(Gl)
-                rows_h.append(np.concatenate([-nd[sl, el], [L - kappa]]))
-            i_len = n_step + (k * phi_e.size if use_len else 0)  # row of Σ t ≤ L, if any
-            if dist is not None:
-                band = R[None, :] + reach + opt.reach
-                sel_s, sel_j = np.nonzero(dist <= band)
-                if sel_s.size:
-                    Ev = E[sel_s, sel_j]
-                    dv = dist[sel_s, sel_j]
-                    vn = Ev / np.where(dv > 0, dv, 1.0)[:, None]
-                    vn[dv <= 0] = (1.0, 0.0)  # centre on the segment: any side will do
-                    req = np.minimum(R[sel_j] + kappa, dv)
-                    Oj = O[sel_j]
-                    # end point s (a variable unless s == 0) and end point s + 1 (always a variable)
-                    for end, mask in ((sel_s, sel_s >= 1), (sel_s + 1, np.ones_like(sel_s, dtype=bool))):
-                        if not mask.any():
-                            continue
-                        e = end[mask]
-                        vm = vn[mask]
-                        Gc = np.zeros((e.size, nv))
-                        r = np.arange(e.size)
-                        Gc[r, 2 * e - 2] = -vm[:, 0]
-                        Gc[r, 2 * e - 1] = -vm[:, 1]
-                        rows_G.append(Gc)
-                        rows_h.append(np.einsum("ij,ij->i", vm, W[e] - Oj[mask]) - req[mask])
-            G = np.vstack(rows_G) if rows_G else np.zeros((0, nv))
-            h = np.concatenate(rows_h) if rows_h else np.zeros(0)
+                G[r[m1], 2 * sl[m1] - 2] = -nx_[m1]
+                G[r[m1], 2 * sl[m1] - 1] = -ny_[m1]
+                G[r, 2 * k + sl] = -c_e[el]
+                G[n_step : n_step + nl, isig] = -1.0
+                G[n_step + nl, 2 * k : 2 * k + k] = 1.0
+                G[n_step + nl, isig] = -1.0
+                h[n_step : n_step + nl] = -nd[sl, el]
+                h[n_step + nl] = L - kappa
+            i_len = n_step + nl  # row of Σ t ≤ L, if any
+            if n_c2:
+                dv = dist[sel_s, sel_j]
+                vn = E[sel_s, sel_j] / np.where(dv > 0, dv, 1.0)[:, None]
+                vn[dv <= 0] = (1.0, 0.0)  # centre on the segment: any side will do
+                req = np.minimum(R[sel_j] + kappa, dv)
+                Oj = O[sel_j]
+                # end point s (a variable unless s == 0) and end point s + 1 (always a variable)
+                row = n_step + n_len
+                for e, vm, o, rq in (
+                    (sel_s[first], vn[first], Oj[first], req[first]),
+                    (sel_s + 1, vn, Oj, req),
+                ):
+                    if not e.size:
+                        continue
+                    r = row + np.arange(e.size)
+                    G[r, 2 * e - 2] = -vm[:, 0]
+                    G[r, 2 * e - 1] = -vm[:, 1]
+                    h[row : row + e.size] = np.einsum("ij,ij->i", vm, W[e] - o) - rq
+                    row += e.size
             lb[: 2 * k] = -rho
             ub[: 2 * k] = rho
             if use_len:
@@ -455,7 +470,7 @@ class QPCompiled(CompiledBase):
             Wn = W.copy()
             Wn[1:] += dx.reshape(k, 2)
             Dn, elln, En, distn, Vn = self._geometry(Wn, O, R, S, L)
-            fn = sp.cost(Wn[1:].reshape(-1), params)
+            fn = _cost(Wn, goal, beta, params.density)
             phin = fn + mu * Vn
             ratio = (phi - phin) / pred
             if ratio >= 0.1:
@@ -536,6 +551,8 @@ class QPCompiled(CompiledBase):
         """
         recorder = _RECORDER.get()
         if recorder is None:
+            if self._daqp is not None:
+                return self._daqp_solve(P, q, G, h, lb, ub, scale)
             return self._qp_solve(P, q, G, h, lb, ub, scale)[:2]
         z, zd, problem, sol = self._qp_solve(P, q, G, h, lb, ub, scale)
         dense = qpsolvers.Problem(
@@ -552,6 +569,39 @@ class QPCompiled(CompiledBase):
             dense.P = P * (scale * scale)
         recorder(QPRecord(self.solver, int(iteration), dense, sol, z is not None, float(scale)))
         return z, zd
+
+    def _daqp_solve(self, P, q, G, h, lb, ub, scale: float):
+        """:meth:`_qp_solve` for DAQP, calling ``daqp.solve`` directly.
+
+        It hands DAQP exactly the arrays ``qpsolvers``' DAQP interface builds (``H = P``, ``f = q``,
+        ``A = G``, ``bupper = [ub, h]``, ``blower = [lb, -1e30]``, all rows inequalities) and reads
+        the answer the same way, so the numbers are the same; it skips the ``Problem`` object and its
+        checks (~0.1 ms per QP). DAQP's own set-up + solve time goes to the solve clock.
+        """
+        nv, m = lb.size, h.size
+        if nv + m > self._bu.size:
+            self._bounds_buffers(nv + m)
+        Ps = P * (scale * scale)
+        qs = q * scale
+        bu = self._bu[: nv + m]
+        bl = self._bl[: nv + m]
+        np.divide(ub, scale, out=bu[:nv])
+        np.divide(h, scale, out=bu[nv:])
+        np.divide(lb, scale, out=bl[:nv])
+        sense = self._sense[: nv + m]
+        sense[:] = 0  # all inequalities (DAQP would read other flags as a warm active set)
+        clock = self._clock
+        with clock.solver():
+            x, _, exitflag, info = self._daqp(Ps, qs, G, bu, bl, sense, **self.solver_kwargs)
+        clock.add_own(info["solve_time"] + info["setup_time"])
+        if exitflag <= 0 or not np.isfinite(x).all():
+            return None, None
+        z = x * scale
+        tol = self.row_tol
+        if (G @ z - h > tol).any() or (z < lb - tol).any() or (z > ub + tol).any():
+            return None, None
+        zz = info["lam"][nv : nv + m] / scale
+        return z, (np.maximum(zz, 0.0) if np.isfinite(zz).all() else None)
 
     def _qp_solve(self, P, q, G, h, lb, ub, scale: float):
         """:meth:`_qp`'s work; also returns the ``qpsolvers`` problem and solution."""
@@ -585,6 +635,27 @@ class QPCompiled(CompiledBase):
             if np.isfinite(zz).all():
                 zd = np.maximum(zz, 0.0)
         return z, zd, problem, sol
+
+
+_GOAL_EPS2 = ex.GOAL_EPS**2
+
+
+def _cost(W: NDArray, goal: NDArray, beta: float, density: Any) -> float:
+    """Eq. 31 (m) at the waypoints ``W`` (n × 2, ``wp_1`` first): ``SubProblem.cost`` with the same
+    operations on the same numbers (so the same float), without its conversions (~25 µs less)."""
+    dx = W[:, 0] - goal[0]
+    dy = W[:, 1] - goal[1]
+    gd = np.sqrt(dx * dx + dy * dy + _GOAL_EPS2) - ex.GOAL_EPS
+    return float(np.sum(gd) + beta * np.sum(density.value(W)))
+
+
+def _daqp_solve_function() -> Callable[..., Any] | None:
+    """``daqp.solve`` if the module imports, else None (then qpsolvers is used)."""
+    try:
+        import daqp
+    except ImportError:  # pragma: no cover - qpsolvers lists daqp only when it imports
+        return None
+    return daqp.solve
 
 
 _HIGHS_QUIET = False
