@@ -588,6 +588,7 @@ class QPCompiled(CompiledBase):
         np.divide(ub, scale, out=bu[:nv])
         np.divide(h, scale, out=bu[nv:])
         np.divide(lb, scale, out=bl[:nv])
+        bl[nv:] = -1e30  # rows: no lower bound (a previous QP may have had more variables)
         sense = self._sense[: nv + m]
         sense[:] = 0  # all inequalities (DAQP would read other flags as a warm active set)
         clock = self._clock

@@ -132,6 +132,8 @@ def _make_raise(c, monkeypatch):
         import solvers.qp_sqp as family
 
         monkeypatch.setattr(family.qpsolvers, "solve_problem", boom)
+        if getattr(c, "_daqp", None) is not None:  # DAQP is called directly, not through qpsolvers
+            monkeypatch.setattr(c, "_daqp", boom)
     elif name.startswith("cvxpy-"):
         monkeypatch.setattr(c.model.problem, "solve", boom)
     elif name.startswith("casadi-"):
