@@ -7,15 +7,25 @@ parameters) on the walkable polygon of :func:`~rho_bench.worlds.geometry.walkabl
 - **Flows**: a group is released every ``interval`` s; its members appear at random free spots of
   the entry gate (a person who finds no free spot waits for the next control step) and follow a
   journey ``via`` waypoints to the exit gate's exit stage, where JuPedSim removes them.
-- **Roaming crowd** (Case 2): ``count`` people placed at random at t = 0, walking between the roam
+- **Roaming crowd** (Case 2 roaming): ``count`` people placed at random at t = 0, walking between the roam
   points; from each point the next is chosen among the others by JuPedSim's round-robin transition.
+- **Gathering crowd** (Case 2, ``[roam.gather]``): ``count`` people placed at random at t = 0; the
+  gathering spots come from :func:`~rho_bench.worlds.geometry.gathering_spots` (seeded by the layout
+  or the run, ``gather.places``), each with 24 standing points drawn uniformly within ``radius`` of
+  its centre. Everyone walks to a standing point of a spot drawn by popularity (never the spot they
+  just left), stops (desired speed 0) on reaching it — or, blocked by the group, once within
+  ``radius + 1.5`` m of the centre and slower than 0.2 m/s over a control step — and lingers
+  ``max(dwell_min, N(dwell_mean, dwell_sd))`` s (the first stay is that times a uniform fraction, so
+  the crowd does not leave in step), then walks on. Someone who has not arrived after 60 s picks
+  another spot. Attractors do not act on gathering people.
 - **Attractors**: every control step (≤ 0.25 s), a person within ``radius`` of an active attractor
   who has not been considered for it yet is drawn in with probability ``probability``; they switch
   to a journey to a spot drawn within ``spot_radius`` of the attractor, stop there (desired speed 0)
   for ``N(dwell_mean, dwell_sd)`` s (≥ 1 s), then continue their own journey (flows: to their exit;
   roamers: their round). When an attractor switches off, everyone it holds walks on at once.
 
-Randomness: group sizes, speeds, spawn spots, attraction draws, dwell times and anomaly events come
+Randomness: group sizes, speeds, spawn spots, attraction draws, dwell times, gathering choices and
+anomaly events come
 from ``numpy.random.default_rng([seed, k])`` streams; JuPedSim itself is deterministic, so the same
 seed gives bit-identical tables.
 """
@@ -31,13 +41,17 @@ import pandas as pd
 import shapely
 from shapely.prepared import prep
 
-from rho_bench.worlds.geometry import random_free_point, walkable_polygon
+from rho_bench.worlds.geometry import gathering_spots, random_free_point, walkable_polygon
 from rho_bench.worlds.scenario import Attractor, Scenario
 from rho_bench.worlds.trajectories import add_velocities
 
 __all__ = ["simulate", "attractor_schedule", "ActiveInterval"]
 
 _SPOTS_PER_ATTRACTOR = 16
+_STANDS_PER_SPOT = 24
+_GATHER_BLOCKED_M = 1.5  # a blocked walker stops within radius + this of the spot centre (m)
+_GATHER_SLOW_MS = 0.2  # ... when slower than this over a control step (m/s)
+_GATHER_GIVE_UP_S = 60.0  # a walker who has not arrived by then picks another spot (s)
 _MIN_SPEED, _MAX_SPEED = 0.3, 2.5
 
 
@@ -86,6 +100,17 @@ class _Person:
     spot: np.ndarray | None = None
     drawn_at: float = 0.0
     release_at: float | None = None  # set once the person has arrived and stopped
+
+
+@dataclass
+class _Gatherer:
+    speed: float
+    spot: int
+    target: np.ndarray
+    left_at: float
+    last_pos: np.ndarray
+    release_at: float | None = None  # set once the person has arrived and stopped
+    first: bool = True
 
 
 def simulate(
@@ -144,6 +169,7 @@ def simulate(
     rng_rel = np.random.default_rng([int(seed), 1])  # releases: sizes, speeds
     rng_pos = np.random.default_rng([int(seed), 2])  # spawn spots
     rng_att = np.random.default_rng([int(seed), 4])  # attraction, spots, dwell
+    rng_gat = np.random.default_rng([int(seed), 5])  # gathering: standing points, choices, dwell
     schedule = attractor_schedule(scenario, seed, anomaly)
 
     # ---- stages and journeys ---------------------------------------------------------------
@@ -162,7 +188,26 @@ def simulate(
             jd.set_transition_for_stage(a, jps.Transition.create_fixed_transition(b))
         flow_journey.append((sim.add_journey(jd), stages[0]))
     roam_journey, roam_stages = -1, []
-    if scenario.roam is not None:
+    gather = scenario.roam.gather if scenario.roam is not None else None
+    stands: list[list[tuple[np.ndarray, int, int]]] = []  # per spot: (point, journey, stage)
+    if gather is not None:
+        gspots = gathering_spots(scenario, seed, lseed)
+        for c in gspots.centres:
+            lst = []
+            for _ in range(_STANDS_PER_SPOT):
+                for _try in range(50):
+                    rr = gather.radius * math.sqrt(rng_gat.uniform())
+                    th = rng_gat.uniform(0, 2 * math.pi)
+                    q = c + rr * np.array([math.cos(th), math.sin(th)])
+                    if free.contains(shapely.Point(q)):
+                        st = sim.add_waypoint_stage(tuple(q), 0.3)
+                        lst.append((q, sim.add_journey(jps.JourneyDescription([st])), st))
+                        break
+            if not lst:  # the centre itself is clear of obstacles by construction
+                st = sim.add_waypoint_stage(tuple(c), 0.3)
+                lst.append((c, sim.add_journey(jps.JourneyDescription([st])), st))
+            stands.append(lst)
+    elif scenario.roam is not None:
         roam_stages = [sim.add_waypoint_stage(tuple(p), scenario.roam.reach) for p in scenario.roam.points]
         jd = jps.JourneyDescription(roam_stages)
         for s in roam_stages:
@@ -203,6 +248,17 @@ def simulate(
     pending.sort(key=lambda e: e[0])
 
     people: dict[int, _Person] = {}
+    gatherers: dict[int, _Gatherer] = {}
+
+    def pick_spot(current: int | None) -> int:
+        w = gspots.weights.copy()
+        if current is not None and w.size > 1:
+            w[current] = 0.0
+            w = w / w.sum() if w.sum() > 0 else np.full(w.size, 1.0 / w.size)
+        return int(rng_gat.choice(w.size, p=w))
+
+    def pick_stand(spot: int) -> tuple[np.ndarray, int, int]:
+        return stands[spot][int(rng_gat.integers(len(stands[spot])))]
 
     def current_positions() -> np.ndarray:
         pts = [a.position for a in sim.agents()]
@@ -220,17 +276,24 @@ def simulate(
                 raise ValueError(f"roam.count: could not place {rm.count} people in the walkable area")
             placed = np.vstack([placed, p])
             v = float(np.clip(rng_rel.normal(rm.speed_mean, rm.speed_sd), _MIN_SPEED, _MAX_SPEED))
-            stage = roam_stages[int(rng_rel.integers(len(roam_stages)))]
+            if gather is not None:
+                k = pick_spot(None)
+                q, journey, stage = pick_stand(k)
+            else:
+                journey, stage = roam_journey, roam_stages[int(rng_rel.integers(len(roam_stages)))]
             aid = sim.add_agent(
                 jps.CollisionFreeSpeedModelAgentParameters(
                     position=(float(p[0]), float(p[1])),
-                    journey_id=roam_journey,
+                    journey_id=journey,
                     stage_id=stage,
                     desired_speed=v,
                     radius=r_agent,
                 )
             )
-            people[aid] = _Person(v, roam_journey, stage)
+            if gather is not None:
+                gatherers[aid] = _Gatherer(v, k, q, 0.0, np.asarray(p, dtype=float))
+            else:
+                people[aid] = _Person(v, roam_journey, stage)
             del i
 
     def release(t: float) -> None:
@@ -273,8 +336,46 @@ def simulate(
         person.spot = None
         person.release_at = None
 
+    def send(aid: int, g: _Gatherer, t: float) -> None:
+        g.spot = pick_spot(g.spot)
+        q, journey, stage = pick_stand(g.spot)
+        g.target, g.left_at, g.release_at = q, t, None
+        sim.agent(aid).model.desired_speed = g.speed
+        sim.switch_agent_journey(aid, journey, stage)
+
+    def control_gather(t: float) -> None:
+        assert gather is not None
+        for a in sim.agents():
+            g = gatherers.get(a.id)
+            if g is None:
+                continue
+            pos = np.asarray(a.position, dtype=float)
+            step = float(np.linalg.norm(pos - g.last_pos))
+            g.last_pos = pos
+            if g.release_at is None:
+                centre = gspots.centres[g.spot]
+                arrived = np.linalg.norm(pos - g.target) < 0.5
+                blocked = (
+                    np.linalg.norm(pos - centre) < gather.radius + _GATHER_BLOCKED_M
+                    and step < _GATHER_SLOW_MS * ctrl_dt
+                    and t - g.left_at > 1.0
+                )
+                if arrived or blocked:
+                    a.model.desired_speed = 0.0
+                    dwell = max(gather.dwell_min, float(rng_gat.normal(gather.dwell_mean, gather.dwell_sd)))
+                    if g.first:
+                        dwell *= float(rng_gat.uniform())
+                        g.first = False
+                    g.release_at = t + dwell
+                elif t - g.left_at > _GATHER_GIVE_UP_S:
+                    send(a.id, g, t)
+            elif t >= g.release_at:
+                send(a.id, g, t)
+
     def control(t: float) -> None:
         release(t)
+        if gather is not None:
+            control_gather(t)
         if not scenario.attractors:
             return
         alive = {a.id: a for a in sim.agents()}

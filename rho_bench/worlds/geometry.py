@@ -3,15 +3,24 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import shapely
 from numpy.typing import NDArray
+from shapely.prepared import prep
 
 from formulations.obstacles import Obstacles
 from rho_bench.worlds.scenario import Scenario
 
-__all__ = ["obstacle_circles", "scenario_obstacles", "walkable_polygon", "random_free_point"]
+__all__ = [
+    "obstacle_circles",
+    "scenario_obstacles",
+    "walkable_polygon",
+    "random_free_point",
+    "GatherSpots",
+    "gathering_spots",
+]
 
 #: Circles become regular polygons with this many vertices per quarter in the simulation geometry.
 _QUAD_SEGS = 2
@@ -120,3 +129,76 @@ def random_free_point(
             continue
         return p
     return None
+
+
+@dataclass(frozen=True, eq=False)
+class GatherSpots:
+    """The gathering spots of one run (see :class:`~rho_bench.worlds.scenario.Gather`).
+
+    Attributes
+    ----------
+    centres : ndarray, shape (k, 2)
+        Spot centres (m).
+    weights : ndarray, shape (k,)
+        Popularity: the probability that a person walking off picks each spot (sums to 1).
+    radius : float
+        Radius (m) of the standing area around each centre.
+    seed : int
+        The seed that drew them (the layout's or the run's, by ``gather.places``).
+    """
+
+    centres: NDArray[np.float64]
+    weights: NDArray[np.float64]
+    radius: float
+    seed: int
+
+
+def gathering_spots(scenario: Scenario, seed: int, layout_seed: int | None = None) -> GatherSpots:
+    """The gathering spots of a ``[roam.gather]`` crowd for run ``seed`` on layout ``layout_seed``.
+
+    Drawn from ``numpy.random.default_rng([s, 8])`` with ``s`` the layout seed (default ``seed``) when
+    ``gather.places = "layout"``, else the run seed: the number of spots uniform in ``[spots_min,
+    spots_max]``, the popularity weights ``Dirichlet(popularity, …, popularity)``, then centres by
+    rejection, uniform in ``region`` (default the walkable area's bounding box), inside the walkable
+    area shrunk by ``clearance`` (m), ``spacing`` (m) apart and ``keep_clear`` (m) from the robot's
+    start and goal. If fewer than ``k`` fit in 5000 draws, the weights of the placed spots are
+    renormalised.
+
+    Raises
+    ------
+    ValueError
+        If the scenario has no ``[roam.gather]`` table, or fewer than ``spots_min`` spots fit.
+    """
+    if scenario.roam is None or scenario.roam.gather is None:
+        raise ValueError(f"roam.gather: scenario {scenario.name!r} has no [roam.gather] table")
+    gt = scenario.roam.gather
+    lseed = int(seed if layout_seed is None else layout_seed)
+    s = lseed if gt.places == "layout" else int(seed)
+    rng = np.random.default_rng([s, 8])
+    k = int(rng.integers(gt.spots_min, gt.spots_max + 1))
+    weights = rng.dirichlet(np.full(k, gt.popularity))
+    poly = walkable_polygon(scenario, lseed)
+    free = prep(poly.buffer(-gt.clearance))
+    x0, y0, x1, y1 = poly.bounds
+    if gt.region is not None:
+        x0, x1, y0, y1 = gt.region
+    keep = np.asarray([scenario.robot.start, scenario.robot.goal], dtype=float)
+    centres: list[NDArray[np.float64]] = []
+    for _ in range(5000):
+        if len(centres) == k:
+            break
+        c = np.array([rng.uniform(x0, x1), rng.uniform(y0, y1)])
+        if not free.contains(shapely.Point(c)):
+            continue
+        if np.any(np.linalg.norm(keep - c, axis=1) < gt.keep_clear):
+            continue
+        if centres and np.any(np.linalg.norm(np.asarray(centres) - c, axis=1) < gt.spacing):
+            continue
+        centres.append(c)
+    if len(centres) < gt.spots_min:
+        raise ValueError(
+            f"roam.gather: only {len(centres)} gathering spots fit (spots_min = {gt.spots_min}); "
+            "lower spacing or clearance"
+        )
+    w = weights[: len(centres)]
+    return GatherSpots(np.asarray(centres, dtype=float).reshape(-1, 2), w / w.sum(), float(gt.radius), s)

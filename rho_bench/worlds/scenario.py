@@ -3,7 +3,8 @@
 A scenario describes one crowd world: its geometry (walkable area, walls, circular obstacles, or
 random circular obstacles drawn from a seed), the gates people enter and leave by, the crowd flows
 (groups released every ``interval`` s, group size and speed drawn from normal distributions), an
-optional roaming population (a constant crowd circulating between points, Case 2), the attractors
+optional roaming population (a constant crowd circulating between points, or gathering and lingering
+at spots drawn per seed, Case 2), the attractors
 that create anomalies, the density grid, the robot and its sensor, and the evaluation window.
 
 Every key is checked on load: an unknown or misspelt key, a missing required key, or a value of the
@@ -35,6 +36,7 @@ __all__ = [
     "Evaluation",
     "Flow",
     "Gate",
+    "Gather",
     "Geometry",
     "GridSpec",
     "RandomObstacles",
@@ -274,26 +276,88 @@ class Flow:
             _fail(f"{path}.stop", f"must be > start ({self.start}), got {self.stop}")
 
 
+#: Where the gathering spots of a ``[roam.gather]`` crowd come from (see :class:`Gather`).
+GATHER_PLACES: tuple[str, ...] = ("layout", "run")
+
+
+@dataclass(frozen=True)
+class Gather:
+    """Groups that gather and linger at spots drawn per seed (the Case 2 crowd).
+
+    Each run has ``k`` gathering spots (a queue, a chat, a stall), ``k`` uniform in ``[spots_min,
+    spots_max]``, their centres uniform in the walkable area (inside ``region``, default the room),
+    at least ``clearance`` (m) from every obstacle and wall, ``spacing`` (m) from each other and
+    ``keep_clear`` (m) from the robot's start and goal; each has a popularity weight drawn from a
+    symmetric Dirichlet distribution of concentration ``popularity`` (small: a few spots draw most
+    people). ``places`` says which seed draws them: ``"layout"`` (default) the obstacle layout's
+    seed, so the spots belong to the room and the OLM's training runs of one layout share them;
+    ``"run"`` the run's seed, so every run gathers elsewhere.
+
+    People walk (at the roam speed) to a standing point drawn uniformly within ``radius`` (m) of a
+    spot chosen by popularity, stop when they reach it or when the group around it blocks them
+    (within ``radius + 1.5`` m of the centre and slower than 0.2 m/s), stay ``max(dwell_min,
+    N(dwell_mean, dwell_sd))`` s, then walk to another spot. How tightly a group packs is left to
+    the simulator. Who goes where, the standing points and the dwell times come from the run seed.
+    """
+
+    spots_min: int = 3
+    spots_max: int = 6
+    radius: float = 0.8
+    spacing: float = 3.0
+    clearance: float = 0.8
+    keep_clear: float = 2.0
+    popularity: float = 1.0
+    dwell_mean: float = 40.0
+    dwell_sd: float = 20.0
+    dwell_min: float = 5.0
+    places: str = "layout"
+    region: tuple[float, float, float, float] | None = None
+
+    def _check(self, path: str) -> None:
+        if self.spots_min < 1:
+            _fail(f"{path}.spots_min", f"must be >= 1, got {self.spots_min}")
+        if self.spots_max < self.spots_min:
+            _fail(f"{path}.spots_max", f"must be >= spots_min ({self.spots_min}), got {self.spots_max}")
+        _pos(f"{path}.radius", self.radius)
+        _pos(f"{path}.spacing", self.spacing, strict=False)
+        _pos(f"{path}.clearance", self.clearance, strict=False)
+        _pos(f"{path}.keep_clear", self.keep_clear, strict=False)
+        _pos(f"{path}.popularity", self.popularity)
+        _pos(f"{path}.dwell_mean", self.dwell_mean)
+        _pos(f"{path}.dwell_sd", self.dwell_sd, strict=False)
+        _pos(f"{path}.dwell_min", self.dwell_min)
+        if self.places not in GATHER_PLACES:
+            _fail(f"{path}.places", f"must be one of {list(GATHER_PLACES)}, got {self.places!r}")
+        if self.region is not None:
+            _rect(f"{path}.region", self.region)
+
+
 @dataclass(frozen=True)
 class Roam:
-    """A constant crowd circulating between ``points`` (m) (Case 2).
+    """A constant crowd of ``count`` people placed at random at t = 0 (Case 2).
 
-    ``count`` people are placed at random at t = 0 and walk from point to point (each next point
-    drawn at random among the others); ``count_choices`` lists the values ``--crowd`` accepts.
+    Without ``gather`` they circulate between ``points`` (m), each next point drawn at random among
+    the others. With a ``[roam.gather]`` table (:class:`Gather`) they gather and linger at spots
+    drawn per seed instead, and ``points`` must be left out. ``count_choices`` lists the values
+    ``--crowd`` accepts.
     """
 
     count: int
-    points: tuple[tuple[float, float], ...]
+    points: tuple[tuple[float, float], ...] = ()
     count_choices: tuple[int, ...] = ()
     speed_mean: float = 1.2
     speed_sd: float = 0.15
     reach: float = 1.0
+    gather: Gather | None = None
 
     def _check(self, path: str) -> None:
         if self.count < 1:
             _fail(f"{path}.count", f"must be >= 1, got {self.count}")
-        if len(self.points) < 2:
-            _fail(f"{path}.points", f"needs at least 2 points, got {len(self.points)}")
+        if self.gather is None and len(self.points) < 2:
+            n = len(self.points)
+            _fail(f"{path}.points", f"needs at least 2 points (or a [roam.gather] table), got {n}")
+        if self.gather is not None and self.points:
+            _fail(f"{path}.points", "give either points or a [roam.gather] table, not both")
         if self.count_choices and self.count not in self.count_choices:
             _fail(
                 f"{path}.count", f"must be one of count_choices {list(self.count_choices)}, got {self.count}"
