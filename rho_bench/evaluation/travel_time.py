@@ -20,6 +20,9 @@ into a travel time with a model it does not give in closed form (Trautman 2015).
    ``v(0) = v0``, and the speed is never below ``v_min`` (default 0.05 m/s, reached at and beyond
    ``ρ_max``), so T stays finite.
 
+Any model with ``v0``, ``piece``, ``width``, ``quad_step`` and ``speed(rho)`` works in place of
+Weidmann's, e.g. :class:`LinearCrowdModel`, ``v(ρ) = v0 / (1 + κ ρ)`` (the ``robot-crowd`` yardstick).
+
 ``time_saving(t_ben, t_rho) = (T_ben − T_RHO) / T_ben`` is the paper's T_s.
 """
 
@@ -37,6 +40,7 @@ __all__ = [
     "WEIDMANN_GAMMA",
     "WEIDMANN_RHO_MAX",
     "TravelTimeModel",
+    "LinearCrowdModel",
     "TravelTime",
     "cut_path",
     "corridor_density",
@@ -101,6 +105,46 @@ class TravelTimeModel:
         v = self.v0 * (1.0 - np.exp(-self.gamma * (inv - 1.0 / self.rho_max)))
         v = np.where(r >= self.rho_max, self.v_min, v)
         return np.clip(v, self.v_min, self.v0)
+
+
+@dataclass(frozen=True)
+class LinearCrowdModel:
+    """A robot slowed linearly in time by the crowd: ``v(ρ) = v0 / (1 + κ ρ)``.
+
+    The time through a piece of length ℓ at corridor density ρ is ``ℓ (1 + κ ρ) / v0``: every
+    person/m² in the 1 m corridor adds ``κ / v0`` s per metre. It is linear in ``(1 / v0, κ / v0)``,
+    which is what lets :mod:`rho_bench.evaluation.calibration` fit it by linear least squares.
+
+    Parameters
+    ----------
+    v0 : float
+        Free speed (m/s), > 0.
+    kappa : float
+        Slow-down per density κ (m², i.e. per person/m²), >= 0.
+    piece, width, quad_step : float
+        As :class:`TravelTimeModel` (m).
+    """
+
+    v0: float = 1.0
+    kappa: float = 0.0
+    piece: float = 1.0
+    width: float = 1.0
+    quad_step: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name in ("v0", "piece", "width", "quad_step"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"{name}: must be a finite number > 0, got {v}")
+        if not (np.isfinite(self.kappa) and self.kappa >= 0):
+            raise ValueError(f"kappa: must be a finite number >= 0 m², got {self.kappa}")
+
+    def speed(self, rho: ArrayLike) -> NDArray[np.float64]:
+        """Speed (m/s) ``v0 / (1 + κ ρ)`` at density ``rho`` (people/m², finite, >= 0)."""
+        r = np.asarray(rho, dtype=float)
+        if np.any(r < 0) or not np.all(np.isfinite(r)):
+            raise ValueError("rho: densities must be finite and >= 0 people/m²")
+        return self.v0 / (1.0 + self.kappa * r)
 
 
 @dataclass(frozen=True)
