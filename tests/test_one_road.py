@@ -2,7 +2,8 @@
 
 ``tests/reference/plans.json`` holds paths planned on main before the refactor that made the task
 road (random maps × every planner on several back-ends, a Case 2 instance on three memories); a
-change that moves any of them by more than 1e-6 m changed a number and fails here.
+change that moves any of them by more than 1e-6 m changed a number and fails here. The Case 2 plans
+were made on the room before per-seed gatherings, kept as ``case2-roaming`` (same numbers).
 """
 
 from __future__ import annotations
@@ -41,12 +42,16 @@ def test_random_map_reference_plans(case):
     assert np.abs(r.path - ref).max() <= 1e-6
 
 
+#: The room the stored Case 2 plans were made on (``case2`` gathers at per-seed spots since).
+CASE2_REFERENCE_SCENARIO = "case2-roaming"
+
+
 @pytest.mark.slow
 def test_case2_reference_plans():
     cases = [c for c in REFERENCE if c["world"] == "case2"]
     assert cases
     for c in cases:
-        inst = make_instance("case2", c["seed"], crowd=c["crowd"], memory=c["memory"])
+        inst = make_instance(CASE2_REFERENCE_SCENARIO, c["seed"], crowd=c["crowd"], memory=c["memory"])
         r = run_planner(c["planner"], inst.world, c["backend"])
         ref = np.asarray(c["path"])
         assert r.status == c["status"], _case_id(c)
