@@ -76,11 +76,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--duration",
         type=float,
         default=None,
-        help="simulated time (s, at most 7200); scenario default (case2: 75 s). The closed loop needs "
-        "the crowd table to outlast the drive: e.g. 120 for case2 at t_plan = 30 s",
+        help="simulated time (s, at most 7200); scenario default (case2: 150 s, case2-roaming: 75 s). The "
+        "closed loop needs the crowd table to outlast the drive",
     )
     p.add_argument(
-        "--yardstick", default=DEFAULT_YARDSTICK, help="travel-time model (`rho-bench list` names them)"
+        "--yardstick",
+        default=DEFAULT_YARDSTICK,
+        help="travel-time model: weidmann, robot-crowd (`rho-bench list` names them)",
     )
     p.add_argument("--no-closed-loop", action="store_true", help="skip the ORCA closed-loop check")
     add_cache_arguments(p)
