@@ -242,8 +242,8 @@ def run_plan(spec: RunSpec) -> dict[str, Any]:
         instance_time_s=t_inst,
         evaluation_time_s=time.perf_counter() - t_eval,
     )
-    sid = snapshot_id(spec.scenario, spec.crowd, spec.n_a, inst.t_plan, spec.seed, inst.memory_name,
-                      task_opts.get("duration"))
+    # the scenario's content is part of the id: a file changed under the same name gets its own map
+    sid = snapshot_id(repr(inst.scenario), spec.crowd, spec.n_a, inst.t_plan, spec.seed, inst.memory_name)
     out[SNAPSHOT_KEY] = snapshot_of_world(
         sid, inst.world, {"estimate": inst.world.density, "truth": scoring.truth(inst.t_plan)}
     )
