@@ -171,13 +171,30 @@ def _tt(h: pd.DataFrame, index: list[str]) -> pd.Series:
 
 
 def table_ii(df: pd.DataFrame) -> list[Table]:
-    """Paper Table II (Case 2): mean travel time ± 95 % CI per planner and crowd, paired T_s."""
+    """Paper Table II (Case 2): mean travel time ± 95 % CI per planner and crowd, paired T_s.
+
+    One table per Case 2 room (``case2``, ``case2-roaming``) and yardstick (column ``yardstick``;
+    rows without one were scored with ``weidmann``). T_s pairs, per seed, each baseline with the RHO
+    label that succeeded most (ties: fastest), among RHO rows on its own memory (PPUM); a baseline on
+    another memory (``cg1+truth``) pairs with that RHO label on the same memory when there is one.
+    """
     runs = plan_runs(df)
-    runs = runs[runs["scenario"] == "case2"] if len(runs) else runs
+    if not len(runs):
+        return []
+    runs = runs[runs["scenario"].astype(str).str.startswith("case2")]
     if not len(runs) or runs["travel_time_s"].notna().sum() == 0:
         return []
+    yard = runs["yardstick"].fillna("weidmann") if "yardstick" in runs else pd.Series("weidmann", runs.index)
+    runs = runs.assign(yardstick=yard)
+    tables = []
+    for (scenario, ystick), g in runs.groupby(["scenario", "yardstick"], sort=True):
+        tables += _table_ii_one(g, str(scenario), str(ystick))
+    return tables
+
+
+def _table_ii_one(runs: pd.DataFrame, scenario: str, yardstick: str) -> list[Table]:
     crowds = sorted(int(c) for c in runs["crowd"].dropna().unique())
-    ref = reference_rho(runs)
+    ref = reference_rho(runs[~runs["label"].str.contains("+", regex=False)])
     labels = sorted(runs["label"].unique(), key=_label_key)
     rows = []
     for label in labels:
@@ -190,7 +207,10 @@ def table_ii(df: pd.DataFrame) -> list[Table]:
             pv = paper.TABLE_II.get(planner, {}).get(c)
             row[f"{c}: paper (s)"] = _fmt(pv, 2) if pv is not None else "–"
             if ref is not None and planner != "rho":
-                r = runs[(runs["label"] == ref) & (runs["crowd"] == c)]
+                mem = label.split("+", 1)[1] if "+" in label else None
+                same = f"{ref}+{mem}" if mem and mem != "ppum" else ref  # the oracle pairs with the oracle
+                pair = same if (runs["label"] == same).any() else ref
+                r = runs[(runs["label"] == pair) & (runs["crowd"] == c)]
                 tb, tr = _tt(h, ["seed"]), _tt(r, ["seed"])
                 tb, tr = tb.align(tr, join="inner")
                 tm, th, tn = paired_ts(tb.to_numpy(), tr.to_numpy())
@@ -201,7 +221,8 @@ def table_ii(df: pd.DataFrame) -> list[Table]:
             row[f"{c}: T_s paper"] = f"{100 * ps:.2f} %" if ps is not None else "–"
         rows.append(row)
     title = (
-        f"Table II, Case 2: estimated travel time (s), mean ± 95 % CI over seeds; paired T_s of {ref} vs each"
+        f"Table II, {scenario}, yardstick {yardstick}: estimated travel time (s), mean ± 95 % CI over "
+        f"seeds; paired T_s of {ref} vs each (a label's +memory: the memory it planned on)"
     )
     return [Table(title, pd.DataFrame(rows))]
 
