@@ -4,8 +4,13 @@ For one scenario and seed:
 
 1. the OLM is fitted on regular runs (anomaly off, training seeds,
    :func:`~rho_bench.worlds.memories.fit_olm`); the evaluated run (anomaly on, ``seed``) never trains it;
-2. the robot's sensor (the scenario's ``[sensor]``) observes the evaluated run from
-   ``evaluation.observe_at`` for ``observe_for`` s; each memory of the line-up observes the same
+2. from ``evaluation.observe_at`` for ``observe_for`` s the memories are fed, by the scenario's
+   ``evaluation.protocol``: ``robot`` — the robot's sensor (the scenario's ``[sensor]``: field of
+   view, occlusion, noise, misses, false positives) observes everyone
+   (:func:`~rho_bench.worlds.memories.feed_sensor`); ``paper`` — the paper's Section IV-A feed, the
+   positions of the anomalous pedestrians (those an attractor holds) plus white noise of
+   ``sensor.noise_sd`` m, the cells within 1.5 m of a detection in view
+   (:func:`~rho_bench.worlds.memories.feed_anomalous`). Each memory of the line-up observes the same
    detections. The truth's kernel is used throughout: each working memory spreads a tracked person
    by it (``person_sigma = sigma``) and the OLM is fitted on counts smoothed by it
    (``fit_olm(sigma=sigma)``), so every map scored is the same smoothed quantity as the truth;
@@ -15,6 +20,9 @@ For one scenario and seed:
    ``sqrt(mean_cells (p̂_mem − p̂_truth)²)``;
 4. the average over the window is each memory's score.
 
+The OLM's model is a choice (``olm``: :data:`~rho_bench.worlds.memories.OLMS`, ``fremen`` by
+default, ``whyte``, ``mean``); every memory of the line-up is built on the same fitted OLM.
+
 The real-data variants are in :mod:`rho_bench.evaluation.real_crowds`: ``real-atc``
 (:func:`~rho_bench.evaluation.real_crowds.evaluate_real_atc_errors`) and any recorded scene
 ``recorded:<dataset>/<scene>`` (:func:`~rho_bench.evaluation.real_crowds.evaluate_recorded_errors`).
@@ -22,8 +30,9 @@ The real-data variants are in :mod:`rho_bench.evaluation.real_crowds`: ``real-at
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,8 +40,10 @@ from numpy.typing import NDArray
 from memory.grid import DensityMap
 from rho_bench.worlds.geometry import scenario_obstacles
 from rho_bench.worlds.memories import (
+    DEFAULT_OLM,
     MEMORY_NAMES,
     build_memories,
+    feed_anomalous,
     feed_sensor,
     fit_olm,
     scan_times,
@@ -43,7 +54,6 @@ from rho_bench.worlds.sensor import Sensor
 from rho_bench.worlds.truth import DEFAULT_SIGMA, normalized, truth_function
 
 __all__ = ["MemoryErrors", "memory_errors", "score_memories", "rmse"]
-
 
 
 def rmse(a: DensityMap | NDArray, b: DensityMap | NDArray) -> float:
@@ -95,6 +105,8 @@ def memory_errors(
     memories: Sequence[str] = MEMORY_NAMES,
     sigma: float = DEFAULT_SIGMA,
     train_runs: int | None = None,
+    olm: str = DEFAULT_OLM,
+    observed: list | None = None,
 ) -> MemoryErrors:
     """RMSE over time of each memory in one evaluated run (see the module docstring).
 
@@ -111,13 +123,24 @@ def memory_errors(
         Ground-truth kernel σ (m).
     train_runs : int, optional
         Regular runs for the OLM; default ``scenario.evaluation.train_runs``.
+    olm : str
+        The OLM's model (:data:`~rho_bench.worlds.memories.OLMS`): ``fremen`` (default), ``whyte``,
+        ``mean``.
+    observed : list, optional
+        Protocol ``paper`` only: ``(t, detections (N, 2) m, person ids (N,))`` of every instant fed
+        is appended to it (what the memories observed).
+
+    Raises
+    ------
+    ValueError
+        Unknown memory or OLM (``olm: ...``), bad scenario.
     """
     scn = load_scenario(scenario) if isinstance(scenario, str) else scenario
     seed = int(seed)
     # the truth's kernel everywhere: the OLM learns kernel-smoothed counts and the WM spreads each
     # tracked person by it (a WM of Kalman-sized spikes cannot match a truth smoothed by σ)
-    olm = fit_olm(scn, seed, runs=train_runs, sigma=sigma)
-    mems = build_memories(olm, memories, person_sigma=sigma)  # validates names first
+    olm_model = fit_olm(scn, seed, runs=train_runs, sigma=sigma, olm=olm)
+    mems = build_memories(olm_model, memories, person_sigma=sigma)  # validates names first
     grid = next(iter(mems.values())).grid
     df = simulate_cached(scn, seed, None, True, None)
     truth = truth_function(df, grid, sigma=sigma)
@@ -130,8 +153,20 @@ def memory_errors(
     scans = scan_times(sensor, ev.observe_at, t_obs_end)
     maps_t = float(times[int(np.argmin(np.abs(times - ev.t_plan)))]) if len(times) else None
     maps: dict = {}
-    errors = score_memories(mems, sensor, df, grid, truth, scans, times, rng, maps_at=maps_t, maps=maps)
+    feed = None
+    if ev.protocol == "paper":
+        noise = scn.sensor.noise_sd
+        feed = partial(_feed_paper, trajectories=df, grid=grid, rng=rng, noise_sd=noise, log=observed)
+    errors = score_memories(
+        mems, sensor, df, grid, truth, scans, times, rng, maps_at=maps_t, maps=maps, feed=feed
+    )
     return MemoryErrors(times, errors, ev.observe_at, scn.name, seed, maps, maps_t)
+
+
+def _feed_paper(
+    mems, times: NDArray[np.float64], *, trajectories, grid, rng, noise_sd: float, log: list | None
+) -> None:
+    feed_anomalous(mems, trajectories, grid, times, rng, noise_sd, log=log)
 
 
 def score_memories(
@@ -145,6 +180,7 @@ def score_memories(
     rng: np.random.Generator,
     maps_at: float | None = None,
     maps: dict | None = None,
+    feed: Callable[..., object] | None = None,
 ) -> dict:
     """Interleave sensor scans and scoring in time order; RMSE of each memory at each of ``times``.
 
@@ -152,13 +188,18 @@ def score_memories(
     detections to all). Both the memory's ``distribution(t)`` and ``truth(t)`` are normalised to
     sum 1 (Remark 1). Returns name → RMSE array, shape ``(len(times),)``. With ``maps_at`` (s) and
     a dict ``maps``, the normalised truth and memory maps at that scored instant are put in ``maps``.
+    ``feed(memories, scan_times)`` replaces the sensor feed (default :func:`~rho_bench.worlds.
+    memories.feed_sensor` through ``sensor``), e.g. the paper protocol's.
     """
     errors = {k: np.zeros(len(times)) for k in mems}
     j = 0
     for i, t in enumerate(times):
         k = int(np.searchsorted(scans, t + 1e-9, side="right"))
         if k > j:
-            feed_sensor(mems.values(), sensor, trajectories, grid, scans[j:k], rng)
+            if feed is None:
+                feed_sensor(mems.values(), sensor, trajectories, grid, scans[j:k], rng)
+            else:
+                feed(mems.values(), scans[j:k])
             j = k
         q = normalized(truth(float(t)))
         keep = maps is not None and maps_at is not None and abs(float(t) - maps_at) < 1e-9

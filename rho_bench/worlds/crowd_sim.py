@@ -15,6 +15,12 @@ parameters) on the walkable polygon of :func:`~rho_bench.worlds.geometry.walkabl
   for ``N(dwell_mean, dwell_sd)`` s (≥ 1 s), then continue their own journey (flows: to their exit;
   roamers: their round). When an attractor switches off, everyone it holds walks on at once.
 
+**Who the attractors drew in.** ``attrs["attracted"]`` lists every attraction episode of the run as
+``[id, attractor, t_drawn, t_released]`` (person id of the table, attractor index, s, s): from the
+control step the person was drawn in until the one they were let go (the run's end if still held).
+These people are the anomaly (they deviate from the regular pattern); see
+:func:`attracted_at`. Recording them draws no random number, so the table is unchanged.
+
 Randomness: group sizes, speeds, spawn spots, attraction draws, dwell times and anomaly events come
 from ``numpy.random.default_rng([seed, k])`` streams; JuPedSim itself is deterministic, so the same
 seed gives bit-identical tables.
@@ -35,7 +41,7 @@ from rho_bench.worlds.geometry import random_free_point, walkable_polygon
 from rho_bench.worlds.scenario import Attractor, Scenario
 from rho_bench.worlds.trajectories import add_velocities
 
-__all__ = ["simulate", "attractor_schedule", "ActiveInterval"]
+__all__ = ["simulate", "attractor_schedule", "attracted_at", "ActiveInterval"]
 
 _SPOTS_PER_ATTRACTOR = 16
 _MIN_SPEED, _MAX_SPEED = 0.3, 2.5
@@ -265,7 +271,13 @@ def simulate(
     def active(i: int, t: float) -> bool:
         return any(iv.attractor == i and iv.on <= t < iv.off for iv in schedule)
 
-    def let_go(aid: int, person: _Person) -> None:
+    episodes: list[list[float]] = []  # [jupedsim id, attractor, t_drawn, t_released]
+    open_episode: dict[int, int] = {}  # jupedsim id -> index in episodes
+
+    def let_go(aid: int, person: _Person, t: float) -> None:
+        k = open_episode.pop(aid, None)
+        if k is not None:
+            episodes[k][3] = t
         agent = sim.agent(aid)
         agent.model.desired_speed = person.speed
         sim.switch_agent_journey(aid, person.cont_journey, person.cont_stage)
@@ -286,7 +298,7 @@ def simulate(
             if person.holder is not None:
                 i = person.holder
                 if i not in on:
-                    let_go(aid, person)
+                    let_go(aid, person, t)
                 elif person.release_at is None:
                     a: Attractor = scenario.attractors[i]
                     near_spot = np.linalg.norm(pos - person.spot) < 0.6
@@ -298,7 +310,7 @@ def simulate(
                         dwell = max(1.0, float(rng_att.normal(a.dwell_mean, a.dwell_sd)))
                         person.release_at = t + dwell
                 elif t >= person.release_at:
-                    let_go(aid, person)
+                    let_go(aid, person, t)
                 continue
             for i in on:
                 if i in person.considered:
@@ -313,6 +325,8 @@ def simulate(
                     person.holder = i
                     person.spot = p
                     person.drawn_at = t
+                    open_episode[aid] = len(episodes)
+                    episodes.append([aid, i, t, T])
                     break
 
     # ---- run -------------------------------------------------------------------------------
@@ -348,9 +362,31 @@ def simulate(
     )
     # JuPedSim's agent ids count across all simulations of a process: number people 1, 2, … in
     # order of first appearance, so a run's table depends on its seed only
-    df["id"] = (pd.factorize(df["id"])[0] + 1).astype(np.int64)
+    codes, uniques = pd.factorize(df["id"])
+    df["id"] = (codes + 1).astype(np.int64)
+    new_id = {int(u): k + 1 for k, u in enumerate(uniques)}
+    attracted = [
+        [new_id[int(e[0])], int(e[1]), float(e[2]), float(e[3])] for e in episodes if int(e[0]) in new_id
+    ]
     df = add_velocities(df)
     df.attrs.update(
-        {"scenario": scenario.name, "seed": int(seed), "anomaly": bool(anomaly), "schedule": schedule}
+        {
+            "scenario": scenario.name,
+            "seed": int(seed),
+            "anomaly": bool(anomaly),
+            "schedule": schedule,
+            "attracted": attracted,
+        }
     )
     return df
+
+
+def attracted_at(trajectories: pd.DataFrame, t: float) -> np.ndarray:
+    """Ids of the people an attractor holds at time ``t`` (s): ``t_drawn <= t < t_released``.
+
+    Reads ``trajectories.attrs["attracted"]`` (see the module docstring); a table without it (a
+    recorded crowd, a run without attractors) holds nobody. Returns an int64 array, sorted.
+    """
+    eps = trajectories.attrs.get("attracted") or []
+    ids = {int(e[0]) for e in eps if float(e[2]) <= t < float(e[3])}
+    return np.array(sorted(ids), dtype=np.int64)

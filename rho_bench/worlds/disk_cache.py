@@ -9,7 +9,8 @@ key, which is made of
   ``dataclasses.asdict`` as canonical JSON, without ``description`` and ``source``, so the file a
   scenario came from does not matter and a changed number does),
 - the run's arguments (seed(s), duration, anomaly flag, layout seed; for an OLM the grid, the
-  number of training runs, σ and the FreMEn settings),
+  number of training runs, σ, the OLM kind (``fremen``, ``mean``; a ``whyte`` fit is not cached)
+  and the FreMEn settings),
 - a **code version**: a SHA-256 of the source of the modules that produce the object (see
   :data:`SIM_MODULES`, :data:`OLM_MODULES`) and of the versions of the libraries they call
   (:data:`LIBRARIES`), plus :data:`FORMAT`. Editing any of them misses every older entry.
@@ -400,6 +401,7 @@ def cached_fremen(
     n_periods: int,
     build: Callable[[], FreMEn],
     fit_code: Sequence[Callable[..., Any]] = (),
+    olm: str = "fremen",
 ) -> FreMEn:
     """The OLM's fitted :class:`memory.FreMEn` for evaluated ``seed``, from the disk cache or ``build()``.
 
@@ -424,9 +426,13 @@ def cached_fremen(
         ``build() -> FreMEn``: simulate the training runs and fit, called on a miss.
     fit_code : sequence of callable
         The functions that do the fit (their source is part of the code version).
+    olm : str
+        The OLM kind (:data:`rho_bench.worlds.memories.OLMS` name) the FreMEn stands for
+        (``fremen``; ``mean`` is FreMEn of order 0), part of the key.
     """
     key = {
         "kind": "olm",
+        "olm": str(olm),
         "scenario": scenario_digest(scenario),
         "seed": int(seed),
         "grid": {

@@ -4,7 +4,8 @@
   scenario with training seeds :func:`training_seed` (never an evaluated seed), count people per
   cell in ``evaluation.train_bin`` s bins (:func:`~rho_bench.worlds.truth.count_series`),
   concatenate the runs back to back (run k shifted by k × duration, so every run starts at the
-  same phase) and fit :class:`memory.FreMEn` with ``t_max = duration`` (candidate periods
+  same phase) and fit the OLM model of kind ``olm`` (:data:`OLMS`; default ``fremen``:
+  :class:`memory.FreMEn` order 3) with ``t_max = duration`` (candidate periods
   duration / i: the run's own trend and the flows' release periods). With ``sigma > 0`` each
   sample's people are spread by the ground truth's kernel (:func:`~rho_bench.worlds.truth.
   density_from_points`) before averaging, so the OLM predicts the same smoothed quantity the
@@ -13,9 +14,19 @@
   BPA, the paper), ``ppum-occupancy`` (occupancy BPA), ``ppum-ageing`` (evidence ageing);
   ``person_sigma`` (m) is the working memory's person extent
   (:class:`memory.WorkingMemory`; Case 1 uses the truth's σ, default 0).
+- :data:`OLMS` — the OLM registry (name → :class:`OLMKind`, entry-point group ``rho_bench.olms``):
+  ``fremen`` (FreMEn, the default), ``whyte`` (:class:`memory.WarpedHypertime`, Vintr et al. 2019),
+  ``mean`` (the per-cell mean, FreMEn of order 0). :func:`make_olm_model` makes an unfitted model.
+  ``fremen`` and ``mean`` fits are cached on disk (the kind is part of the key); ``whyte`` has no
+  pickle-free array form yet and is refitted every time.
 - :func:`feed_sensor` — scans at given instants (:func:`scan_times`: ``sensor.rate`` Hz): the true
   positions at the scan time (nearest sample) go through :meth:`Sensor.detect`; detections outside
-  the grid are dropped; every memory gets ``observe(detections, fov_mask, t)``.
+  the grid are dropped; every memory gets ``observe(detections, fov_mask, t)`` (protocol ``robot``).
+- :func:`feed_anomalous` — the paper's Case 1 tracking result (protocol ``paper``): at each instant
+  the true positions of the people an attractor holds (:func:`~rho_bench.worlds.crowd_sim.
+  attracted_at`) plus white Gaussian noise; the memories' field of view is the cells whose centre
+  lies within :data:`PAPER_FOV_RADIUS` of a detection (only the anomaly's cells are updated, never
+  a claim that a cell without anomalous people is empty).
 """
 
 from __future__ import annotations
@@ -28,9 +39,19 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from memory import PPUM, PUM, FreMEn, Grid, OfflineMemory, OfflineOnly, WorkingMemory
+from memory import (
+    PPUM,
+    PUM,
+    CountModel,
+    FreMEn,
+    Grid,
+    OfflineMemory,
+    OfflineOnly,
+    WarpedHypertime,
+    WorkingMemory,
+)
 from rho_bench.registry import Registry
-from rho_bench.worlds.crowd_sim import simulate
+from rho_bench.worlds.crowd_sim import attracted_at, simulate
 from rho_bench.worlds.disk_cache import cached_fremen, cached_simulation
 from rho_bench.worlds.scenario import Scenario
 from rho_bench.worlds.sensor import Sensor
@@ -41,6 +62,13 @@ __all__ = [
     "MEMORY_NAMES",
     "MEMORIES",
     "MemoryKind",
+    "OLMS",
+    "OLMKind",
+    "DEFAULT_OLM",
+    "PAPER_FOV_RADIUS",
+    "make_olm_model",
+    "feed_anomalous",
+    "anomalous_detections",
     "training_seed",
     "fit_olm",
     "build_memories",
@@ -56,6 +84,14 @@ MEMORY_NAMES = ("olm", "pum", "ppum", "ppum-occupancy", "ppum-ageing")
 #: FreMEn settings for the simulated OLM.
 FREMEN_ORDER = 3
 FREMEN_PERIODS = 24
+#: Warped Hypertime settings for the simulated OLM (``whyte``): latent classes, most periods, seed.
+WHYTE_COMPONENTS = 4
+WHYTE_MAX_PERIODS = 3
+WHYTE_SEED = 0
+#: The OLM kind used when none is named.
+DEFAULT_OLM = "fremen"
+#: Paper protocol: a cell is "observed" if its centre lies within this distance (m) of a detection.
+PAPER_FOV_RADIUS = 1.5
 #: PUM decay time constant (s) and PPUM ageing time constant (s).
 PUM_TAU = 20.0
 AGEING_TAU = 30.0
@@ -67,6 +103,80 @@ def training_seed(seed: int, k: int) -> int:
     Evaluated seeds are expected below 1,000,000, so a training run never reuses an evaluated run.
     """
     return 1_000_003 + 1000 * int(seed) + int(k)
+
+
+@dataclass(frozen=True)
+class OLMKind:
+    """One registered off-line memory model (an OLM kind).
+
+    Attributes
+    ----------
+    name : str
+    make : callable
+        ``make(t_max, order) -> model``: an unfitted count model with ``fit(times (T,), counts (T, ny,
+        nx)) -> model`` and ``predict(t) -> (ny, nx)`` expected people per cell; ``t_max`` (s, or
+        ``None`` for the series' span) is the longest candidate period, ``order`` the FreMEn order the
+        caller would use (kinds that are no FreMEn of that order ignore it).
+    cache : callable or None
+        ``cache(order) -> (order, n_periods)``: the FreMEn settings under which a fit of this kind is
+        stored in the disk cache (with the kind's name in the key), or ``None``: never cached on disk.
+    description : str
+        One line for ``rho-bench list``.
+    """
+
+    name: str
+    make: Callable[[float | None, int], CountModel]
+    cache: Callable[[int], tuple[int, int]] | None
+    description: str
+
+
+#: Every OLM model (entry-point group ``rho_bench.olms`` for plug-ins: a callable returning
+#: ``{name: OLMKind}``).
+OLMS: Registry[OLMKind] = Registry("olm", "rho_bench.olms")
+OLMS.add(
+    "fremen",
+    OLMKind(
+        "fremen",
+        lambda t_max, order: FreMEn(order=order, n_periods=FREMEN_PERIODS, t_max=t_max),
+        lambda order: (int(order), FREMEN_PERIODS),
+        "FreMEn per cell (the k strongest of the periods t_max / i; the default)",
+    ),
+)
+OLMS.add(
+    "whyte",
+    OLMKind(
+        "whyte",
+        lambda t_max, order: WarpedHypertime(
+            max_periods=WHYTE_MAX_PERIODS,
+            n_components=WHYTE_COMPONENTS,
+            n_periods=FREMEN_PERIODS,
+            t_max=t_max,
+            seed=WHYTE_SEED,
+        ),
+        None,  # no pickle-free array form yet: refitted every time, never on disk
+        "Warped Hypertime (a latent-class mixture over warped time; not cached on disk)",
+    ),
+)
+OLMS.add(
+    "mean",
+    OLMKind(
+        "mean",
+        lambda t_max, order: FreMEn(order=0, n_periods=FREMEN_PERIODS, t_max=t_max),
+        lambda order: (0, FREMEN_PERIODS),
+        "per-cell mean of the history (FreMEn of order 0)",
+    ),
+)
+
+
+def make_olm_model(olm: str, t_max: float | None, order: int = FREMEN_ORDER) -> CountModel:
+    """An unfitted count model of kind ``olm`` (:data:`OLMS`).
+
+    Raises
+    ------
+    ValueError
+        ``olm: unknown ...`` naming the known kinds.
+    """
+    return OLMS.get(str(olm)).make(t_max, int(order))
 
 
 @lru_cache(maxsize=16)
@@ -93,6 +203,7 @@ def fit_olm(
     duration: float | None = None,
     layout_seed: int | None = None,
     sigma: float = 0.0,
+    olm: str = DEFAULT_OLM,
 ) -> OfflineMemory:
     """The OLM for evaluated seed ``seed``, fitted on regular runs only (see the module docstring).
 
@@ -112,7 +223,15 @@ def fit_olm(
     sigma : float
         Kernel (m) spreading each person before the per-cell averages, >= 0; default 0 (plain
         counts per cell). Give the ground truth's σ to predict what the truth scores.
+    olm : str
+        The model's kind (:data:`OLMS`): ``fremen`` (default), ``whyte``, ``mean``.
+
+    Raises
+    ------
+    ValueError
+        Bad ``runs`` or ``sigma``, or an unknown ``olm`` (the message names the key ``olm``).
     """
+    kind = OLMS.get(str(olm))
     g = scenario.make_grid() if grid is None else grid
     n = scenario.evaluation.train_runs if runs is None else int(runs)
     if n < 1:
@@ -123,18 +242,21 @@ def fit_olm(
         raise ValueError(f"sigma: must be a finite length >= 0 m, got {sigma}")
     bin_dt = scenario.evaluation.train_bin
 
-    def fit() -> FreMEn:
+    def fit() -> CountModel:
         times, counts = [], []
         for k in range(n):
             df = simulate_cached(scenario, training_seed(seed, k), T, False, lseed)
             tk, ck = kernel_count_series(df, g, bin_dt, 0.0, T, sigma)
             times.append(tk + k * T)
             counts.append(ck)
-        model = FreMEn(order=FREMEN_ORDER, n_periods=FREMEN_PERIODS, t_max=T)
+        model = kind.make(T, FREMEN_ORDER)
         return model.fit(np.concatenate(times), np.concatenate(counts))
 
+    if kind.cache is None:
+        return OfflineMemory(g, fit())
+    order, n_periods = kind.cache(FREMEN_ORDER)
     model = cached_fremen(
-        scenario, seed, g, n, T, lseed, float(sigma), FREMEN_ORDER, FREMEN_PERIODS, fit, _FIT_CODE
+        scenario, seed, g, n, T, lseed, float(sigma), order, n_periods, fit, _FIT_CODE, olm=kind.name
     )
     return OfflineMemory(g, model)
 
@@ -168,7 +290,7 @@ def kernel_count_series(
 
 
 #: The functions whose source is part of the OLM cache's code version.
-_FIT_CODE = (training_seed, fit_olm, kernel_count_series)
+_FIT_CODE = (training_seed, fit_olm, kernel_count_series, make_olm_model)
 
 
 @dataclass(frozen=True)
@@ -294,6 +416,81 @@ def feed_sensor(
                 fov_cache[pose] = fov
         det = sensor.detect(positions_at(df, float(t)), pose, rng)
         det = det[grid.contains(det)] if det.shape[0] else det
+        for m in mems:
+            m.observe(det, fov, float(t))
+    return int(times.size)
+
+
+def anomalous_detections(
+    trajectories: pd.DataFrame, t: float, noise_sd: float, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """The paper's tracking result at ``t`` (s): the people an attractor holds, with white noise.
+
+    Parameters
+    ----------
+    trajectories : DataFrame
+        A simulated run (its ``attrs["attracted"]``, :func:`~rho_bench.worlds.crowd_sim.simulate`).
+    t : float
+        Time (s); positions are the nearest sample's.
+    noise_sd : float
+        Standard deviation (m) of the white Gaussian noise on each coordinate, >= 0.
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    detections : ndarray, shape (N, 2)
+        Noisy positions (m).
+    ids : ndarray, shape (N,)
+        The person id of each detection.
+    """
+    if not (np.isfinite(noise_sd) and noise_sd >= 0):
+        raise ValueError(f"noise_sd: must be a finite length >= 0 m, got {noise_sd}")
+    held = attracted_at(trajectories, float(t))
+    times = np.unique(trajectories["t"].to_numpy(dtype=float))
+    if held.size == 0 or times.size == 0:
+        return np.zeros((0, 2)), np.zeros(0, dtype=np.int64)
+    k = int(np.clip(np.searchsorted(times, t), 0, times.size - 1))
+    if k > 0 and abs(times[k - 1] - t) <= abs(times[k] - t):
+        k -= 1
+    rows = trajectories[trajectories["t"].to_numpy() == times[k]]
+    rows = rows[np.isin(rows["id"].to_numpy(), held)]
+    pts = rows[["x", "y"]].to_numpy(dtype=float)
+    if noise_sd > 0 and pts.shape[0]:
+        pts = pts + rng.normal(0.0, noise_sd, pts.shape)
+    return pts, rows["id"].to_numpy(dtype=np.int64)
+
+
+def feed_anomalous(
+    memories: Iterable,
+    trajectories: pd.DataFrame,
+    grid: Grid,
+    times: Sequence[float] | np.ndarray,
+    rng: np.random.Generator,
+    noise_sd: float,
+    fov_radius: float = PAPER_FOV_RADIUS,
+    log: list | None = None,
+) -> int:
+    """The paper protocol's feed: at each of ``times`` (s) every memory observes the anomalous people.
+
+    Detections are :func:`anomalous_detections` (inside the grid); the field of view is the cells
+    whose centre lies within ``fov_radius`` (m) of a detection (no detection: nothing in view, the
+    memories keep what they had). The same detections go to every memory. With a list ``log``,
+    ``(t, detections, ids)`` of every instant is appended to it. Returns the number of instants.
+    """
+    if not (np.isfinite(fov_radius) and fov_radius > 0):
+        raise ValueError(f"fov_radius: must be a finite length > 0 m, got {fov_radius}")
+    mems = list(memories)
+    xc, yc = np.meshgrid(grid.x_centers, grid.y_centers)
+    times = np.asarray(times, dtype=float).reshape(-1)
+    for t in times:
+        det, ids = anomalous_detections(trajectories, float(t), noise_sd, rng)
+        inside = grid.contains(det) if det.shape[0] else np.zeros(0, bool)
+        det, ids = det[inside], ids[inside]
+        fov = np.zeros(grid.shape, bool)
+        for x, y in det:
+            fov |= (xc - x) ** 2 + (yc - y) ** 2 <= fov_radius**2
+        if log is not None:
+            log.append((float(t), det.copy(), ids.copy()))
         for m in mems:
             m.observe(det, fov, float(t))
     return int(times.size)

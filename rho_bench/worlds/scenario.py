@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 from memory.grid import Grid
 
 __all__ = [
+    "PROTOCOLS",
     "Attractor",
     "Evaluation",
     "Flow",
@@ -46,6 +47,9 @@ __all__ = [
     "load_scenario",
     "parse_scenario",
 ]
+
+#: Case 1 observation protocols (``evaluation.protocol``): the robot's sensor, or the paper's feed.
+PROTOCOLS: tuple[str, ...] = ("robot", "paper")
 
 #: Longest simulated time a scenario may ask for (s): two hours (the city of Case 3.2 is one).
 MAX_DURATION_S: float = 7_200.0
@@ -424,6 +428,12 @@ class Evaluation:
     ``train_runs``: number of regular runs (anomaly off, other seeds) whose counts fit the OLM;
     ``train_bin``: their counting interval.
     ``t_plan``: default planning time for planning instances.
+    ``protocol``: what the memories are fed (Case 1), one of :data:`PROTOCOLS`: ``"robot"`` (the
+    default) — the scenario's ``[sensor]`` (field of view, occlusion, noise, misses, false positives)
+    observes everyone; ``"paper"`` — the paper's Section IV-A: the tracking result is the positions of
+    the anomalous pedestrians (those an attractor holds) plus white noise of ``sensor.noise_sd``
+    (see :func:`rho_bench.worlds.memories.feed_anomalous`), at ``sensor.rate`` Hz over the same
+    ``[observe_at, observe_at + observe_for]``.
     """
 
     observe_at: float = 0.0
@@ -433,8 +443,11 @@ class Evaluation:
     train_runs: int = 4
     train_bin: float = 2.0
     t_plan: float = 0.0
+    protocol: str = "robot"
 
     def _check(self, path: str) -> None:
+        if self.protocol not in PROTOCOLS:
+            _fail(f"{path}.protocol", f"must be one of {', '.join(PROTOCOLS)}, got {self.protocol!r}")
         _pos(f"{path}.observe_at", self.observe_at, strict=False)
         _pos(f"{path}.window", self.window)
         _pos(f"{path}.step", self.step)
