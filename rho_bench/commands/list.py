@@ -2,9 +2,9 @@
 
 Scenarios are the registered ones followed by the recorded scenes found in the data folder now
 (``recorded:<dataset>/<scene>``, one per scene file; see :mod:`rho_bench.worlds.catalog`).
-``--json`` prints ``{"backends": [...], "planners": [...], "memories": [...], "yardsticks": [...],
-"scenarios": [...], "experiments": [...], "tasks": [...]}``; the text form adds a one-line description
-of each entry and the back-end families or plug-ins that failed to load, with the reason.
+``--json`` prints ``{"backends": [...], "planners": [...], "memories": [...], "olms": [...],
+"yardsticks": [...], "scenarios": [...], "experiments": [...], "tasks": [...]}``; the text form adds a
+one-line description of each entry and the back-end families or plug-ins that failed to load, with the reason.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from rho_bench.experiments.config import builtin_experiments
 from rho_bench.experiments.tasks import TASKS
 from rho_bench.planners.registry import PLANNERS
 from rho_bench.worlds.catalog import SCENARIOS, all_scenarios
-from rho_bench.worlds.memories import MEMORIES
+from rho_bench.worlds.memories import MEMORIES, OLMS
 
 __all__ = ["register", "main", "collect", "describe"]
 
@@ -30,6 +30,7 @@ def collect() -> dict[str, list[str]]:
         "backends": solvers.available(),
         "planners": PLANNERS.names(),
         "memories": MEMORIES.names(),
+        "olms": OLMS.names(),
         "yardsticks": YARDSTICKS.names(),
         "scenarios": list(all_scenarios()),
         "experiments": list(builtin_experiments()),
@@ -48,6 +49,7 @@ def describe() -> dict[str, dict[str, str]]:
         "backends": {n: "" for n in solvers.available()},
         "planners": planners,
         "memories": {n: k.description for n, k in MEMORIES.entries().items()},
+        "olms": {n: k.description for n, k in OLMS.entries().items()},
         "yardsticks": {n: k.description for n, k in YARDSTICKS.entries().items()},
         "scenarios": {n: f"{k.kind}: {k.description}" for n, k in all_scenarios().items()},
         "experiments": builtin_experiments(),
@@ -77,7 +79,7 @@ def main(args: argparse.Namespace) -> int:
         for name, text in entries.items():
             print(f"  {name:<{width}}  {text}".rstrip())
     errors = {**solvers.load_errors()}
-    for reg in (PLANNERS, MEMORIES, YARDSTICKS, SCENARIOS, TASKS):
+    for reg in (PLANNERS, MEMORIES, OLMS, YARDSTICKS, SCENARIOS, TASKS):
         errors.update(reg.load_errors())
     if errors:
         print("not loaded:")

@@ -10,6 +10,14 @@ Examples::
     rho-bench memory-eval --scenario case1-anomaly1 --seed 0 --json --plot fig9.png
     rho-bench memory-eval --scenario real-atc --fit-hours 13,14 --eval-hour 15
     rho-bench memory-eval --scenario recorded:eth_ucy/biwi_hotel --json         # a recorded scene
+    rho-bench memory-eval --scenario case1-anomaly1 --olm whyte                  # Warped Hypertime OLM
+    rho-bench memory-eval --scenario case1-anomaly1-paper --seed 0               # the paper's feed
+
+``--olm`` picks the off-line memory's model (``rho-bench list``, ``olms``: ``fremen`` the default,
+``whyte`` Warped Hypertime, ``mean`` the per-cell mean); every memory is built on it. The
+``case1-*-paper`` scenarios feed the memories the paper's way (Section IV-A: the anomalous
+pedestrians' positions plus white noise, over the whole window; ``evaluation.protocol = "paper"``),
+the ``case1-*`` ones through the robot's sensor (``"robot"``).
 
 A recorded scene ``recorded:<dataset>/<scene>`` is any scene file of a dataset folder of the data
 folder (``rho-bench list`` shows those found); its OLM is fitted on the first ``--fit-fraction``
@@ -34,7 +42,7 @@ from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.tasks import execute
 from rho_bench.report.paper import TABLE_I
 from rho_bench.worlds.catalog import RECORDED_PREFIX
-from rho_bench.worlds.memories import MEMORIES, MEMORY_NAMES
+from rho_bench.worlds.memories import MEMORIES, MEMORY_NAMES, OLMS
 
 __all__ = ["register", "run"]
 
@@ -70,6 +78,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--seeds", type=int, default=1, help="evaluate seeds seed … seed+K-1 and report mean ± 95 %% CI"
     )
     p.add_argument("--memories", default=None, help="comma-separated memory names (default: all five)")
+    p.add_argument(
+        "--olm",
+        default=None,
+        metavar="NAME",
+        help="the off-line memory's model: fremen (default), whyte (Warped Hypertime), mean (per-cell mean)",
+    )
     p.add_argument("--json", action="store_true", help="print a JSON object {memory: average RMSE}")
     p.add_argument("--plot", default=None, metavar="FILE", help="write the error-over-time figure (PNG)")
     p.add_argument("--fit-hours", default="13,14", help="real-atc: ATC hours that fit the OLM")
@@ -116,6 +130,9 @@ def run(args: argparse.Namespace) -> int:
     for n in names:
         MEMORIES.get(n)
     options: dict[str, object] = {"memories": ",".join(names)}
+    if args.olm is not None:
+        OLMS.get(args.olm)  # "olm: unknown ..." naming the known kinds
+        options["olm"] = args.olm
     if args.scenario == "real-atc":
         minutes = 20.0 if args.eval_minutes is None else args.eval_minutes
         options.update(fit_hours=args.fit_hours, eval_hour=args.eval_hour, minutes=minutes)
@@ -144,7 +161,8 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps({k: float(v.mean()) for k, v in means.items()}))
     else:
         seeds = f"seed {args.seed}" if args.seeds == 1 else f"seeds {args.seed}-{args.seed + args.seeds - 1}"
-        print(f"memory-eval {args.scenario} ({seeds}): average RMSE over the evaluated window")
+        olm = f", olm {args.olm}" if args.olm else ""
+        print(f"memory-eval {args.scenario} ({seeds}{olm}): average RMSE over the evaluated window")
         print("(estimate and ground truth both normalised to sum 1 over the grid, Remark 1)")
         print(f"{'memory':<28}{'RMSE':>12}{'± 95% CI':>12}{'paper':>10}")
         for k, v in means.items():

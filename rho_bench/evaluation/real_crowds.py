@@ -5,7 +5,8 @@
   kept between its first and last record, gaps over 3 s are not bridged).
 - Grid: ``[-42, 50] × [-30, 26]`` m (the README's data extent, rounded out), 1 m cells.
 - OLM: :class:`memory.FreMEn` (order 2, 24 candidate periods, ``t_max`` = the fitted span) on
-  people-per-cell counts in 60 s bins of the fit hours (Unix time stamps).
+  people-per-cell counts in 60 s bins of the fit hours (Unix time stamps); ``olm`` picks another
+  model of :data:`~rho_bench.worlds.memories.OLMS` (``whyte``, ``mean``) fitted on the same counts.
 - Sensor: a fixed robot at the centre of the cell with the most people in the fit hours, 360°,
   10 m range, σ = 0.1 m, miss 5 %, 0.2 false positives per scan, 1 scan/s, and **no occlusion**
   (the data come without a geometry). It watches the evaluated hour from its start; every memory of
@@ -27,7 +28,8 @@ in time.
   per cell of the fit part, each person spread by the truth's kernel (σ = 0.5 m,
   :func:`~rho_bench.worlds.memories.kernel_count_series`), in bins of ``fit span / 30`` clipped to
   [5, 60] s (≥ 30 bins for short scenes, 1 min bins for long ones). The working memories spread a
-  tracked person by the same σ (as in Case 1). ``fremen_order = 0`` gives the per-cell mean.
+  tracked person by the same σ (as in Case 1). ``fremen_order = 0`` gives the per-cell mean, as
+  does ``olm = "mean"``; ``olm = "whyte"`` fits :class:`memory.WarpedHypertime` instead.
 - Sensor: fixed at the centre of the cell with the most people in the fit part, facing the mean
   position of the fit part's people (heading 0 if they coincide); 180° field of view, 10 m range,
   σ = 0.1 m, miss 5 %, 0.2 false positives per scan, 1 scan/s; the four sides of the grid
@@ -44,10 +46,17 @@ import numpy as np
 import pandas as pd
 
 from formulations.obstacles import Obstacles
-from memory import FreMEn, Grid, OfflineMemory
+from memory import Grid, OfflineMemory
 from rho_bench.evaluation.memory_errors import MemoryErrors, score_memories
 from rho_bench.worlds.datasets import load_atc_hours, load_scene
-from rho_bench.worlds.memories import MEMORY_NAMES, build_memories, kernel_count_series, scan_times
+from rho_bench.worlds.memories import (
+    DEFAULT_OLM,
+    MEMORY_NAMES,
+    build_memories,
+    kernel_count_series,
+    make_olm_model,
+    scan_times,
+)
 from rho_bench.worlds.scenario import SensorSpec
 from rho_bench.worlds.sensor import Sensor
 from rho_bench.worlds.trajectories import add_velocities
@@ -131,17 +140,18 @@ def resample(df: pd.DataFrame, dt: float = 1.0) -> pd.DataFrame:
 
 
 def fit_atc_olm(
-    fit_hours: Sequence[int], grid: Grid, bin_dt: float = 60.0
+    fit_hours: Sequence[int], grid: Grid, bin_dt: float = 60.0, olm: str = DEFAULT_OLM
 ) -> tuple[OfflineMemory, np.ndarray]:
-    """The OLM on ``fit_hours`` and the mean people per cell over them (``(ny, nx)``)."""
+    """The OLM (model kind ``olm``, default ``fremen`` of order 2) on ``fit_hours`` and the mean
+    people per cell over them (``(ny, nx)``)."""
     if not fit_hours:
         raise ValueError("fit_hours: need at least one ATC hour")
+    model = make_olm_model(olm, None, 2)  # ValueError "olm: ..." before any data is read
     df = resample(load_atc_hours(fit_hours))
     t0 = hour_start(min(fit_hours))
     t1 = hour_start(max(fit_hours)) + 3600.0
     times, counts = count_series(df, grid, bin_dt, t0, t1)
-    model = FreMEn(order=2, n_periods=24).fit(times, counts)
-    return OfflineMemory(grid, model), counts.mean(axis=0)
+    return OfflineMemory(grid, model.fit(times, counts)), counts.mean(axis=0)
 
 
 def evaluate_real_atc_errors(
@@ -153,8 +163,11 @@ def evaluate_real_atc_errors(
     step: float = 10.0,
     cell: float = 1.0,
     sigma: float = DEFAULT_SIGMA,
+    olm: str = DEFAULT_OLM,
 ) -> MemoryErrors:
     """Score the memory line-up on the real ATC crowd (see the module docstring).
+
+    ``olm`` is the OLM's model (:data:`~rho_bench.worlds.memories.OLMS`, default ``fremen``).
 
     Raises
     ------
@@ -169,8 +182,8 @@ def evaluate_real_atc_errors(
     if not 0 < minutes <= 60:
         raise ValueError(f"minutes: must be in (0, 60], got {minutes}")
     grid = atc_grid(cell)
-    olm, mean_counts = fit_atc_olm(fit_hours, grid)
-    mems = build_memories(olm, memories)
+    offline, mean_counts = fit_atc_olm(fit_hours, grid, olm=olm)
+    mems = build_memories(offline, memories)
     iy, ix = np.unravel_index(int(np.argmax(mean_counts)), mean_counts.shape)
     pose = (float(grid.x_centers[ix]), float(grid.y_centers[iy]), 0.0)
     spec = SensorSpec(
@@ -233,6 +246,7 @@ def evaluate_recorded_errors(
     fremen_order: int = 2,
     sensor_range: float = 10.0,
     fov_deg: float = 180.0,
+    olm: str = DEFAULT_OLM,
 ) -> MemoryErrors:
     """Score the memory line-up on one recorded scene ``recorded:<dataset>/<scene>`` (module docstring).
 
@@ -256,6 +270,9 @@ def evaluate_recorded_errors(
         FreMEn components per cell (0: the per-cell mean of the fit part).
     sensor_range, fov_deg : float
         Sensor range (m) and full field of view (degrees).
+    olm : str
+        The OLM's model (:data:`~rho_bench.worlds.memories.OLMS`): ``fremen`` (default, of order
+        ``fremen_order``), ``whyte``, ``mean``.
 
     Returns
     -------
@@ -278,6 +295,7 @@ def evaluate_recorded_errors(
         raise ValueError(f"sensor_range: must be > 0 m, got {sensor_range}")
     if not 0 < fov_deg <= 360:
         raise ValueError(f"fov_deg: must be in (0, 360] degrees, got {fov_deg}")
+    model = make_olm_model(olm, None, int(fremen_order))  # ValueError "olm: ..." before reading data
     name = f"recorded:{dataset}/{scene}"
     raw = load_scene(dataset, scene)
     grid = recorded_grid(raw)
@@ -291,9 +309,8 @@ def evaluate_recorded_errors(
     fit = df[df["t"] < t_split]
     bin_dt = float(np.clip((t_split - t_first) / 30.0, 5.0, 60.0))
     times_fit, counts = kernel_count_series(fit, grid, bin_dt, t_first, t_split, sigma)
-    model = FreMEn(order=int(fremen_order), n_periods=24).fit(times_fit, counts)
-    olm = OfflineMemory(grid, model)
-    mems = build_memories(olm, memories, person_sigma=sigma)
+    offline = OfflineMemory(grid, model.fit(times_fit, counts))
+    mems = build_memories(offline, memories, person_sigma=sigma)
     mean_counts = counts.mean(axis=0)
     iy, ix = np.unravel_index(int(np.argmax(mean_counts)), mean_counts.shape)
     px, py = float(grid.x_centers[ix]), float(grid.y_centers[iy])

@@ -27,6 +27,8 @@ Options a spec may carry (``options = {...}`` in an experiment block), all other
 - ``closed_loop`` (bool, default True): also run the ORCA closed loop of a successful path;
 - ``duration`` (float, s): simulated time of the scenario (its default otherwise);
 - ``yardstick`` (str, default ``weidmann``): the travel-time model (``rho-bench list``);
+- ``olm`` (str, default ``fremen``): the off-line memory's model (``rho-bench list``, ``olms``:
+  ``fremen``, ``whyte``, ``mean``), for memory evaluations and for the memory a plan plans on;
 - memory evaluations: ``train_runs`` (int), ``memories`` (comma-separated names), and for ``real-atc``
   ``fit_hours`` ("13,14"), ``eval_hour`` (15), ``minutes`` (20.0); for ``recorded:<dataset>/<scene>``
   ``fit_fraction`` (0.6), ``minutes`` (default: the whole evaluated part), ``fremen_order`` (2).
@@ -58,6 +60,7 @@ from rho_bench.planners.registry import PLANNERS, planner_memory, run_planner
 from rho_bench.registry import Registry
 from rho_bench.worlds.catalog import RECORDED_PREFIX, parse_recorded
 from rho_bench.worlds.instances import Instance, corridor_endpoints, make_instance
+from rho_bench.worlds.memories import DEFAULT_OLM, OLMS
 from rho_bench.worlds.random_map import random_world
 from rho_bench.worlds.scenario import load_scenario
 
@@ -80,7 +83,17 @@ RunFunction = Callable[[RunSpec], dict[str, Any]]
 
 #: Options the tasks read themselves (the module docstring); the others go to the planner.
 RESERVED_OPTIONS: frozenset[str] = frozenset(
-    {"closed_loop", "duration", "yardstick", "train_runs", "memories", "fit_hours", "eval_hour", "minutes"}
+    {
+        "closed_loop",
+        "duration",
+        "yardstick",
+        "olm",
+        "train_runs",
+        "memories",
+        "fit_hours",
+        "eval_hour",
+        "minutes",
+    }
 )
 
 
@@ -166,6 +179,7 @@ def _instance(
     memory: str,
     n_a: int | None,
     duration: float | None,
+    olm: str = DEFAULT_OLM,
 ) -> tuple[Instance, float]:
     t0 = time.perf_counter()
     start = goal = None
@@ -183,8 +197,16 @@ def _instance(
         duration=duration,
         start=start,
         goal=goal,
+        olm=olm,
     )
     return inst, time.perf_counter() - t0
+
+
+def _olm_of(opts: dict[str, Any]) -> str:
+    """The ``olm`` option (default ``fremen``), checked against :data:`~rho_bench.worlds.memories.OLMS`."""
+    olm = str(opts.get("olm", DEFAULT_OLM))
+    OLMS.get(olm)  # ValueError "olm: unknown ..." naming the known kinds
+    return olm
 
 
 def _options(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -208,7 +230,9 @@ def instance_for(spec: RunSpec) -> tuple[Instance, float]:
     """The scenario instance of a ``plan`` spec and the time (s) it took to build (0 when cached)."""
     if not spec.scenario:
         raise ValueError(f"scenario: run {spec.key!r} needs one")
-    duration = spec.options_dict().get("duration")
+    opts = spec.options_dict()
+    duration = opts.get("duration")
+    olm = _olm_of(opts)
     hits = _instance.cache_info().hits
     inst, took = _instance(
         spec.scenario,
@@ -218,6 +242,7 @@ def instance_for(spec: RunSpec) -> tuple[Instance, float]:
         planner_memory(_planner_of(spec), spec.memory),
         spec.n_a,
         None if duration is None else float(duration),
+        olm,
     )
     return inst, (0.0 if _instance.cache_info().hits > hits else took)
 
@@ -242,8 +267,9 @@ def run_plan(spec: RunSpec) -> dict[str, Any]:
         instance_time_s=t_inst,
         evaluation_time_s=time.perf_counter() - t_eval,
     )
+    olm_part = () if _olm_of(task_opts) == DEFAULT_OLM else (_olm_of(task_opts),)  # default ids unchanged
     sid = snapshot_id(spec.scenario, spec.crowd, spec.n_a, inst.t_plan, spec.seed, inst.memory_name,
-                      task_opts.get("duration"))
+                      task_opts.get("duration"), *olm_part)
     out[SNAPSHOT_KEY] = snapshot_of_world(
         sid, inst.world, {"estimate": inst.world.density, "truth": scoring.truth(inst.t_plan)}
     )
@@ -279,6 +305,8 @@ def _memory_errors(spec: RunSpec) -> MemoryErrors:
     opts = spec.options_dict()
     names = tuple(s.strip() for s in str(opts["memories"]).split(",")) if "memories" in opts else None
     kw: dict[str, Any] = {"memories": names} if names else {}
+    if "olm" in opts:
+        kw["olm"] = _olm_of(opts)
     if spec.scenario == "real-atc":
         if "fit_hours" in opts:
             try:
@@ -325,7 +353,9 @@ def run_memory_eval(spec: RunSpec) -> dict[str, Any]:
         out[f"curve_rmse_{name}"] = json.dumps([float(f"{x:.6g}") for x in v])
     if errs.maps and spec.scenario != "real-atc" and not spec.scenario.startswith(RECORDED_PREFIX):
         grid = load_scenario(spec.scenario).make_grid()
-        sid = snapshot_id("memory-eval", spec.scenario, spec.seed, errs.maps_t)
+        olm = _olm_of(spec.options_dict())
+        olm_part = () if olm == DEFAULT_OLM else (olm,)  # default ids unchanged
+        sid = snapshot_id("memory-eval", spec.scenario, spec.seed, errs.maps_t, *olm_part)
         out[SNAPSHOT_KEY] = snapshot_of_maps(sid, grid, errs.maps, t=float(errs.maps_t or 0.0))
     return out
 

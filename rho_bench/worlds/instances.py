@@ -2,7 +2,9 @@
 
 :func:`make_instance` simulates the evaluated run of a scenario (seed ``seed``; obstacle layout
 from the same seed), builds the chosen memory, lets it observe through the robot's sensor from
-``evaluation.observe_at`` to ``min(observe_at + observe_for, t_plan)``, and wraps everything in an
+``evaluation.observe_at`` to ``min(observe_at + observe_for, t_plan)`` (a scenario with
+``evaluation.protocol = "paper"`` is fed the anomalous pedestrians instead,
+:func:`~rho_bench.worlds.memories.feed_anomalous`), and wraps everything in an
 :class:`Instance`. All planners of one instance share its ``world`` (the same memory estimate —
 the paper's Case 2: "all the planning algorithms utilized the same memory information").
 
@@ -11,6 +13,7 @@ Memories (``memory=``):
 - ``"ppum"`` (default): PPUM, normalized BPA, on an OLM fitted on regular runs of the same layout
   (:func:`~rho_bench.worlds.memories.fit_olm`); ``world.density`` is ``estimate(t_plan)``, the
   mass of "crowded" per cell. Any other name of :data:`~rho_bench.worlds.memories.MEMORIES` too.
+  The OLM's model is ``olm=`` (:data:`~rho_bench.worlds.memories.OLMS`; default ``fremen``).
 - ``"truth"``: no memory; ``world.density`` is the ground truth at ``t_plan`` in people/m² (a
   perfect-knowledge upper bound, and much cheaper: no training runs).
 """
@@ -28,8 +31,11 @@ from formulations.obstacles import Obstacles
 from memory.grid import DensityMap, Grid
 from rho_bench.worlds.geometry import scenario_obstacles
 from rho_bench.worlds.memories import (
+    DEFAULT_OLM,
     MEMORIES,
+    OLMS,
     build_memories,
+    feed_anomalous,
     feed_sensor,
     fit_olm,
     scan_times,
@@ -101,6 +107,7 @@ def make_instance(
     start: tuple[float, float] | None = None,
     goal: tuple[float, float] | None = None,
     sigma: float = DEFAULT_SIGMA,
+    olm: str = DEFAULT_OLM,
 ) -> Instance:
     """Build a planning instance of ``scenario`` for test ``seed``.
 
@@ -124,6 +131,8 @@ def make_instance(
         Override the scenario's robot start and goal (m) (Case 3.1 draws them per path).
     sigma : float
         Ground-truth kernel σ (m).
+    olm : str
+        The off-line memory's model (:data:`rho_bench.worlds.memories.OLMS`), default ``fremen``.
 
     Raises
     ------
@@ -133,6 +142,7 @@ def make_instance(
     scn = load_scenario(scenario) if isinstance(scenario, str) else scenario
     scn = scn.with_crowd(crowd).with_anomaly_events(n_anomaly_events)
     MEMORIES.get(memory)  # ValueError naming the memory and the known ones
+    OLMS.get(olm)  # ValueError "olm: unknown ..."
     T = float(scn.duration if duration is None else duration)
     tp = float(scn.evaluation.t_plan if t_plan is None else t_plan)
     if not 0 <= tp <= T:
@@ -146,14 +156,18 @@ def make_instance(
     if memory == "truth":
         density = truth(tp)
     else:
-        olm = fit_olm(scn, seed, grid, duration=T, layout_seed=seed)
-        mem = build_memories(olm, [memory])[memory]
+        offline = fit_olm(scn, seed, grid, duration=T, layout_seed=seed, olm=olm)
+        mem = build_memories(offline, [memory])[memory]
         ev = scn.evaluation
         t1 = min(ev.observe_at + ev.observe_for, tp)
         if t1 >= ev.observe_at:
             sensor = Sensor(scn.sensor, obstacles)
             scans = scan_times(sensor, ev.observe_at, t1)
-            feed_sensor([mem], sensor, df, grid, scans, np.random.default_rng([seed, 11]))
+            rng = np.random.default_rng([seed, 11])
+            if ev.protocol == "paper":  # the paper's Case 1 feed: the anomalous pedestrians + white noise
+                feed_anomalous([mem], df, grid, scans, rng, scn.sensor.noise_sd)
+            else:
+                feed_sensor([mem], sensor, df, grid, scans, rng)
         density = mem.estimate(tp)
     s = np.asarray(scn.robot.start if start is None else start, dtype=float)
     g = np.asarray(scn.robot.goal if goal is None else goal, dtype=float)
