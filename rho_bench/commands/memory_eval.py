@@ -167,7 +167,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"{'memory':<28}{'RMSE':>12}{'± 95% CI':>12}{'paper':>10}")
         for k, v in means.items():
             ci = _ci95(v)
-            paper = TABLE_I.get(k, {}).get(args.scenario)
+            paper = TABLE_I.get(k, {}).get(args.scenario.removesuffix("-paper"))
             ps = f"{paper:.4f}" if paper is not None else "-"
             cis = "-" if math.isnan(ci) else f"{ci:.5f}"
             print(f"{k:<28}{v.mean():>12.5f}{cis:>12}{ps:>10}")
