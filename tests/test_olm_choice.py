@@ -13,6 +13,7 @@ import pytest
 from memory import FreMEn, WarpedHypertime
 from rho_bench.cli import main
 from rho_bench.evaluation.memory_errors import memory_errors
+from rho_bench.experiments.config import validate_specs
 from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.tasks import RESERVED_OPTIONS, execute
 from rho_bench.worlds import load_scenario
@@ -91,3 +92,11 @@ def test_cli_olm_whyte_end_to_end(tmp_path, capsys):
     assert main(argv) == 0
     fremen = json.loads(capsys.readouterr().out)
     assert whyte["olm"] != fremen["olm"]
+
+
+def test_an_experiment_with_an_unknown_olm_fails_before_running():
+    spec = RunSpec(
+        experiment="t", task="memory-eval", scenario="case1-anomaly1", seed=0, options=(("olm", "whte"),)
+    )
+    with pytest.raises(ValueError, match="^olm: unknown 'whte'"):
+        validate_specs([spec])

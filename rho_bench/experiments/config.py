@@ -38,7 +38,7 @@ from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.tasks import TASKS
 from rho_bench.planners.registry import PLANNERS
 from rho_bench.worlds.catalog import SCENARIOS, scenario_kind
-from rho_bench.worlds.memories import MEMORIES
+from rho_bench.worlds.memories import MEMORIES, OLMS
 from rho_bench.worlds.scenario import MAX_DURATION_S as SCENARIO_MAX_DURATION_S
 
 __all__ = [
@@ -221,6 +221,9 @@ def validate_specs(specs: list[RunSpec]) -> None:
         y = s.options_dict().get("yardstick")
         if y is not None:
             YARDSTICKS.get(str(y))
+        olm = s.options_dict().get("olm")
+        if olm is not None:
+            OLMS.get(str(olm))  # "olm: unknown ..." before anything runs
 
 
 def _resolve_backends(values: tuple[Any, ...]) -> tuple[Any, ...]:
