@@ -437,6 +437,62 @@ class WarpedHypertime:
         return best
 
     # ------------------------------------------------------------------------------------
+    #: Settings stored by :meth:`to_arrays` (a Generator seed is stored as ``None``).
+    _SETTINGS = (
+        "max_periods",
+        "n_components",
+        "n_periods",
+        "t_max",
+        "holdout",
+        "min_improvement",
+        "n_try",
+        "n_init",
+        "max_iter",
+        "tol",
+        "reg_covar",
+        "smoothing",
+    )
+
+    def to_arrays(self) -> tuple[dict, dict[str, NDArray]]:
+        """The fitted model as ``(params, arrays)``: JSON-able settings and its state arrays (no pickle).
+
+        :meth:`from_arrays` rebuilds a model whose :meth:`predict` is bit-identical.
+        """
+        m = self._check_fitted()
+        params: dict = {k: getattr(self, k) for k in self._SETTINGS}
+        params["seed"] = None if isinstance(self.seed, np.random.Generator) else self.seed
+        params["shape"] = [int(v) for v in self.shape]
+        params["log_likelihood"] = float(m.log_likelihood)
+        params["selection"] = [[list(p), float(e)] for p, e in self.selection]
+        arrays = {
+            "periods": np.asarray(self.periods, dtype=float),
+            "candidate_periods": np.asarray(self.candidate_periods, dtype=float),
+            "mean": np.asarray(self.mean),
+            "weights": np.asarray(m.weights),
+            "means": np.asarray(m.means),
+            "covariances": np.asarray(m.covariances),
+            "intensities": np.asarray(m.intensities),
+        }
+        return params, arrays
+
+    @classmethod
+    def from_arrays(cls, params: dict, arrays: dict[str, NDArray]) -> WarpedHypertime:
+        """The fitted model stored by :meth:`to_arrays`."""
+        model = cls(**{k: params[k] for k in cls._SETTINGS}, seed=params["seed"])
+        model.shape = tuple(int(v) for v in params["shape"])
+        model.periods = np.asarray(arrays["periods"], dtype=float)
+        model.candidate_periods = np.asarray(arrays["candidate_periods"], dtype=float)
+        model.mean = np.asarray(arrays["mean"])
+        model.selection = [(tuple(float(v) for v in p), float(e)) for p, e in params["selection"]]
+        model._model = _Mixture(
+            np.asarray(arrays["weights"]),
+            np.asarray(arrays["means"]),
+            np.asarray(arrays["covariances"]),
+            np.asarray(arrays["intensities"]),
+            float(params["log_likelihood"]),
+        )
+        return model
+
     def _check_fitted(self) -> _Mixture:
         if self._model is None:
             raise ValueError("model: call fit(times, counts) before predict or reading the components")

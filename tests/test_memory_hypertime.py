@@ -1,5 +1,7 @@
 """Warped Hypertime: a short daily burst FreMEn misses, period choice, determinism, bad input, shapes."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -196,3 +198,16 @@ def test_warp_time_keeps_large_times_exact():
     big = warp_time(1.7e9 - np.mod(1.7e9, 7 * 86400.0) + np.array([8 * H, 9 * H]), p)  # whole weeks later
     np.testing.assert_allclose(big, small, atol=1e-9)
     np.testing.assert_allclose(small[0, :2], [np.cos(2 * np.pi / 3), np.sin(2 * np.pi / 3)])
+
+
+def test_to_arrays_round_trip_is_bit_identical():
+    rng = np.random.default_rng(3)
+    t = np.arange(240) * 60.0
+    lam = 1.5 + np.cos(2 * np.pi * t / 3600.0)[:, None, None] * np.ones((1, 2, 3))
+    m = WarpedHypertime(seed=1).fit(t, rng.poisson(lam).astype(float))
+    params, arrays = m.to_arrays()
+    assert all(a.dtype != object for a in arrays.values())
+    back = WarpedHypertime.from_arrays(json.loads(json.dumps(params)), arrays)
+    tt = np.linspace(0.0, 30_000.0, 41)
+    assert np.array_equal(m.predict(tt), back.predict(tt))
+    assert np.array_equal(m.periods, back.periods) and back.selection == m.selection

@@ -75,8 +75,13 @@ def test_the_kind_is_part_of_the_cache_key(short_case1, world_cache_dir: Path):
     wm.fit_olm(s, 3, runs=1, olm="mean")
     after_mean = entries()
     assert len(after_fremen - before) == 1 and len(after_mean - after_fremen) == 1  # two keys
-    wm.fit_olm(s, 3, runs=1, olm="whyte")  # no pickle-free form: not stored
-    assert entries() == after_mean
+    fresh = wm.fit_olm(s, 3, runs=1, olm="whyte")
+    after_whyte = entries()
+    assert len(after_whyte - after_mean) == 1  # stored too (no pickle: to_arrays / from_arrays)
+    hit = wm.fit_olm(s, 3, runs=1, olm="whyte")
+    assert entries() == after_whyte and isinstance(hit.model, WarpedHypertime)
+    times = np.array([0.0, 11.3, 40.0, 51.5])
+    assert np.array_equal(fresh.model.predict(times), hit.model.predict(times))  # bit-identical
 
 
 def test_cli_olm_whyte_end_to_end(tmp_path, capsys):

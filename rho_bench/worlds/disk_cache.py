@@ -9,8 +9,7 @@ key, which is made of
   ``dataclasses.asdict`` as canonical JSON, without ``description`` and ``source``, so the file a
   scenario came from does not matter and a changed number does),
 - the run's arguments (seed(s), duration, anomaly flag, layout seed; for an OLM the grid, the
-  number of training runs, σ, the OLM kind (``fremen``, ``mean``; a ``whyte`` fit is not cached)
-  and the FreMEn settings),
+  number of training runs, σ, the OLM kind (``fremen``, ``whyte``, ``mean``) and its settings),
 - a **code version**: a SHA-256 of the source of the modules that produce the object (see
   :data:`SIM_MODULES`, :data:`OLM_MODULES`) and of the versions of the libraries they call
   (:data:`LIBRARIES`), plus :data:`FORMAT`. Editing any of them misses every older entry.
@@ -70,6 +69,7 @@ __all__ = [
     "load_or_build",
     "cached_simulation",
     "cached_fremen",
+    "cached_olm",
 ]
 
 log = logging.getLogger(__name__)
@@ -93,7 +93,7 @@ SIM_MODULES = (
 )
 #: Modules whose source turns crowd tables into a fitted OLM (besides :data:`SIM_MODULES` and the
 #: fit functions of :mod:`rho_bench.worlds.memories`, passed by the caller).
-OLM_MODULES = ("rho_bench.worlds.truth", "memory.fremen", "memory.grid", "memory._checks")
+OLM_MODULES = ("rho_bench.worlds.truth", "memory.fremen", "memory.hypertime", "memory.grid", "memory._checks")
 #: Distributions whose versions are part of the code version.
 LIBRARIES = ("numpy", "pandas", "jupedsim", "shapely", "scipy")
 
@@ -389,7 +389,7 @@ def cached_simulation(
 
 
 # ---- fitted OLMs ---------------------------------------------------------------------------
-def cached_fremen(
+def cached_olm(
     scenario: Scenario,
     seed: int,
     grid: Grid,
@@ -397,13 +397,13 @@ def cached_fremen(
     duration: float,
     layout_seed: int,
     sigma: float,
-    order: int,
-    n_periods: int,
-    build: Callable[[], FreMEn],
+    olm: str,
+    settings: Mapping[str, Any],
+    build: Callable[[], T],
+    restore: Callable[[dict[str, Any], dict[str, NDArray]], T],
     fit_code: Sequence[Callable[..., Any]] = (),
-    olm: str = "fremen",
-) -> FreMEn:
-    """The OLM's fitted :class:`memory.FreMEn` for evaluated ``seed``, from the disk cache or ``build()``.
+) -> T:
+    """The OLM's fitted count model for evaluated ``seed``, from the disk cache or ``build()``.
 
     Parameters
     ----------
@@ -420,15 +420,16 @@ def cached_fremen(
         Obstacle layout seed of the training runs.
     sigma : float
         Person kernel (m) of the training counts.
-    order, n_periods : int
-        FreMEn settings.
+    olm : str
+        The OLM kind (:data:`rho_bench.worlds.memories.OLMS` name), part of the key.
+    settings : mapping
+        JSON-able settings of the model (e.g. FreMEn's ``order``, ``n_periods``), part of the key.
     build : callable
-        ``build() -> FreMEn``: simulate the training runs and fit, called on a miss.
+        ``build() -> model``: simulate the training runs and fit, called on a miss.
+    restore : callable
+        ``restore(params, arrays) -> model``, the inverse of the model's ``to_arrays()`` (no pickle).
     fit_code : sequence of callable
         The functions that do the fit (their source is part of the code version).
-    olm : str
-        The OLM kind (:data:`rho_bench.worlds.memories.OLMS` name) the FreMEn stands for
-        (``fremen``; ``mean`` is FreMEn of order 0), part of the key.
     """
     key = {
         "kind": "olm",
@@ -444,8 +445,30 @@ def cached_fremen(
         "duration_s": float(duration),
         "layout_seed": int(layout_seed),
         "sigma_m": float(sigma),
-        "order": int(order),
-        "n_periods": int(n_periods),
+        "settings": json.loads(_canonical(dict(settings))),
         "code": code_version(SIM_MODULES + OLM_MODULES, fit_code),
     }
-    return load_or_build("olm", key, build, lambda m: m.to_arrays(), FreMEn.from_arrays)
+    return load_or_build("olm", key, build, lambda m: m.to_arrays(), restore)
+
+
+def cached_fremen(
+    scenario: Scenario,
+    seed: int,
+    grid: Grid,
+    runs: int,
+    duration: float,
+    layout_seed: int,
+    sigma: float,
+    order: int,
+    n_periods: int,
+    build: Callable[[], FreMEn],
+    fit_code: Sequence[Callable[..., Any]] = (),
+    olm: str = "fremen",
+) -> FreMEn:
+    """:func:`cached_olm` for a :class:`memory.FreMEn` of ``order`` and ``n_periods`` (kind ``olm``:
+    ``fremen``, or ``mean`` for order 0)."""
+    settings = {"order": int(order), "n_periods": int(n_periods)}
+    return cached_olm(
+        scenario, seed, grid, runs, duration, layout_seed, sigma, olm, settings, build,
+        FreMEn.from_arrays, fit_code,
+    )

@@ -17,8 +17,8 @@
 - :data:`OLMS` — the OLM registry (name → :class:`OLMKind`, entry-point group ``rho_bench.olms``):
   ``fremen`` (FreMEn, the default), ``whyte`` (:class:`memory.WarpedHypertime`, Vintr et al. 2019),
   ``mean`` (the per-cell mean, FreMEn of order 0). :func:`make_olm_model` makes an unfitted model.
-  ``fremen`` and ``mean`` fits are cached on disk (the kind is part of the key); ``whyte`` has no
-  pickle-free array form yet and is refitted every time.
+  Every kind's fit is cached on disk (no pickle: the model's ``to_arrays`` / ``from_arrays``), with
+  the kind and its settings in the key.
 - :func:`feed_sensor` — scans at given instants (:func:`scan_times`: ``sensor.rate`` Hz): the true
   positions at the scan time (nearest sample) go through :meth:`Sensor.detect`; detections outside
   the grid are dropped; every memory gets ``observe(detections, fov_mask, t)`` (protocol ``robot``).
@@ -52,7 +52,7 @@ from memory import (
 )
 from rho_bench.registry import Registry
 from rho_bench.worlds.crowd_sim import attracted_at, simulate
-from rho_bench.worlds.disk_cache import cached_fremen, cached_simulation
+from rho_bench.worlds.disk_cache import cached_olm, cached_simulation
 from rho_bench.worlds.scenario import Scenario
 from rho_bench.worlds.sensor import Sensor
 from rho_bench.worlds.trajectories import positions_at
@@ -117,16 +117,20 @@ class OLMKind:
         nx)) -> model`` and ``predict(t) -> (ny, nx)`` expected people per cell; ``t_max`` (s, or
         ``None`` for the series' span) is the longest candidate period, ``order`` the FreMEn order the
         caller would use (kinds that are no FreMEn of that order ignore it).
-    cache : callable or None
-        ``cache(order) -> (order, n_periods)``: the FreMEn settings under which a fit of this kind is
-        stored in the disk cache (with the kind's name in the key), or ``None``: never cached on disk.
+    settings : callable
+        ``settings(order) -> dict``: the JSON-able settings of the model ``make(·, order)`` makes; with
+        the kind's name, part of the fit's disk-cache key.
+    restore : callable or None
+        ``restore(params, arrays) -> model``, the inverse of the fitted model's ``to_arrays()`` (no
+        pickle), or ``None``: the kind's fits are never cached on disk.
     description : str
         One line for ``rho-bench list``.
     """
 
     name: str
     make: Callable[[float | None, int], CountModel]
-    cache: Callable[[int], tuple[int, int]] | None
+    settings: Callable[[int], dict]
+    restore: Callable[[dict, dict], CountModel] | None
     description: str
 
 
@@ -138,7 +142,8 @@ OLMS.add(
     OLMKind(
         "fremen",
         lambda t_max, order: FreMEn(order=order, n_periods=FREMEN_PERIODS, t_max=t_max),
-        lambda order: (int(order), FREMEN_PERIODS),
+        lambda order: {"order": int(order), "n_periods": FREMEN_PERIODS},
+        FreMEn.from_arrays,
         "FreMEn per cell (the k strongest of the periods t_max / i; the default)",
     ),
 )
@@ -153,8 +158,14 @@ OLMS.add(
             t_max=t_max,
             seed=WHYTE_SEED,
         ),
-        None,  # no pickle-free array form yet: refitted every time, never on disk
-        "Warped Hypertime (a latent-class mixture over warped time; not cached on disk)",
+        lambda order: {
+            "max_periods": WHYTE_MAX_PERIODS,
+            "n_components": WHYTE_COMPONENTS,
+            "n_periods": FREMEN_PERIODS,
+            "seed": WHYTE_SEED,
+        },
+        WarpedHypertime.from_arrays,
+        "Warped Hypertime (a latent-class mixture over warped time, Vintr et al. 2019)",
     ),
 )
 OLMS.add(
@@ -162,7 +173,8 @@ OLMS.add(
     OLMKind(
         "mean",
         lambda t_max, order: FreMEn(order=0, n_periods=FREMEN_PERIODS, t_max=t_max),
-        lambda order: (0, FREMEN_PERIODS),
+        lambda order: {"order": 0, "n_periods": FREMEN_PERIODS},
+        FreMEn.from_arrays,
         "per-cell mean of the history (FreMEn of order 0)",
     ),
 )
@@ -252,11 +264,11 @@ def fit_olm(
         model = kind.make(T, FREMEN_ORDER)
         return model.fit(np.concatenate(times), np.concatenate(counts))
 
-    if kind.cache is None:
+    if kind.restore is None:
         return OfflineMemory(g, fit())
-    order, n_periods = kind.cache(FREMEN_ORDER)
-    model = cached_fremen(
-        scenario, seed, g, n, T, lseed, float(sigma), order, n_periods, fit, _FIT_CODE, olm=kind.name
+    settings = kind.settings(FREMEN_ORDER)
+    model = cached_olm(
+        scenario, seed, g, n, T, lseed, float(sigma), kind.name, settings, fit, kind.restore, _FIT_CODE
     )
     return OfflineMemory(g, model)
 
