@@ -31,8 +31,8 @@ These people are the anomaly (they deviate from the regular pattern); see
 :func:`attracted_at`. Recording them draws no random number, so the table is unchanged.
 
 Randomness: group sizes, speeds, spawn spots, attraction draws, dwell times, gathering choices and
-anomaly events come from ``numpy.random.default_rng([seed, k])`` streams; JuPedSim itself is deterministic, so the same
-seed gives bit-identical tables.
+anomaly events come from ``numpy.random.default_rng([seed, k])`` streams; JuPedSim itself is
+deterministic, so the same seed gives bit-identical tables.
 """
 
 from __future__ import annotations
