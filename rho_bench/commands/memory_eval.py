@@ -36,7 +36,7 @@ import numpy as np
 from scipy import stats
 
 from rho_bench.commands import COMMANDS
-from rho_bench.commands.cache_args import add_cache_arguments
+from rho_bench.commands.arguments import add_cache_arguments, nonneg_int
 from rho_bench.experiments.config import MAX_SEED, MAX_SEEDS, validate_specs
 from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.tasks import execute
@@ -45,16 +45,6 @@ from rho_bench.worlds.catalog import RECORDED_PREFIX
 from rho_bench.worlds.memories import MEMORIES, MEMORY_NAMES, OLMS
 
 __all__ = ["register", "run"]
-
-
-def _nonneg_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
-    return v
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -73,7 +63,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         required=True,
         help="built-in scenario name, a .toml path, real-atc, or recorded:<dataset>/<scene>",
     )
-    p.add_argument("--seed", type=_nonneg_int, default=0, help="seed of the evaluated run (default 0)")
+    p.add_argument("--seed", type=nonneg_int, default=0, help="seed of the evaluated run (default 0)")
     p.add_argument(
         "--seeds", type=int, default=1, help="evaluate seeds seed … seed+K-1 and report mean ± 95 %% CI"
     )

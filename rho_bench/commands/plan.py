@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from rho_bench.commands import COMMANDS
-from rho_bench.commands.cache_args import add_cache_arguments
+from rho_bench.commands.arguments import add_cache_arguments, nonneg_int
 from rho_bench.evaluation.yardsticks import DEFAULT_YARDSTICK, YARDSTICKS
 from rho_bench.experiments.config import MAX_CROWD, MAX_DURATION_S, MAX_SEED, MAX_T_PLAN_S, validate_specs
 from rho_bench.experiments.rows import SNAPSHOT_KEY, plan_json
@@ -51,7 +51,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     p.add_argument("--backend", default="qp-daqp", help="RHO's solver back-end")
-    p.add_argument("--seed", type=_nonneg_int, default=0, help="seed of the map / scenario test")
+    p.add_argument("--seed", type=nonneg_int, default=0, help="seed of the map / scenario test")
     p.add_argument("--json", action="store_true", help="print JSON (an object; a list for several planners)")
     p.add_argument("--plot", metavar="FILE", default=None, help="also draw the map and paths to FILE (PNG)")
     p.add_argument(
@@ -66,7 +66,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=None,
         help="plan on a scenario instance (e.g. case2; `rho-bench list`) instead of the random map",
     )
-    p.add_argument("--crowd", type=_nonneg_int, default=None, help="Case 2 crowd size: 30, 60 or 100")
+    p.add_argument("--crowd", type=nonneg_int, default=None, help="Case 2 crowd size: 30, 60 or 100")
     p.add_argument(
         "--memory",
         default=None,
@@ -93,16 +93,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     add_cache_arguments(p)
     p.set_defaults(func=main)
-
-
-def _nonneg_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
-    return v
 
 
 def build_specs(args: argparse.Namespace) -> list[RunSpec]:

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from rho_bench.commands import COMMANDS
-from rho_bench.commands.cache_args import add_cache_arguments
+from rho_bench.commands.arguments import add_cache_arguments
 from rho_bench.experiments.runner import EXECUTORS, run_experiment
 
 __all__ = ["register", "main"]

@@ -48,7 +48,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from memory import FreMEn, Grid
+from memory import Grid
 from rho_bench.worlds.crowd_sim import ActiveInterval
 from rho_bench.worlds.scenario import Scenario
 
@@ -68,7 +68,6 @@ __all__ = [
     "store_entry",
     "load_or_build",
     "cached_simulation",
-    "cached_fremen",
     "cached_olm",
 ]
 
@@ -449,26 +448,3 @@ def cached_olm(
         "code": code_version(SIM_MODULES + OLM_MODULES, fit_code),
     }
     return load_or_build("olm", key, build, lambda m: m.to_arrays(), restore)
-
-
-def cached_fremen(
-    scenario: Scenario,
-    seed: int,
-    grid: Grid,
-    runs: int,
-    duration: float,
-    layout_seed: int,
-    sigma: float,
-    order: int,
-    n_periods: int,
-    build: Callable[[], FreMEn],
-    fit_code: Sequence[Callable[..., Any]] = (),
-    olm: str = "fremen",
-) -> FreMEn:
-    """:func:`cached_olm` for a :class:`memory.FreMEn` of ``order`` and ``n_periods`` (kind ``olm``:
-    ``fremen``, or ``mean`` for order 0)."""
-    settings = {"order": int(order), "n_periods": int(n_periods)}
-    return cached_olm(
-        scenario, seed, grid, runs, duration, layout_seed, sigma, olm, settings, build,
-        FreMEn.from_arrays, fit_code,
-    )

@@ -1,4 +1,6 @@
-"""The disk-cache flags shared by ``plan``, ``run`` and ``memory-eval``.
+"""Argument helpers shared by the sub-commands: the disk-cache flags, a non-negative integer type.
+
+The disk-cache flags are shared by ``plan``, ``run`` and ``memory-eval``.
 
 ``--cache-dir DIR`` and ``--no-cache`` are applied by :func:`rho_bench.cli.main` around the
 command (:func:`rho_bench.worlds.disk_cache.settings`): they become the environment variables
@@ -9,7 +11,7 @@ from __future__ import annotations
 
 import argparse
 
-__all__ = ["add_cache_arguments"]
+__all__ = ["add_cache_arguments", "nonneg_int"]
 
 
 def add_cache_arguments(p: argparse.ArgumentParser) -> None:
@@ -22,3 +24,14 @@ def add_cache_arguments(p: argparse.ArgumentParser) -> None:
         "$XDG_CACHE_HOME/rho-bench or ~/.cache/rho-bench)",
     )
     p.add_argument("--no-cache", action="store_true", help="neither read nor write the on-disk world cache")
+
+
+def nonneg_int(text: str) -> int:
+    """argparse type: an integer >= 0 (argparse names the flag in its error)."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
+    return v
