@@ -28,6 +28,8 @@ The template (what the built-in families share; a third party may use it or only
 from __future__ import annotations
 
 import dataclasses
+import os
+import sys
 import time
 from collections import OrderedDict
 from collections.abc import Callable, Mapping
@@ -61,6 +63,7 @@ __all__ = [
     "guarded_solve",
     "prepare_warm_start",
     "SolveClock",
+    "silence_highs_banner",
 ]
 
 #: Every status a :class:`SubSolution` may carry, and what it means (the one place they are defined).
@@ -581,3 +584,30 @@ class WarmMemory:
     def clear(self) -> None:
         """Forget every question (e.g. after a rebuild that invalidates the state)."""
         self._seen.clear()
+
+
+_HIGHS_QUIET = False
+
+
+def silence_highs_banner() -> None:
+    """HiGHS prints a two-line banner to the process's stdout (C level) on its first ``Highs()``;
+    create that first instance with file descriptor 1 pointed at /dev/null so that, e.g.,
+    ``rho-bench plan --json`` stays valid JSON (for every family that drives HiGHS)."""
+    global _HIGHS_QUIET
+    if _HIGHS_QUIET:
+        return
+    _HIGHS_QUIET = True
+    try:
+        import highspy
+
+        sys.stdout.flush()
+        saved = os.dup(1)
+        try:
+            with open(os.devnull, "w") as null:
+                os.dup2(null.fileno(), 1)
+                highspy.Highs()
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
+    except Exception:  # cosmetic only: never fail a compile over it
+        pass

@@ -43,11 +43,15 @@ assignment and ``Problem.solve(warm_start=...)``. The model itself lives in
 :mod:`solvers.cvxpy_model` (this family's internal helper).
 
 Registered: ``cvxpy-clarabel``, ``cvxpy-ecos``, ``cvxpy-scs`` (conic model), ``cvxpy-piqp``,
-``cvxpy-daqp`` (QP model). Installed but left out (see :data:`EXCLUDED`): OSQP (hits its iteration
-limit at the accuracy exact feasibility needs, and CVXPY's warm-start update fails data validation),
-PROXQP (CVXPY 1.9.3's warm-start path raises ``TypeError``; cold, it calls the always-feasible
-elastic model infeasible), HiGHS (fails most of these QPs; re-solved after a failure it aborted the
-process with ``free(): invalid pointer``). SCIPY (LP only) and ECOS_BB (ECOS again) are skipped.
+``cvxpy-daqp``, ``cvxpy-osqp``, ``cvxpy-proxqp``, ``cvxpy-highs`` (QP model). OSQP runs polished (ADMM
+tolerance 1e-3, as in :mod:`solvers.qp_sqp`: at 1e-6 it hit its cap on most models and solved 2 of
+the 4 conformance sub-problems), with an iteration cap, adaptive ρ, and CVXPY's warm start of its
+primal and dual from the previous solve; ProxQP
+is solved cold (CVXPY 1.9.3's warm path calls proxsuite's ``update()`` with arguments it rejects)
+and reports most elastic models primal infeasible; HiGHS once aborted the process after a failure
+(``free(): invalid pointer``), which is why experiment runs are isolated in child processes. They are
+in the race anyway: a solver that struggles shows it in its success rate. Left out (see
+:data:`EXCLUDED`): SCIPY (LP only) and ECOS_BB (ECOS again), which cannot solve these models at all.
 """
 
 from __future__ import annotations
@@ -74,10 +78,20 @@ from solvers.base import (
     finish,
     freeze,
     prepare_warm_start,
+    silence_highs_banner,
 )
 from solvers.cvxpy_model import ConvexModel
 
-__all__ = ["ScpOptions", "CvxpyBackend", "CvxpyCompiled", "backends", "SOLVERS", "EXCLUDED", "REGISTERED"]
+__all__ = [
+    "ScpOptions",
+    "CvxpyBackend",
+    "CvxpyCompiled",
+    "backends",
+    "excluded",
+    "SOLVERS",
+    "EXCLUDED",
+    "REGISTERED",
+]
 
 
 @dataclass(frozen=True)
@@ -116,16 +130,26 @@ SOLVERS: dict[str, SolverSpec] = {
     "SCS": SolverSpec("conic", {"eps_abs": 1e-8, "eps_rel": 1e-8, "max_iters": 20000}, 5e-7, cold_first=True),
     "PIQP": SolverSpec("qp"),
     "DAQP": SolverSpec("qp"),
+    # OSQP 1.x names (polishing, not the ADMM tolerance, gives the accuracy; see the module docstring)
+    "OSQP": SolverSpec(
+        "qp",
+        {
+            "eps_abs": 1e-3,
+            "eps_rel": 1e-3,
+            "max_iter": 10000,
+            "polishing": True,
+            "polish_refine_iter": 3,
+            "adaptive_rho": True,
+        },
+        4e-6,
+        cold_first=True,  # its warm start is the previous solve's (x, y): not across sub-problems
+    ),
+    "PROXQP": SolverSpec("qp", {"eps_abs": 1e-9, "eps_rel": 0.0, "max_iter": 10000}, warm_start=False),
+    "HIGHS": SolverSpec("qp", {}, 2e-7),
 }
 
-#: Installed CVXPY solvers tried here and left out, with the reason (CVXPY 1.9.3).
+#: CVXPY solvers that cannot solve these models at all, with the reason (CVXPY 1.9.3).
 EXCLUDED: dict[str, str] = {
-    "OSQP": "hits its iteration limit (status user_limit) at the accuracy exact feasibility needs, "
-    "and CVXPY's warm-start update fails OSQP's data validation",
-    "PROXQP": "CVXPY's warm-start path raises TypeError in proxsuite's update(); cold, it calls the "
-    "always-feasible elastic model infeasible",
-    "HIGHS": "fails most of these QPs (SolverError); re-solved after a failure it aborted the process "
-    "with free(): invalid pointer",
     "SCIPY": "LP only (no quadratic or conic terms)",
     "ECOS_BB": "ECOS again (branch and bound is for integer variables)",
 }
@@ -251,6 +275,8 @@ class CvxpyCompiled(CompiledBase):
         self.cold_first = spec.cold_first
         self.margin = spec.margin if options.margin is None else options.margin
         self.solver_kwargs = {**spec.options, **options.solver_options}
+        if self.solver == "HIGHS":
+            silence_highs_banner()
         self.n = subproblem.shape.n
         self.model = ConvexModel(
             spec.kind,
@@ -424,4 +450,14 @@ def backends() -> dict[str, Callable[..., CvxpyBackend]]:
     for solver in REGISTERED:
         if solver in installed:
             out[f"cvxpy-{solver.lower()}"] = lambda solver=solver, **options: CvxpyBackend(solver, **options)
+    return out
+
+
+def excluded() -> dict[str, str]:
+    """``cvxpy-<solver>`` names this family knows but cannot offer here, with the reason."""
+    installed = set(cp.installed_solvers())
+    out = {f"cvxpy-{name.lower()}": why for name, why in EXCLUDED.items() if name in installed}
+    for solver in REGISTERED:
+        if solver not in installed:
+            out[f"cvxpy-{solver.lower()}"] = f"CVXPY {cp.__version__} finds no {solver} solver installed"
     return out

@@ -37,8 +37,6 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
-import os
-import sys
 import warnings
 from collections.abc import Callable, Iterator, Mapping
 from contextvars import ContextVar
@@ -65,6 +63,7 @@ from solvers.base import (
     finish,
     freeze,
     prepare_warm_start,
+    silence_highs_banner,
 )
 
 __all__ = [
@@ -77,16 +76,33 @@ __all__ = [
     "SOLVER_DEFAULTS",
     "SOLVER_MARGIN",
     "SUPPORTED",
+    "EXCLUDED",
+    "excluded",
 ]
 
-#: Per-solver settings that make them solve these QPs to ~1e-9 reliably and quickly.
+#: Per-solver settings for accurate QPs of this size (≤ 30 variables, ≤ 150 rows). OSQP (1.x names):
+#: its documented route to high accuracy, solution polishing (an exact solve on the active set
+#: ADMM found) with refinement steps, adaptive ρ and an iteration cap; the ADMM tolerance is the
+#: one of {1e-3, 1e-4, 1e-5, 1e-6} under which the sequential QP solved most of the conformance
+#: sub-problems (4/4 at 1e-3; 4, 3 and 0 of 4 at the tighter ones, whose ADMM runs hit the cap):
+#: polishing, not ADMM's tolerance, gives the accuracy, and the row check after every solve rejects
+#: an unpolished answer that misses the rows. ProxQP: tight absolute tolerance with no relative
+#: one (as qpbenchmark's high-accuracy settings), an iteration cap, and its primal-infeasibility
+#: solving mode (see :data:`_CLOSEST_FEASIBLE`).
 SOLVER_DEFAULTS: dict[str, dict] = {
     "daqp": {"primal_tol": 1e-10},
     "quadprog": {},
     "piqp": {},
     "clarabel": {},
-    "osqp": {"eps_abs": 1e-5, "eps_rel": 1e-5, "max_iter": 40000, "polishing": True},
-    "proxqp": {"eps_abs": 1e-8, "eps_rel": 0.0},
+    "osqp": {
+        "eps_abs": 1e-3,
+        "eps_rel": 1e-3,
+        "max_iter": 10000,
+        "polishing": True,
+        "polish_refine_iter": 3,
+        "adaptive_rho": True,
+    },
+    "proxqp": {"eps_abs": 1e-9, "eps_rel": 0.0, "max_iter": 10000, "primal_infeasibility_solving": True},
     "highs": {"time_limit": 1.0},
     "ecos": {},
     "scs": {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iters": 20000},
@@ -94,17 +110,18 @@ SOLVER_DEFAULTS: dict[str, dict] = {
 #: Tightening ``κ`` (m) of the linearised rows per solver: at least twice the solver's own primal
 #: tolerance, so that an accepted QP step is exactly feasible for the rows.
 SOLVER_MARGIN: dict[str, float] = {"osqp": 4e-5, "scs": 4e-6, "highs": 2e-5}
-#: Solvers qpsolvers has that this family does not register, and why (measured on the test
-#: sub-problems; ``QPBackend(name)`` still builds them for experiments).
-EXCLUDED: dict[str, str] = {
-    "osqp": "ADMM needs thousands of iterations on these small degenerate QPs (chains of active step "
-    "rows); even polished, its solutions miss the row tolerance on 1-3 of 6 test sub-problems, at 0.3-1.7 s "
-    "per sub-problem",
-    "proxqp": "reports PROXQP_PRIMAL_INFEASIBLE on feasible QPs of this family (even with Δ = 0 strictly "
-    "feasible), whatever eps/rho/mu settings",
-}
-#: Solvers this family offers when qpsolvers has them (those that pass the back-end tests).
+#: Solvers qpsolvers has that this family does not register, and why. Empty: every solver in
+#: :data:`SOLVER_DEFAULTS` is in the race; one that struggles shows it in its success rate (OSQP
+#: often stops at its iteration cap on these small degenerate QPs, whose steps are chains of
+#: active rows: ADMM converges slowly there, and a QP it does not solve shrinks the trust region).
+EXCLUDED: dict[str, str] = {}
+#: Solvers this family offers when qpsolvers has them.
 SUPPORTED: tuple[str, ...] = tuple(s for s in SOLVER_DEFAULTS if s not in EXCLUDED)
+#: ProxQP's status when, in primal-infeasibility solving mode, it returns the closest primal
+#: feasible point: it reports PROXQP_PRIMAL_INFEASIBLE on some feasible QPs of this family (13 of
+#: 111 exported from two random-map plans). Its closest point is a solution of the QP whenever it
+#: satisfies the rows (distance 0), which the row check that follows every solve decides.
+_CLOSEST_FEASIBLE = "PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE"
 _I2 = np.eye(2)
 _SPARSE_ONLY = {"clarabel", "osqp", "highs", "scs"}
 
@@ -250,7 +267,7 @@ class QPCompiled(CompiledBase):
         self.opt = opt = self.options
         self.solver_kwargs = {**SOLVER_DEFAULTS.get(self.solver, {}), **opt.solver_options}
         if self.solver == "highs":
-            _silence_highs_banner()
+            silence_highs_banner()
         self.margin = SOLVER_MARGIN.get(self.solver, 1e-6) if opt.margin is None else opt.margin
         self.row_tol = 0.5 * self.margin
         n = self.subproblem.n
@@ -623,7 +640,8 @@ class QPCompiled(CompiledBase):
         with self._clock.solver(), warnings.catch_warnings():
             warnings.simplefilter("ignore")
             sol = qpsolvers.solve_problem(problem, solver=self.solver, **self.solver_kwargs)
-        if not sol.found or sol.x is None or not np.isfinite(sol.x).all():
+        found = sol.found or (self.solver == "proxqp" and _proxqp_status(sol) == _CLOSEST_FEASIBLE)
+        if not found or sol.x is None or not np.isfinite(sol.x).all():
             return None, None, problem, sol
         z = sol.x * scale
         # reject clearly infeasible returns (some solvers report found with loose tolerances)
@@ -639,6 +657,13 @@ class QPCompiled(CompiledBase):
 
 
 _GOAL_EPS2 = ex.GOAL_EPS**2
+
+
+def _proxqp_status(sol: qpsolvers.Solution) -> str:
+    """ProxQP's status name from a qpsolvers solution ("" if absent)."""
+    info = (sol.extras or {}).get("info")
+    status = getattr(info, "status", None)
+    return str(getattr(status, "name", "")) if status is not None else ""
 
 
 def _cost(W: NDArray, goal: NDArray, beta: float, density: Any) -> float:
@@ -657,33 +682,6 @@ def _daqp_solve_function() -> Callable[..., Any] | None:
     except ImportError:  # pragma: no cover - qpsolvers lists daqp only when it imports
         return None
     return daqp.solve
-
-
-_HIGHS_QUIET = False
-
-
-def _silence_highs_banner() -> None:
-    """HiGHS prints a two-line banner to the process's stdout (C level) on its first ``Highs()``;
-    create that first instance with file descriptor 1 pointed at /dev/null so that, e.g.,
-    ``rho-bench plan --json`` stays valid JSON."""
-    global _HIGHS_QUIET
-    if _HIGHS_QUIET:
-        return
-    _HIGHS_QUIET = True
-    try:
-        import highspy
-
-        sys.stdout.flush()
-        saved = os.dup(1)
-        try:
-            with open(os.devnull, "w") as null:
-                os.dup2(null.fileno(), 1)
-                highspy.Highs()
-        finally:
-            os.dup2(saved, 1)
-            os.close(saved)
-    except Exception:  # cosmetic only: never fail a compile over it
-        pass
 
 
 def _polygon_edges(vertex_angles_deg: tuple[float, ...]) -> tuple[NDArray, NDArray]:
@@ -736,3 +734,13 @@ def backends() -> dict[str, Callable[..., QPBackend]]:
     """``qp-<solver>`` for every supported solver that qpsolvers has on this machine."""
     have = set(qpsolvers.available_solvers)
     return {f"qp-{s}": _factory(s) for s in SUPPORTED if s in have}
+
+
+def excluded() -> dict[str, str]:
+    """``qp-<solver>`` names this family knows but cannot offer here, with the reason."""
+    have = set(qpsolvers.available_solvers)
+    out = {f"qp-{s}": why for s, why in EXCLUDED.items()}
+    for s in SUPPORTED:
+        if s not in have:
+            out[f"qp-{s}"] = f"qpsolvers {qpsolvers.__version__} finds no {s!r} solver installed"
+    return out

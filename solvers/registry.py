@@ -20,11 +20,21 @@ from __future__ import annotations
 
 import importlib
 import importlib.metadata
+import sys
 from collections.abc import Callable
 
 from solvers.base import Backend
 
-__all__ = ["BUILTIN", "ENTRY_POINT_GROUP", "available", "get", "factories", "load_errors", "refresh"]
+__all__ = [
+    "BUILTIN",
+    "ENTRY_POINT_GROUP",
+    "available",
+    "excluded",
+    "get",
+    "factories",
+    "load_errors",
+    "refresh",
+]
 
 #: Built-in families: name prefix → module, in the order their names are listed.
 BUILTIN: dict[str, str] = {
@@ -111,6 +121,22 @@ def available() -> list[str]:
     """Names of the back-ends that work on this machine, built-in families first (imports every
     family to probe it)."""
     return list(factories())
+
+
+def excluded() -> dict[str, str]:
+    """Back-end names a built-in family knows but cannot offer on this machine, with the reason
+    (from each family's optional ``excluded() -> {name: reason}``; imports every family)."""
+    out: dict[str, str] = {}
+    for modname in BUILTIN.values():
+        _family(modname)
+        module = sys.modules.get(modname)
+        fn = getattr(module, "excluded", None)
+        if callable(fn):
+            try:
+                out.update({str(k): str(v) for k, v in fn().items()})
+            except Exception as exc:
+                _errors[f"{modname}: excluded()"] = f"{type(exc).__name__}: {exc}"
+    return out
 
 
 def load_errors() -> dict[str, str]:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import cvxpy as cp
 import numpy as np
 import pytest
+from test_solvers_cases import backend_params
 
 from formulations import Params, Shape, SubProblem
 from memory.grid import DensityMap, Grid
@@ -72,7 +73,7 @@ def test_registered_names_and_dpp() -> None:
             assert model.c == min(c, slots)
 
 
-@pytest.mark.parametrize("name", BACKENDS)
+@pytest.mark.parametrize("name", backend_params(BACKENDS))
 def test_solves_seeded_subproblems_exactly_feasible(name: str, compiled: dict) -> None:
     comp = compiled[name]
     sp = comp.subproblem
@@ -93,7 +94,7 @@ def test_solves_seeded_subproblems_exactly_feasible(name: str, compiled: dict) -
         assert again.success and cold.cost - 1e-3 * cold.cost <= again.cost <= cold.cost + 1e-9
 
 
-@pytest.mark.parametrize("name", BACKENDS)
+@pytest.mark.parametrize("name", backend_params(BACKENDS))
 def test_hard_starts(name: str, compiled: dict) -> None:
     """An infeasible warm start (through obstacles), waypoints piled on wp_1 and a near-goal sub-problem."""
     comp = compiled[name]

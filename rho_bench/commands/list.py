@@ -3,8 +3,10 @@
 Scenarios are the registered ones followed by the recorded scenes found in the data folder now
 (``recorded:<dataset>/<scene>``, one per scene file; see :mod:`rho_bench.worlds.catalog`).
 ``--json`` prints ``{"backends": [...], "planners": [...], "memories": [...], "olms": [...],
-"yardsticks": [...], "scenarios": [...], "experiments": [...], "tasks": [...]}``; the text form adds a
-one-line description of each entry and the back-end families or plug-ins that failed to load, with the reason.
+"yardsticks": [...], "scenarios": [...], "experiments": [...], "tasks": [...], "excluded_backends": {name:
+reason}}``; the text form adds a one-line description of each entry, the back-ends a family knows but
+cannot offer here (with the reason), and the back-end families or plug-ins that failed to load, with
+the reason.
 """
 
 from __future__ import annotations
@@ -24,8 +26,8 @@ from rho_bench.worlds.memories import MEMORIES, OLMS
 __all__ = ["register", "main", "collect", "describe"]
 
 
-def collect() -> dict[str, list[str]]:
-    """Every registry's names, by section key."""
+def collect() -> dict[str, object]:
+    """Every registry's names, by section key, and the excluded back-ends with the reason."""
     return {
         "backends": solvers.available(),
         "planners": PLANNERS.names(),
@@ -35,6 +37,7 @@ def collect() -> dict[str, list[str]]:
         "scenarios": list(all_scenarios()),
         "experiments": list(builtin_experiments()),
         "tasks": TASKS.names(),
+        "excluded_backends": solvers.excluded(),
     }
 
 
@@ -78,6 +81,12 @@ def main(args: argparse.Namespace) -> int:
         width = max((len(n) for n in entries), default=0)
         for name, text in entries.items():
             print(f"  {name:<{width}}  {text}".rstrip())
+    excluded = solvers.excluded()
+    if excluded:
+        print("excluded backends (cannot run here):")
+        width = max(len(n) for n in excluded)
+        for name, why in excluded.items():
+            print(f"  {name:<{width}}  {why}")
     errors = {**solvers.load_errors()}
     for reg in (PLANNERS, MEMORIES, OLMS, YARDSTICKS, SCENARIOS, TASKS):
         errors.update(reg.load_errors())
