@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from memory import _checks as ck
+from memory import _kernels
 
 __all__ = ["FreMEn", "MAX_PERIODS"]
 
@@ -168,6 +169,14 @@ class FreMEn:
             setattr(model, name, np.asarray(arrays[name.lstrip("_")]))
         return model
 
+    def _compiled_ok(self) -> bool:
+        """Whether :meth:`predict` may use the compiled loop: float64 state (a float32 model is
+        summed in float32 by the numpy code, which the loop does not copy), contiguous arrays."""
+        arrays = (self.mean, self._ac, self._as)
+        return all(a.dtype == np.float64 and a.flags.c_contiguous for a in arrays) and (
+            self._idx.dtype == np.int64 and self._idx.flags.c_contiguous
+        )
+
     def _check_fitted(self) -> None:
         if self.mean is None:
             raise ValueError("model: call fit(times, counts) before predict or reading the components")
@@ -209,6 +218,13 @@ class FreMEn:
         tt = tt.reshape(-1)
         mu = self.mean.reshape(-1)
         out = np.empty((tt.shape[0], mu.shape[0]))
+        kern = _kernels.kernels() if self.order and self._compiled_ok() else None
+        if kern is not None:  # one compiled pass per time (same operations, same order)
+            for j, tj in enumerate(tt):
+                ang = self._omega_cand * tj
+                kern.fremen_predict(mu, self._ac, self._as, self._idx, np.cos(ang), np.sin(ang), out[j])
+            out = out.reshape(tt.shape[0], *self.shape)
+            return out[0] if scalar else out
         for j, tj in enumerate(tt):
             v = mu.copy()
             if self.order:

@@ -412,6 +412,16 @@ class DensityMap:
         if self.t is not None:
             object.__setattr__(self, "t", ck.scalar(self.t, "t", "s"))
 
+    @classmethod
+    def _trusted(cls, grid: Grid, values: NDArray[np.float64], t: float) -> DensityMap:
+        """Build without the checks or the copy, for a producer whose ``values`` are a fresh,
+        finite, non-negative float64 (ny, nx) array by construction (it is made read-only)."""
+        obj = object.__new__(cls)
+        values.setflags(write=False)
+        for name, v in (("grid", grid), ("values", values), ("t", float(t)), ("_cache", {})):
+            object.__setattr__(obj, name, v)
+        return obj
+
     # ---- the documented interpolation ----------------------------------------------------
     @property
     def _spline(self) -> RectBivariateSpline:

@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from memory import _checks as ck
+from memory import _kernels
 
 __all__ = ["cv_model", "predict", "update", "innovation", "KalmanCV", "H", "MAX_STEP_S"]
 
@@ -101,6 +102,11 @@ def _predict(
     x: NDArray[np.float64], p: NDArray[np.float64], dt: float, q: float
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     f, qm = cv_model(dt, q)
+    kern = _kernels.kernels()
+    if kern is not None and _plain(x, p):
+        x2, p2 = np.empty_like(x), np.empty_like(p)
+        kern.kalman_predict(x, p, f, qm, x2, p2)
+        return x2, p2
     x2 = x @ f.T
     p2 = f @ p @ f.T + qm
     return x2, p2
@@ -117,6 +123,13 @@ def innovation(p: NDArray[np.float64], r: float) -> NDArray[np.float64]:
         Measurement noise standard deviation per axis (m), > 0.
     """
     return _innovation(_check_covariances(p), _check_positive(r, "r", "m"))
+
+
+def _plain(x: NDArray, p: NDArray) -> bool:
+    """Whether the compiled loops take these states: C-contiguous float64 (n, 4) and (n, 4, 4)."""
+    return (
+        x.dtype == np.float64 and p.dtype == np.float64 and x.flags.c_contiguous and p.flags.c_contiguous
+    )
 
 
 def _innovation(p: NDArray[np.float64], r: float) -> NDArray[np.float64]:
@@ -152,6 +165,11 @@ def update(
 def _update(
     x: NDArray[np.float64], p: NDArray[np.float64], z: NDArray[np.float64], r: float
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    kern = _kernels.kernels()
+    if kern is not None and _plain(x, p) and z.dtype == np.float64 and z.flags.c_contiguous:
+        x2, p2 = np.empty_like(x), np.empty_like(p)
+        kern.kalman_update(x, p, z, float(r * r), x2, p2)
+        return x2, p2
     s = _innovation(p, r)
     k = np.linalg.solve(s, p[:, :2, :]).transpose(0, 2, 1)  # P Hᵀ S⁻¹, (n, 4, 2); S and P symmetric
     resid = z - x[:, :2]

@@ -49,6 +49,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from memory import _checks as ck
+from memory import _kernels
 from memory.fusion import (
     BPA_MODES,
     check_rule,
@@ -461,7 +462,33 @@ class PPUM(_Observing):
 
     def _reset_extra(self) -> None:
         self.ev_w = np.full(self.grid.shape, 0.75)
+        self._nz_buf = np.empty(self.grid.shape[0] * self.grid.shape[1], np.int64)
         self._refresh()
+
+    def _store(self, t: float, warm_up: int) -> None:
+        kern = _kernels.kernels()
+        if kern is None:
+            super()._store(t, warm_up)
+            return
+        # _Observing._store + _store_extra + _refresh in one compiled pass over the cells
+        w = float(source_weight(self.wm.mean_variance, self.gamma))
+        n = kern.store(
+            np.ascontiguousarray(self.wm.fov).reshape(-1),
+            self.in_view.reshape(-1),
+            int(warm_up),
+            self.seen.reshape(-1),
+            self.ev_counts.reshape(-1),
+            np.ascontiguousarray(self.wm.counts, dtype=float).reshape(-1),
+            self.ev_t.reshape(-1),
+            float(t),
+            self.ev_w.reshape(-1),
+            w,
+            self._wf_seen,
+            self._unseen_f,
+            self._nz_buf,
+        )
+        self._nz = self._nz_buf[:n].copy()
+        self.t = t
 
     def _store_extra(self, f, t) -> None:
         np.copyto(self.ev_w, source_weight(self.wm.mean_variance, self.gamma), where=f)
@@ -486,6 +513,9 @@ class PPUM(_Observing):
         nz = self._nz
         ev = self.ev_counts.ravel()[nz]
         w = self.ev_w.ravel()[nz]
+        kern = _kernels.kernels() if self.ageing_tau is None else None
+        if kern is not None:
+            return self._estimate_compiled(kern, t, c_f, nz, ev, w)
         if self.mode == "occupancy":
             c_c = self.rho_c * self.grid.cell_area  # ρ / (ρ + ρ_c) with ρ = c / area
             m_f = c_f / (c_f + c_c)
@@ -511,7 +541,33 @@ class PPUM(_Observing):
             fused[nz] = fused_nz
             age = np.maximum(t - np.where(s, self.ev_t.ravel(), t), 0.0)
             out = np.where(s, m_f + np.exp(-age / self.ageing_tau) * (fused - m_f), m_f)
-        return DensityMap(self.grid, out.reshape(self.grid.shape), t)
+        # a fresh array, finite and in [0, 1] by construction: no checks, no copy
+        return DensityMap._trusted(self.grid, out.reshape(self.grid.shape), t)
+
+    def _estimate_compiled(self, kern, t: float, c_f, nz, ev, w) -> DensityMap:
+        """:meth:`estimate` without ageing, its full-grid passes in one compiled loop: the same
+        numbers (up to the last bits of the sum Σ w_f m_f, sequential here)."""
+        out = np.empty(c_f.shape[0])
+        if self.mode == "occupancy":
+            c_c = self.rho_c * self.grid.cell_area
+            kern.olm_mass(c_f, 1.0, c_c, True, self._wf_seen, self._unseen_f, out)
+            cf_nz = c_f[nz]
+            fused_nz = _fuse(ev / (ev + c_c), cf_nz / (cf_nz + c_c), w, self.balance_rule)
+        else:
+            n_ref = max(float(c_f.sum()), float(ev.sum()))
+            if n_ref <= 0:
+                return DensityMap(self.grid, self.grid.zeros(), t)
+            inv = 1.0 / n_ref
+            wf_mf = kern.olm_mass(c_f, inv, 0.0, False, self._wf_seen, self._unseen_f, out)
+            ms_nz = np.minimum(ev / n_ref, 1.0)
+            fused_nz = _fuse(ms_nz, c_f[nz] * inv, w, self.balance_rule)
+            target = float(np.dot(w, ms_nz) + wf_mf)
+            total = float(fused_nz.sum())
+            if total > 0:
+                fused_nz *= target / total
+                np.minimum(fused_nz, 1.0, out=fused_nz)
+        out[nz] = fused_nz
+        return DensityMap._trusted(self.grid, out.reshape(self.grid.shape), t)
 
 
 def _fuse(

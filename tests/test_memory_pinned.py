@@ -102,7 +102,7 @@ def _close(a: object, b: object, path: str) -> None:
             _close(a[key], b[key], f"{path}.{key}")
     elif isinstance(a, list):
         assert isinstance(b, list) and len(a) == len(b), path
-        for i, (x, y) in enumerate(zip(a, b)):
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
             _close(x, y, f"{path}[{i}]")
     elif isinstance(a, float):
         assert b == pytest.approx(a, rel=1e-9, abs=1e-300), path
@@ -118,6 +118,32 @@ def test_memory_maps_match_the_pinned_fingerprints():
     for name in ref:
         assert any(step["tracks"] > 30 for step in ref[name]), "the case must track people"
         _close(ref[name], got[name], name)
+
+
+@pytest.mark.skipif(not REFERENCE.exists(), reason="no reference fingerprints written")
+@pytest.mark.parametrize("numba", ["", "1"])
+def test_numpy_and_compiled_paths_both_match(numba, tmp_path):
+    """The numpy path (the default) and the compiled one (``RHO_BENCH_NUMBA=1``), in fresh
+    processes (the choice is made once per process)."""
+    import importlib.util
+    import os
+    import subprocess
+
+    if numba and importlib.util.find_spec("numba") is None:
+        pytest.skip("numba is not installed (the optional 'fast' extra)")
+    out = tmp_path / "fp.json"
+    env = {**os.environ, "RHO_BENCH_NUMBA": numba}
+    code = (
+        "import json, sys; sys.path.insert(0, sys.argv[1]); import test_memory_pinned as m; "
+        "from memory import _kernels; "
+        "open(sys.argv[2], 'w').write(json.dumps({'fp': m.fingerprints(), 'compiled': _kernels.available()}))"
+    )
+    subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent), str(out)], env=env, check=True)
+    got = json.loads(out.read_text())
+    assert got["compiled"] is bool(numba)
+    ref = json.loads(REFERENCE.read_text())
+    for name in ref:
+        _close(ref[name], got["fp"][name], name)
 
 
 if __name__ == "__main__":
