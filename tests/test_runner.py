@@ -232,3 +232,16 @@ def test_store_keeps_one_row_per_key_and_mixed_extra_columns(tmp_path):
     assert store.done_keys() == {"a", "b"}
     with pytest.raises(ValueError, match="run_key"):
         store.write({"experiment": "e"})
+
+
+def test_cpu_brand_is_read_from_proc_cpuinfo(tmp_path):
+    from rho_bench.experiments import environment as envmod
+
+    f = tmp_path / "cpuinfo"
+    f.write_text("processor\t: 0\nvendor_id\t: X\nmodel name\t: Example CPU @ 2.0GHz\n\nprocessor\t: 1\n")
+    assert envmod._proc_cpuinfo_brand(str(f)) == "Example CPU @ 2.0GHz"
+    f.write_text("processor\t: 0\n")
+    assert envmod._proc_cpuinfo_brand(str(f)) == ""
+    assert envmod._proc_cpuinfo_brand(str(tmp_path / "missing")) == ""
+    name = envmod.cpu_name()
+    assert name.endswith("logical cores)") and len(name) > len(" (1 logical cores)")

@@ -52,15 +52,35 @@ def package_versions() -> dict[str, str]:
 
 @functools.cache
 def cpu_name() -> str:
-    """The CPU's brand string and logical core count (py-cpuinfo; slow, so cached per process)."""
-    try:
-        import cpuinfo  # noqa: PLC0415 - slow to import, read once per process
+    """The CPU's brand string and logical core count, cached per process.
 
-        info = cpuinfo.get_cpu_info()
-        brand = info.get("brand_raw") or info.get("arch_string_raw") or platform.processor()
-    except Exception:  # py-cpuinfo failing must not stop a sweep
-        brand = platform.processor() or platform.machine()
+    On Linux the brand is the first ``model name`` of ``/proc/cpuinfo`` (read in microseconds; the
+    string py-cpuinfo reports there); elsewhere, or if that file has none, py-cpuinfo's, which
+    takes seconds (it probes the CPU in a child process) and used to delay every sweep's start.
+    """
+    brand = _proc_cpuinfo_brand()
+    if not brand:
+        try:
+            import cpuinfo  # noqa: PLC0415 - slow to import, read once per process
+
+            info = cpuinfo.get_cpu_info()
+            brand = info.get("brand_raw") or info.get("arch_string_raw") or platform.processor()
+        except Exception:  # py-cpuinfo failing must not stop a sweep
+            brand = platform.processor() or platform.machine()
     return f"{brand} ({os.cpu_count()} logical cores)"
+
+
+def _proc_cpuinfo_brand(path: str = "/proc/cpuinfo") -> str:
+    """The first ``model name`` in a Linux cpuinfo file, or "" (no file, no such line)."""
+    try:
+        with open(path, encoding="utf-8", errors="replace") as f:
+            for line in f:
+                key, sep, value = line.partition(":")
+                if sep and key.strip() == "model name" and value.strip():
+                    return value.strip()
+    except OSError:
+        pass
+    return ""
 
 
 @functools.cache

@@ -144,11 +144,13 @@ def _raise_alarm(signum: int, frame: Any) -> None:
 
 
 def _process(specs: Sequence[RunSpec], workers: int, scheduler: str | None) -> Iterator[Result]:
-    env = environment_info()
     pool = [IsolatedWorker() for _ in range(max(1, workers))]
     pending = list(specs)
     last: dict[int, Any] = {}
     try:
+        for w in pool[: len(pending)]:  # the children import the run stack meanwhile
+            w.start()
+        env = environment_info()
         while pending or any(w.busy for w in pool):
             for i, w in enumerate(pool):
                 if not w.busy and pending:
