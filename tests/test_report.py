@@ -220,3 +220,30 @@ def test_benchmark_json_rows_feed_the_report(tmp_path):
     assert f"| {ratio:.2f} |" in md
     with pytest.raises(ValueError, match="benchmarks"):
         benchmark_rows({"foo": 1})
+
+
+def test_crashed_and_timed_out_runs_count_as_failures_in_the_solver_table():
+    """A run whose worker process died (``error``, no plan time) or that hit its limit (``timeout``)
+    stays in the solver table: counted in its success rate and charged the time limit (qpbenchmark's
+    rule), never dropped."""
+    import pandas as pd
+
+    from rho_bench.experiments.isolation import error_row, timeout_row
+    from rho_bench.report.tables import solver_summary
+
+    rows = []
+    for seed in range(4):
+        ok = RunSpec("solvers", "random-map", "random", None, None, None, None, "rho", "qp-daqp", seed, 60.0)
+        cols = {"eq31_cost": 30.0, "path_length_m": 25.0, "travel_time_s": 26.0, "closed_loop_time_s": 27.0}
+        rows.append(_row(ok, status="reached", plan_time_s=0.1 + 0.01 * seed, **cols))
+        bad = RunSpec(
+            "solvers", "random-map", "random", None, None, None, None, "rho", "cvxpy-highs", seed, 60.0
+        )
+        died = error_row("worker process died (killed by signal SIGABRT) during the run: EOFError")
+        rows.append(_row(bad, **(died if seed % 2 else timeout_row(bad))))
+    (table,) = solver_summary(pd.DataFrame(rows))
+    by = table.frame.set_index("solver")
+    assert by.loc["rho/cvxpy-highs", "runs"] == 4
+    assert by.loc["rho/cvxpy-highs", "success %"] == "0.0"
+    assert by.loc["rho/cvxpy-highs", "SGM plan time (s)"] == "60.0000"
+    assert by.loc["rho/qp-daqp", "success %"] == "100.0"
