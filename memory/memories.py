@@ -342,7 +342,8 @@ class _Observing(_Base):
         # a cell counts as observed once it has been in view for `warm_up` consecutive scans
         # (before that the tracker cannot have confirmed anybody in it: see the module docstring)
         v = self.wm.fov
-        self.in_view = np.where(v, self.in_view + 1, 0)
+        self.in_view += 1  # in place, no temporaries: this runs at sensor rate
+        self.in_view *= v
         f = v & (self.in_view >= warm_up) if warm_up > 1 else v
         self.seen |= f
         np.copyto(self.ev_counts, self.wm.counts, where=f)
@@ -491,8 +492,14 @@ class PPUM(_Observing):
         self.t = t
 
     def _store_extra(self, f, t) -> None:
-        np.copyto(self.ev_w, source_weight(self.wm.mean_variance, self.gamma), where=f)
-        self._refresh()
+        w = source_weight(self.wm.mean_variance, self.gamma)
+        np.copyto(self.ev_w, w, where=f)
+        # _refresh's arrays change only on the cells just stored (now seen, weight w): update them
+        # there (the same values: (1 − w)·1 and 0), and the non-empty evidence cells everywhere
+        ff = f.reshape(-1)
+        np.copyto(self._wf_seen, 1.0 - self.ev_w.reshape(-1), where=ff)
+        np.copyto(self._unseen_f, 0.0, where=ff)
+        self._nz = np.flatnonzero(self.ev_counts.reshape(-1) > 0.0)
 
     def _refresh(self) -> None:
         # Kept between observations so that estimate() does not recompute them: the cells whose
