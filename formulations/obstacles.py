@@ -20,6 +20,7 @@ __all__ = [
     "path_clearance",
     "segment_clearances",
     "is_path_clear",
+    "outside_bounds",
 ]
 
 
@@ -204,3 +205,14 @@ def is_path_clear(path: ArrayLike, obstacles: Obstacles, d_safe: float, tol: flo
     if not d_safe >= 0:
         raise ValueError(f"d_safe: must be >= 0 m, got {d_safe}")
     return bool(np.all(path_clearance(path, obstacles) >= d_safe - tol))
+
+
+def outside_bounds(path: ArrayLike, bounds: ArrayLike) -> float:
+    """How far (m) the farthest vertex of ``path`` ``(N, 2)`` lies outside ``bounds``
+    ``(x_min, x_max, y_min, y_max)``; ≤ 0 when every vertex (hence every segment) is inside."""
+    P = _as_array(path, 2, "path")
+    b = np.asarray(bounds, dtype=float).reshape(4)
+    if P.shape[0] == 0:
+        return 0.0
+    ex = np.concatenate([b[0] - P[:, 0], P[:, 0] - b[1], b[2] - P[:, 1], P[:, 1] - b[3]])
+    return float(ex.max())

@@ -15,7 +15,9 @@ name          shape          value
 ============  =============  ==============================================================
 
 with ``R_j = r_j + d_safe``, ``step_max = d_I`` if ``d_e2g > d_r`` else ``d_I / n``, and
-``length_max = d_l`` if ``d_e2g > d_r`` else ``d_e2g``. :meth:`SubProblem.violation` judges a point
+``length_max = d_l`` if ``d_e2g > d_r`` else ``d_e2g``. The map bounds (``Params.bounds``, optional)
+are a box on the decision variables, ``Params.box``, that every back-end applies as variable bounds.
+:meth:`SubProblem.violation` judges a point
 *exactly* (norms, not squares; exact segment–circle distance), in metres.
 """
 
@@ -100,6 +102,10 @@ class Params:
     n : int
         Waypoints per sub-path (must equal the compiled ``Shape.n``); it sets the near-goal step
         bound ``d_I / n``.
+    bounds : array_like, shape (4,), optional
+        The map ``(x_min, x_max, y_min, y_max)`` (m, as ``World.bounds``): every free waypoint must
+        lie inside (a box on
+        the decision variables, applied by every back-end). None: unbounded.
     """
 
     start: NDArray[np.float64]
@@ -113,12 +119,22 @@ class Params:
     circles: NDArray[np.float64]
     density: DensityMap
     n: int
+    bounds: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         self.start = np.asarray(self.start, dtype=float).reshape(-1)
         self.goal = np.asarray(self.goal, dtype=float).reshape(-1)
         c = np.asarray(self.circles, dtype=float)
         self.circles = c.reshape(-1, 3) if c.size else np.zeros((0, 3))
+        if self.bounds is not None:
+            self.bounds = np.asarray(self.bounds, dtype=float).reshape(-1)
+
+    def box(self, k: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Lower and upper bounds ``(2 k,)`` (m) of ``k`` interleaved free waypoints (±inf if unbounded)."""
+        if self.bounds is None:
+            return np.full(2 * k, -np.inf), np.full(2 * k, np.inf)
+        b = self.bounds
+        return np.tile(b[[0, 2]], k), np.tile(b[[1, 3]], k)
 
     @property
     def near_goal(self) -> bool:
@@ -208,6 +224,15 @@ class SubProblem:
             raise ValueError(f"alpha: must be finite and >= 0, got {params.alpha}")
         if not (_finite(params.d_e2g) and params.d_e2g >= 0):
             raise ValueError(f"d_e2g: must be a finite distance >= 0 m, got {params.d_e2g}")
+        b = params.bounds
+        if b is not None:
+            if b.shape != (4,) or not np.isfinite(b).all() or not (b[0] < b[1] and b[2] < b[3]):
+                raise ValueError(
+                    f"bounds: expected finite (x_min, x_max, y_min, y_max) in m with min < max, got {b}"
+                )
+            s = params.start
+            if not (b[0] <= s[0] <= b[1] and b[2] <= s[1] <= b[3]):
+                raise ValueError(f"start: ({s[0]:.3f}, {s[1]:.3f}) m lies outside the map bounds {tuple(b)}")
         c = params.circles
         if c.shape != (self.m, 3):
             raise ValueError(f"circles: expected shape ({self.m}, 3) for this shape, got {c.shape}")
@@ -314,15 +339,19 @@ class SubProblem:
     def violations(self, x: ArrayLike, params: Params) -> dict[str, NDArray[np.float64]]:
         """Exact constraint excesses (m; > 0 is violated), one array per group.
 
-        ``step``: ``‖d_s‖ − step_max``; ``length``: ``Σ‖d_s‖ − length_max``; ``clearance``
-        ``(n−1, m)``: ``R_j − dist(segment s, O_j)`` (segments include their end points, so this
-        also covers point clearance).
+        ``step``: ``‖d_s‖ − step_max``; ``length``: ``Σ‖d_s‖ − length_max``; ``bounds`` ``(nx,)``:
+        distance of each free coordinate outside the map (``params.bounds``; ≤ 0 inside);
+        ``clearance`` ``(n−1, m)``: ``R_j − dist(segment s, O_j)`` (segments include their end
+        points, so this also covers point clearance).
         """
         W = self.waypoints(x, params)
         L = np.linalg.norm(W[1:] - W[:-1], axis=1)
+        lo, hi = params.box(self.n - 1)
+        xf = W[1:].reshape(-1)
         out = {
             "step": L - self.step_max(params),
             "length": np.atleast_1d(L.sum() - self.length_max(params)),
+            "bounds": np.maximum(lo - xf, xf - hi),
         }
         c = params.circles
         if self.m:
@@ -362,7 +391,8 @@ class SubProblem:
 
         From ``wp_1``, each next waypoint is one step (``≤ step_max``, ``≤ length_max/(n−1)``, not
         past the goal) in the direction of the goal, turned by the smallest multiple of 15° (up to
-        ±165°) whose segment keeps ``R_j + margin`` from every obstacle; if none does, the waypoint
+        ±165°) whose segment keeps ``R_j + margin`` from every obstacle and whose end stays inside
+        ``params.bounds``; if none does, the waypoint
         stays where it is (a zero-length segment). Feasible whenever ``wp_1`` is.
         """
         n = self.n
@@ -392,6 +422,10 @@ class SubProblem:
                 ok = (d2 >= (R * R)[:, None]).all(axis=0)
             else:
                 ok = np.ones(len(angles), dtype=bool)
+            if params.bounds is not None:
+                b = params.bounds
+                inside = (cand[:, 0] >= b[0]) & (cand[:, 0] <= b[1])
+                ok &= inside & (cand[:, 1] >= b[2]) & (cand[:, 1] <= b[3])
             if ok.any():
                 p = cand[int(np.argmax(ok))]
             out[i] = p

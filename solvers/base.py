@@ -561,6 +561,7 @@ class WarmMemory:
             params.circles.tobytes(),
             id(params.density),
             int(params.n),
+            None if params.bounds is None else params.bounds.tobytes(),
             w,
         )
 

@@ -345,9 +345,11 @@ class CasadiCompiled(CompiledBase):
             reach = params.length_max * (1 + 1e-9) + 1e-9
             lbx = np.tile(params.start - reach, sp.n - 1)
             ubx = np.tile(params.start + reach, sp.n - 1)
-            x0 = np.clip(x0, lbx, ubx)
         else:
             lbx, ubx = np.full(sp.nx, -np.inf), np.full(sp.nx, np.inf)
+        lo, hi = params.box(sp.n - 1)  # the map bounds
+        lbx, ubx = np.maximum(lbx, lo), np.minimum(ubx, hi)
+        x0 = np.clip(x0, lbx, ubx)
         base = {"small": small, "C": C, "lbx": lbx, "ubx": ubx}
         # the previous solve's point and multipliers (replayed for a repeated question)
         last = self._memory.recall(params, warm_start, self._last)

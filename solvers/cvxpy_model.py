@@ -87,7 +87,9 @@ class ConvexModel:
         shapes: dict[str, tuple[int, ...]] = {
             "start": (1, 2),
             "center": (m, 2),  # trust-region centre = current iterate
-            "radius": (),
+            # half-widths of the trust box up and down, cut by the map bounds
+            "radius_up": (m, 2),
+            "radius_down": (m, 2),
             "step_max": (),
             "length_max": (),
             "dens": (m, 2),  # α·d_e2g·∇P at the iterate
@@ -110,8 +112,8 @@ class ConvexModel:
         self.sigma = sigma = cp.Variable(nonneg=True, name="sigma")
         start = E("start")
         steps = cp.vstack([W[0:1] - start, W[1:] - W[:-1]]) if m > 1 else W - start
-        # trust region as two linear blocks (cp.abs would add an epigraph variable per entry)
-        cons = [W - E("center") <= E("radius"), E("center") - W <= E("radius")]
+        # trust region ∩ map bounds as two linear blocks (cp.abs would add an epigraph variable per entry)
+        cons = [W - E("center") <= E("radius_up"), E("center") - W <= E("radius_down")]
         obj = cp.sum(cp.multiply(E("dens"), W)) + penalty * sigma
         for j in ("1", "2"):
             hc = E("hc" + j)
@@ -164,8 +166,11 @@ class ConvexModel:
         goal = np.asarray(params.goal, dtype=float).reshape(2)
         pk = self.pack
         pk["start"] = start
+        lo, hi = params.box(self.m)
         pk["center"] = Wk
-        pk["radius"] = radius
+        up = np.minimum(radius, hi.reshape(self.m, 2) - Wk)
+        pk["radius_up"] = up
+        pk["radius_down"] = np.maximum(np.minimum(radius, Wk - lo.reshape(self.m, 2)), -up)  # never empty
         R = max(step_max - margin, 0.0)
         L = max(length_max - margin, 0.0)
         pk["step_max"] = R

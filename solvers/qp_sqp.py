@@ -16,8 +16,8 @@ slack ``σ``) and hands it to ``qpsolvers.solve_problem``:
   the half-plane ``v·(p − O_j) ≥ min(R_j + κ, ‖c − O_j‖)``, ``v = (c − O_j)/‖c − O_j‖``. The whole
   segment then lies in that half-plane, which misses the inflated disc: a clearance-feasible iterate
   stays *exactly* clearance-feasible;
-* **trust region**: a box ``|Δ| ≤ ρ`` on every coordinate; a step is accepted if it achieves at least
-  10 % of the predicted decrease of the merit ``φ = cost + μ · max violation`` (exact ℓ∞ penalty of
+* **trust region**: a box ``|Δ| ≤ ρ`` on every coordinate, intersected with the map bounds; a step is
+  accepted if it achieves at least 10 % of the predicted decrease of the merit ``φ = cost + μ · max violation`` (exact ℓ∞ penalty of
   the exact violations); ``ρ`` grows after very good steps and shrinks after rejected ones.
 
 A warm start that violates clearance is replaced by ``SubProblem.initial_guess`` (which is
@@ -327,6 +327,8 @@ class QPCompiled(CompiledBase):
         isig = nv - 1
         phi_e, c_e = self._edges
 
+        lo, hi = params.box(k)  # the map bounds on the free waypoints (±inf if none)
+        x = np.clip(x, lo, hi)
         W = np.vstack([start, x.reshape(k, 2)])
         D, ell, E, dist, V = self._geometry(W, O, R, S, L)
         if V > 0:  # infeasible warm start (e.g. the bounds shrank near the goal): start afresh
@@ -433,8 +435,9 @@ class QPCompiled(CompiledBase):
                     G[r, 2 * e - 1] = -vm[:, 1]
                     h[row : row + e.size] = np.einsum("ij,ij->i", vm, W[e] - o) - rq
                     row += e.size
-            lb[: 2 * k] = -rho
-            ub[: 2 * k] = rho
+            xw = W[1:].reshape(-1)
+            np.maximum(lo - xw, -rho, out=lb[: 2 * k])  # trust box ∩ map bounds
+            np.minimum(hi - xw, rho, out=ub[: 2 * k])
             if use_len:
                 lb[2 * k : 2 * k + k] = 0.0
                 ub[2 * k : 2 * k + k] = 2.0 * S + 1.0

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from formulations.obstacles import Obstacles
+from formulations.obstacles import Obstacles, outside_bounds
 from memory.grid import DensityMap
 from rho_bench.evaluation.closed_loop import ClosedLoopConfig, CrowdReplay, run_closed_loop
 from rho_bench.evaluation.metrics import density_integral, path_metrics, weighted_length
@@ -37,7 +37,7 @@ __all__ = ["Scoring", "scoring_for_instance", "scoring_for_static", "score_plan"
 #: α of the cost metrics (eq. 31, weighted length): RHO's default, so they weigh density as RHO does.
 METRIC_ALPHA: float = float(RHOConfig().alpha)
 #: The message of a ``reached`` plan that the exact check of the evaluation rejected.
-REJECTED = "the exact clearance check of the evaluation rejected the path"
+REJECTED = "the exact check of the evaluation (clearance, map bounds) rejected the path"
 
 
 @dataclass(frozen=True)
@@ -163,7 +163,9 @@ def score_plan(
         "free_time_s": tt.free_s,
         "closed_loop_time_s": None,
     }
-    if result.status == "reached" and not m["success"]:
+    if out["success"] and outside_bounds(path, world.bounds) > 1e-6:  # a path must stay on the map
+        out["success"] = False
+    if result.status == "reached" and not out["success"]:
         out["status"], out["message"] = "infeasible", REJECTED
     if closed_loop and out["success"] and scoring.crowd is not None:
         cl = run_closed_loop(path, scoring.obstacles, scoring.crowd, scoring.t0, scoring.closed_loop)

@@ -64,7 +64,20 @@ def _plan_rho(world: World, backend: str = "qp-daqp", **options: Any) -> PlanRes
     return rho.plan_rho(world, backend, config, **{k: v for k, v in options.items() if k not in names})
 
 
+def _plan_rho_guided(world: World, backend: str = "qp-daqp", **options: Any) -> PlanResult:
+    """RHO whose sub-problems aim at a carrot on a congestion-aware guide route (``guide="route"``)."""
+    if options.get("guide", "route") != "route":
+        raise ValueError(f"guide: rho-guided always plans with guide='route', got {options['guide']!r}")
+    return _plan_rho(world, backend, **{**options, "guide": "route"})
+
+
 PLANNERS.add("rho", PlannerKind("rho", _plan_rho, "ppum", True, "receding-horizon optimisation (paper)"))
+PLANNERS.add(
+    "rho-guided",
+    PlannerKind(
+        "rho-guided", _plan_rho_guided, "ppum", True, "RHO aiming along a guide route (ours, not the paper's)"
+    ),
+)
 PLANNERS.add("astar", PlannerKind("astar", astar.plan, None, False, "shortest grid path (A*)"))
 PLANNERS.add("cg1", PlannerKind("cg1", cg1.plan, "olm", False, "congestion-aware A* (Zhang 2020)"))
 PLANNERS.add("cg2", PlannerKind("cg2", cg2.plan, "pum", False, "congestion-aware A* on PUM (Ge 2023)"))

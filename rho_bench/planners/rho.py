@@ -23,8 +23,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 import solvers
-from formulations.obstacles import is_path_clear, path_clearance
+from formulations.obstacles import is_path_clear, outside_bounds, path_clearance
 from formulations.subproblem import Params, Shape, SubProblem
+from rho_bench.planners.guide import guide_route
 from rho_bench.planners.result import IterationRecord, PlanResult, profile_from_iterations
 from rho_bench.worlds.snapshot import World
 from solvers.base import Backend, Compiled, SubSolution
@@ -34,6 +35,8 @@ __all__ = ["RHOConfig", "RHOPlanner", "plan_rho"]
 
 #: Largest iteration cap (and stall / restart window) :class:`RHOConfig` accepts.
 MAX_ITERATIONS: int = 100_000
+#: What a sub-problem aims at: the goal (the paper) or a carrot on a guide route.
+GUIDES: tuple[str, ...] = ("none", "route")
 
 
 @dataclass(frozen=True)
@@ -68,6 +71,20 @@ class RHOConfig:
         Circle chains for walls (m): centres at most ``wall_spacing`` apart, radius ``wall_radius``.
     density_scale : str
         ``"max"`` (divide the density by its map maximum) or ``"none"`` (use the values as given).
+    guide : str
+        ``"none"`` (the paper's Algorithm 2: every sub-problem aims at the goal) or ``"route"`` (each
+        sub-problem aims at a carrot on a congestion-aware grid route, :mod:`.guide`; ``rho-guided``).
+    guide_beta : float
+        Congestion weight β_g ≥ 0 of the guide route's grid search (ρ scaled to max 1).
+    guide_cell : float
+        Cell side (m) of the guide route's grid search.
+    guide_lookahead : float
+        Route length (m) past the robot within which the carrot is sought.
+    max_circles : int
+        A world with more obstacle circles than this (walls included) gives each sub-problem only
+        the circles a sub-path can touch (centre within ``length_max + r + d_safe`` of ``wp_1``),
+        padded with inactive circles to the next power of two so that few shapes are compiled; the
+        others cannot be reached, so the sub-problem's solution set is the same.
     """
 
     n: int = 10
@@ -83,11 +100,17 @@ class RHOConfig:
     wall_spacing: float = 0.1
     wall_radius: float = 0.1
     density_scale: str = "max"
+    guide: str = "none"
+    guide_beta: float = 2.0
+    guide_cell: float = 0.1
+    guide_lookahead: float = 5.0
+    max_circles: int = 64
 
     def __post_init__(self) -> None:
         if isinstance(self.n, bool) or int(self.n) != self.n or self.n < 2:
             raise ValueError(f"n: waypoints per sub-path must be an integer >= 2, got {self.n}")
-        for name in ("d_I", "d_l", "d_r", "d_s", "stall_tol", "wall_spacing", "wall_radius"):
+        for name in ("d_I", "d_l", "d_r", "d_s", "stall_tol", "wall_spacing", "wall_radius", "guide_cell",
+                     "guide_lookahead"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and np.isfinite(v) and v > 0):
                 raise ValueError(f"{name}: must be a finite length > 0 m, got {v}")
@@ -101,6 +124,14 @@ class RHOConfig:
                 raise ValueError(f"{name}: must lie in [1, {MAX_ITERATIONS}], got {v}")
         if self.density_scale not in ("max", "none"):
             raise ValueError(f"density_scale: must be 'max' or 'none', got {self.density_scale!r}")
+        if self.guide not in GUIDES:
+            raise ValueError(f"guide: must be one of {', '.join(GUIDES)}, got {self.guide!r}")
+        g = self.guide_beta
+        if isinstance(g, bool) or not (isinstance(g, int | float) and np.isfinite(g) and g >= 0):
+            raise ValueError(f"guide_beta: must be finite and >= 0, got {g!r}")
+        v = self.max_circles
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise ValueError(f"max_circles: must be an integer >= 1, got {v!r}")
 
     @classmethod
     def from_dict(cls, d: dict) -> RHOConfig:
@@ -174,9 +205,6 @@ class RHOPlanner:
         if cfg.density_scale == "max":
             vmax = float(dens.values.max())
             alpha = alpha / vmax if vmax > 0 else 0.0
-        shape = Shape(cfg.n, circles.shape[0], dens.grid)
-        compiled, build = self.compiled(shape)
-        sp = compiled.subproblem
         start, goal = world.start, world.goal
         d_safe = world.d_safe
         R = circles[:, 2] + d_safe
@@ -190,30 +218,50 @@ class RHOPlanner:
                         f"{name}: ({p[0]:.3f}, {p[1]:.3f}) m is within {R[j]:.3f} m of obstacle circle "
                         f"{j} at ({circles[j, 0]:.3f}, {circles[j, 1]:.3f}) (walls count as circle chains)"
                     )
+        bounds = np.asarray(world.bounds, dtype=float)
+        local = circles.shape[0] > cfg.max_circles
+        build = 0.0
 
         t0 = time.perf_counter()
+        route = None
+        if cfg.guide == "route":
+            route = guide_route(world, cfg.guide_beta, cfg.guide_cell)
+            if route is None:
+                return PlanResult(
+                    planner="rho", status="no_path", path=start[None, :].copy(), backend=self.name,
+                    plan_time_s=time.perf_counter() - t0,
+                    message="guide route: the grid search found no path from start to goal",
+                )
         path: list[NDArray] = [start.copy()]
         records: list[IterationRecord] = []
         cur = start.copy()
         d_e2g = float(np.linalg.norm(goal - start))
+        togo = d_e2g if route is None else route.length  # progress measure (m) for the stall rule
         warm: NDArray | None = None
         status, message = "stalled", ""
-        best = d_e2g
+        best = togo
         best_at = 0
         for c in range(cfg.max_iterations):
             t_setup = time.perf_counter()
+            aim = goal if route is None else route.aim(cur, world, cfg.guide_lookahead, cfg.d_l + cfg.d_I)
+            near_goal = d_e2g <= cfg.d_r
+            reach = d_e2g if near_goal else cfg.d_l
+            sub = _circles_in_reach(circles, R, cur, reach) if local else circles
+            compiled, took = self.compiled(Shape(cfg.n, sub.shape[0], dens.grid))
+            build += took
             params = Params(
                 start=cur,
-                goal=goal,
+                goal=aim,
                 d_e2g=d_e2g,
                 alpha=alpha,
                 d_I=cfg.d_I,
                 d_l=cfg.d_l,
                 d_r=cfg.d_r,
                 d_safe=d_safe,
-                circles=circles,
+                circles=sub,
                 density=dens,
                 n=cfg.n,
+                bounds=bounds,
             )
             try:
                 sol: SubSolution = compiled.solve(params, warm)
@@ -261,12 +309,14 @@ class RHOPlanner:
             cur = W[1].copy()
             path.append(cur)
             d_e2g = end_dist
-            if d_e2g < best - cfg.stall_tol:
-                best, best_at = d_e2g, c
+            togo = end_dist if route is None else route.remaining(W[-1])
+            if togo < best - cfg.stall_tol:
+                best, best_at = togo, c
             elif c - best_at >= cfg.stall_window:
                 status = "stalled"
+                what = "end-to-goal distance" if route is None else "route length left"
                 message = (
-                    f"no progress: best end-to-goal distance {best:.3f} m did not improve by "
+                    f"no progress: best {what} {best:.3f} m did not improve by "
                     f"{cfg.stall_tol} m in {cfg.stall_window} iterations"
                 )
                 break
@@ -277,22 +327,26 @@ class RHOPlanner:
             stuck = c - best_at >= cfg.restart_after and (c - best_at) % cfg.restart_after == 0
             near = d_e2g <= cfg.d_r
             t_shift = time.perf_counter()
-            warm = None if (near or stuck) else self._shift(sp, W, goal, d_e2g, R, circles)
+            warm = None if (near or stuck) else self._shift(W, aim, d_e2g, R, circles)
             rec.shift_time_s = time.perf_counter() - t_shift
         else:
             status = "max_iterations"
             message = f"iteration cap {cfg.max_iterations} reached before the goal"
         P = _dedupe(np.asarray(path))
-        plan_time = time.perf_counter() - t0
+        plan_time = time.perf_counter() - t0 - build  # compiling a new shape is set-up, not planning
         t_check = time.perf_counter()
         if status == "reached" and not is_path_clear(P, world.obstacles, d_safe):
             clr = path_clearance(P, world.obstacles)
             k = int(np.argmin(clr))
             status = "infeasible"
             message = f"exact check failed: segment {k} keeps {clr[k]:.6f} m < d_safe = {d_safe} m"
+        out = outside_bounds(P, bounds)
+        if status == "reached" and out > 1e-6:
+            status = "infeasible"
+            message = f"exact check failed: the path leaves the map bounds {tuple(bounds)} by {out:.6f} m"
         path_check = time.perf_counter() - t_check
         return PlanResult(
-            planner="rho",
+            planner="rho" if route is None else "rho-guided",
             status=status,
             path=P,
             plan_time_s=plan_time,
@@ -303,7 +357,7 @@ class RHOPlanner:
             profile=profile_from_iterations(records, plan_time, path_check),
         )
 
-    def _shift(self, sp: SubProblem, W: NDArray, goal: NDArray, d_e2g: float, R: NDArray, circles: NDArray):
+    def _shift(self, W: NDArray, goal: NDArray, d_e2g: float, R: NDArray, circles: NDArray):
         """Warm start for the next sub-problem: wp_3..wp_n and one more point (a step towards the goal
         if that segment is clear, else a copy of the last point)."""
         cfg = self.config
@@ -322,6 +376,20 @@ class RHOPlanner:
             if (d2 >= (R + 1e-6) ** 2).all():
                 nxt = last + h * u
         return np.concatenate([W[2:].reshape(-1), nxt])
+
+
+def _circles_in_reach(circles: NDArray, R: NDArray, centre: NDArray, reach: float) -> NDArray:
+    """The circles ``(k, 3)`` a sub-path of length ≤ ``reach`` (m) from ``centre`` can touch
+    (centre distance ≤ ``reach + R_j`` + 1 cm), padded to a power of two ≥ 16 with inactive circles
+    (radius 0.01 m, ``reach + 10`` m away: no waypoint can get near them)."""
+    d = np.linalg.norm(circles[:, :2] - centre, axis=1) - R
+    near = circles[d <= reach + 0.01]
+    size = 16
+    while size < near.shape[0]:
+        size *= 2
+    far = centre[0] + reach + 10.0 + float(R.max(initial=0.0))
+    pad = np.tile([far, centre[1], 0.01], (size - near.shape[0], 1))
+    return np.vstack([near, pad])
 
 
 def _dedupe(P: NDArray) -> NDArray:
