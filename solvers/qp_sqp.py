@@ -18,7 +18,8 @@ slack ``σ``) and hands it to ``qpsolvers.solve_problem``:
   stays *exactly* clearance-feasible;
 * **trust region**: a box ``|Δ| ≤ ρ`` on every coordinate, intersected with the map bounds; a step is
   accepted if it achieves at least 10 % of the predicted decrease of the merit
-  ``φ = cost + μ · max violation`` (exact ℓ∞ penalty of the exact violations); ``ρ`` grows after very good steps and shrinks after rejected ones.
+  ``φ = cost + μ · max violation`` (exact ℓ∞ penalty of the exact violations); ``ρ`` grows after very
+  good steps and shrinks after rejected ones.
 
 A warm start that violates clearance is replaced by ``SubProblem.initial_guess`` (which is
 feasible). ``κ`` (``margin``, default 1e-6 m) absorbs the QP solvers' own tolerances so that the
