@@ -17,6 +17,7 @@ from memory.fusion import (
     dempster,
     occupancy_bpa,
     occupancy_density,
+    peak_bpa,
     source_weight,
 )
 from memory.gmm import normalize, rasterize_gmm, rasterize_gmm_dense, truncation_loss
@@ -56,6 +57,7 @@ __all__ = [
     "normalize",
     "occupancy_bpa",
     "occupancy_density",
+    "peak_bpa",
     "rasterize_gmm",
     "rasterize_gmm_dense",
     "source_weight",

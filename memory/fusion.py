@@ -19,6 +19,10 @@ Two basic probability assignments (BPA) turn a map into masses (see DESIGN.md):
 - ``normalized`` — the paper's eq. 19: m(C) = p̂, a Remark-1 normalised map (values ~ 1/cells);
 - ``occupancy`` — m(C) = ρ / (ρ + ρ_c), ρ the expected people per m², ρ_c a crowding density
   (default 0.5 people/m²). :func:`occupancy_bpa` and :func:`occupancy_density` convert both ways.
+- ``peak`` — m(C) = c / c_peak (:func:`peak_bpa`), people per cell over a peak: the busiest cell
+  has m = 1, an empty one m = 0. The paper's Fig. 3 draws eq. 30 over masses spanning [0, 1] (its
+  caption: under strong conflict the OLM's influence vanishes), which only happens when masses are
+  of order 1, not ~1/cells as eq. 19 gives; this reading puts them there without a free density.
 """
 
 from __future__ import annotations
@@ -37,12 +41,13 @@ __all__ = [
     "combine",
     "occupancy_bpa",
     "occupancy_density",
+    "peak_bpa",
     "check_mass",
     "check_weight",
     "check_rule",
 ]
 
-BPA_MODES = ("normalized", "occupancy")
+BPA_MODES = ("normalized", "occupancy", "peak")
 BALANCE_RULES = ("paper", "mean")
 
 _W_LO = float(np.nextafter(0.5, 1.0))
@@ -282,3 +287,28 @@ def occupancy_density(
     m = np.minimum(check_mass(mass, "mass"), 1.0 - 1e-12)
     rho = rho_c * m / (1.0 - m)
     return rho if rho_max is None else np.minimum(rho, rho_max)
+
+
+def peak_bpa(counts: ArrayLike, peak: float | None = None) -> NDArray[np.float64]:
+    """Peak-scaled BPA: m(C) = min(c / c_peak, 1), c_peak the largest count unless given.
+
+    Parameters
+    ----------
+    counts : array_like
+        c, expected people per cell, >= 0.
+    peak : float, optional
+        c_peak (people per cell), > 0; default ``max(counts)``. All-zero counts (no peak) give 0.
+
+    Returns
+    -------
+    ndarray
+        Masses in [0, 1], same shape as ``counts``.
+    """
+    c = ck.in_range(ck.float_array(counts, "counts"), "counts", 0.0, unit="people per cell")
+    if peak is None:
+        peak = float(c.max()) if c.size else 0.0
+        if peak <= 0.0:
+            return np.zeros_like(c, dtype=float)
+    else:
+        peak = ck.scalar(peak, "peak", "people per cell, the peak count", gt=0.0)
+    return np.minimum(c / peak, 1.0)

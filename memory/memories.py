@@ -5,11 +5,13 @@ Every memory answers two questions about time ``t`` (s):
 - :meth:`CrowdMemory.estimate` — a :class:`DensityMap` whose values are the mass of "crowded"
   m(C) ∈ [0, 1] per cell: what a planner uses as P. Its scale depends on the BPA ``mode``:
   ``normalized`` (the paper's eq. 19: a Remark-1 normalised map, values ~ 1/cells, summing to 1)
-  or ``occupancy`` (m(C) = ρ / (ρ + ρ_c), ρ in people/m², see :mod:`memory.fusion`).
+  or ``occupancy`` (m(C) = ρ / (ρ + ρ_c), ρ in people/m², see :mod:`memory.fusion`) or ``peak``
+  (m(C) = c / c_peak, people per cell over the busiest cell's, :func:`memory.fusion.peak_bpa`).
 - :meth:`CrowdMemory.distribution` — the same belief as a distribution over the grid summing to 1
   (Remark 1), to score against a likewise normalised ground truth (e.g. by RMSE). In ``occupancy``
   mode the masses are first turned back into densities ρ = min(ρ_c m / (1 − m), ρ_max), ρ_max the
-  jam density 5.4 people/m² by default (eq. 30 readily returns m = 1, an infinite density).
+  jam density 5.4 people/m² by default (eq. 30 readily returns m = 1, an infinite density). In
+  ``normalized`` and ``peak`` mode the masses are normalised as they are.
 
 and takes sensor data through :meth:`CrowdMemory.observe` ``(detections (N, 2) m, fov (ny, nx) bool,
 t s)``, which runs the tracker and the working memory internally (``observe_tracks`` takes
@@ -34,6 +36,11 @@ product, orders of magnitude below the unfused cells, so the fused cells are res
 mass of the weighted average m̄ = w_s m_s + w_f m_f (eq. 25) over them: eq. 30 decides the shape
 within the observed cells, eq. 25 how much of the map they hold.
 
+``peak`` mode: both sources are divided by one common peak c_peak(t) = max(max_cells c_OLM(t),
+max_cells c_WM evidence) (people per cell), so masses span [0, 1] and a person seen weighs as much
+as a person predicted; eq. 26 and eq. 30 are applied as they are, with no rescaling (unlike
+``normalized`` mode, eq. 30 then acts on masses of order 1, as the paper's Fig. 3 draws it).
+
 PPUM with evidence ageing (``ageing_tau``, past the paper): the fused mass of a cell relaxes to
 the OLM's with time constant τ since the cell was last seen: m = m_f + e^{−age/τ} (m' − m_f).
 
@@ -55,6 +62,7 @@ from memory.fusion import (
     combine_unchecked,
     occupancy_bpa,
     occupancy_density,
+    peak_bpa,
     source_weight,
 )
 from memory.gmm import normalize
@@ -199,7 +207,7 @@ class _Base:
         self.olm = olm
         self.grid = olm.grid
         self.mode = mode
-        self.name = name or (self.base_name + ("-occupancy" if mode == "occupancy" else ""))
+        self.name = name or (self.base_name + ("" if mode == "normalized" else "-" + mode))
         self.t: float | None = None
 
     def _check_t(self, t: float) -> float:
@@ -211,6 +219,8 @@ class _Base:
     def _bpa_from_counts(self, c: NDArray[np.float64]) -> NDArray[np.float64]:
         if self.mode == "occupancy":
             return occupancy_bpa(c / self.grid.cell_area, self.rho_c)
+        if self.mode == "peak":
+            return peak_bpa(c)
         return normalize(c)
 
     def _distribution_from_mass(self, m: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -239,7 +249,7 @@ class OfflineOnly(_Base):
     Parameters
     ----------
     olm : OfflineMemory
-    mode : {"normalized", "occupancy"}
+    mode : {"normalized", "occupancy", "peak"}
         BPA of :meth:`estimate`. Default "normalized" (the paper).
     rho_c : float
         Crowding density for the occupancy BPA (people/m²), default 0.5.
@@ -361,7 +371,7 @@ class PUM(_Observing):
     olm : OfflineMemory
     tau : float
         Decay time constant (s), > 0. Default 10.
-    mode : {"normalized", "occupancy"}
+    mode : {"normalized", "occupancy", "peak"}
         BPA of :meth:`estimate`. Default "normalized".
     rho_c : float
         Crowding density for the occupancy BPA (people/m²), default 0.5.
@@ -414,7 +424,7 @@ class PPUM(_Observing):
     olm : OfflineMemory
     gamma : float
         γ of eq. 29 (1/m²), < 0. Default −1: Σ = 0.01 m² (10 cm tracks) gives w_s ≈ 0.995.
-    mode : {"normalized", "occupancy"}
+    mode : {"normalized", "occupancy", "peak"}
         BPA (see the module docstring). Default "normalized" (the paper).
     rho_c : float
         Crowding density for the occupancy BPA (people/m²), default 0.5.
@@ -423,7 +433,8 @@ class PPUM(_Observing):
     working_memory : WorkingMemory, optional
         Default: a ``WorkingMemory`` on the OLM's grid with the default tracker.
     name : str, optional
-        Default "ppum", with "-occupancy", "-ageing" and/or "-mean-balance" appended as they apply.
+        Default "ppum", with "-occupancy" / "-peak", "-ageing" and/or "-mean-balance" appended as
+        they apply.
     balance_rule : {"paper", "mean"}
         Eq. 26 as printed (default) or the opt-in reading m_f' = 2 m̄ − m_s
         (see :func:`memory.fusion.balance`).
@@ -453,7 +464,7 @@ class PPUM(_Observing):
         if name is None:
             name = (
                 "ppum"
-                + ("-occupancy" if mode == "occupancy" else "")
+                + ("" if mode == "normalized" else "-" + mode)
                 + ("-ageing" if ageing_tau else "")
                 + ("-mean-balance" if balance_rule == "mean" else "")
             )
@@ -490,6 +501,13 @@ class PPUM(_Observing):
             c_c = self.rho_c * self.grid.cell_area  # ρ / (ρ + ρ_c) with ρ = c / area
             m_f = c_f / (c_f + c_c)
             ms_nz = ev / (ev + c_c)
+            fused_nz = _fuse(ms_nz, m_f[nz], w, self.balance_rule)
+        elif self.mode == "peak":
+            c_peak = max(float(c_f.max()), float(ev.max()) if ev.size else 0.0)
+            if c_peak <= 0:
+                return DensityMap(self.grid, self.grid.zeros(), t)
+            m_f = c_f * (1.0 / c_peak)
+            ms_nz = ev * (1.0 / c_peak)
             fused_nz = _fuse(ms_nz, m_f[nz], w, self.balance_rule)
         else:
             n_ref = max(float(c_f.sum()), float(ev.sum()))

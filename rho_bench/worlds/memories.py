@@ -14,6 +14,12 @@
   BPA, the paper), ``ppum-occupancy`` (occupancy BPA), ``ppum-ageing`` (evidence ageing);
   ``person_sigma`` (m) is the working memory's person extent
   (:class:`memory.WorkingMemory`; Case 1 uses the truth's σ, default 0).
+- :data:`PPUM_READINGS` — the fusion's readings as a grid (:class:`PPUMReading`, each a registered
+  memory ``ppum-<bpa>-<balance>-g<|γ|>-<ageing>``): BPA ``norm`` (eq. 19), ``occ`` (occupancy),
+  ``peak`` (peak-scaled); balance ``eq26`` (printed) or ``mean``; γ = −1 /m² (printed) or
+  :data:`GAMMA_SIGMA`; evidence ``fresh`` (no ageing) or ``aged`` (τ = :data:`AGEING_TAU`).
+  :data:`PRINTED_READING` is the paper's; :data:`CHOSEN_READING` the one the rule picked
+  (memory ``ppum-chosen``).
 - :data:`OLMS` — the OLM registry (name → :class:`OLMKind`, entry-point group ``rho_bench.olms``):
   ``fremen`` (FreMEn, the default), ``whyte`` (:class:`memory.WarpedHypertime`, Vintr et al. 2019),
   ``mean`` (the per-cell mean, FreMEn of order 0). :func:`make_olm_model` makes an unfitted model.
@@ -66,6 +72,12 @@ __all__ = [
     "OLMKind",
     "DEFAULT_OLM",
     "PAPER_FOV_RADIUS",
+    "PPUMReading",
+    "PPUM_READINGS",
+    "PRINTED_READING",
+    "CHOSEN_READING",
+    "GAMMA_PRINTED",
+    "GAMMA_SIGMA",
     "make_olm_model",
     "feed_anomalous",
     "anomalous_detections",
@@ -95,6 +107,14 @@ PAPER_FOV_RADIUS = 1.5
 #: PUM decay time constant (s) and PPUM ageing time constant (s).
 PUM_TAU = 20.0
 AGEING_TAU = 30.0
+#: γ of eq. 29 as printed (1/m²): with Σ ≈ 0.01 m² it gives w_s ≈ 0.995 whatever Σ is.
+GAMMA_PRINTED = -1.0
+#: γ at which Σ moves w_s (1/m²). Rule, fixed before any RMSE was seen: e^{γ Σ_med} = e^{−1}, Σ_med
+#: the median Σ (the tracks' mean position variance) over every sensor step of development seeds
+#: 0–9 in the four Case 1 scenarios, rounded to one significant figure. Measured: robot protocol
+#: 0.010 m² (5–95 %: 0.0089–0.023), paper protocol 0.0090 m² (0.0089–0.047) → γ = −100 /m², so
+#: w_s = 0.70 at Σ = 0.009 m², 0.59 at 0.017 m², 0.505 at 0.047 m².
+GAMMA_SIGMA = -100.0
 
 
 def training_seed(seed: int, k: int) -> int:
@@ -369,6 +389,89 @@ _register(
     lambda olm, wm: PPUM(olm, mode="occupancy", balance_rule="mean", working_memory=wm()),
     "PPUM, occupancy BPA, mean reading of eq. 26",
 )
+
+
+@dataclass(frozen=True)
+class PPUMReading:
+    """One reading of PPUM's fusion (see :mod:`memory.memories` and :mod:`memory.fusion`).
+
+    Attributes
+    ----------
+    bpa : {"normalized", "occupancy", "peak"}
+        The basic probability assignment.
+    balance : {"paper", "mean"}
+        Eq. 26 as printed, or the mean reading m_f' = 2 m̄ − m_s.
+    gamma : float
+        γ of eq. 29 (1/m²), < 0.
+    ageing : bool
+        Whether stale evidence relaxes to the OLM (τ = :data:`AGEING_TAU` s).
+    """
+
+    bpa: str
+    balance: str
+    gamma: float
+    ageing: bool
+
+    @property
+    def name(self) -> str:
+        """``ppum-<bpa>-<balance>-g<|γ|>-<fresh|aged>``, e.g. ``ppum-norm-eq26-g1-fresh`` (the printed one)."""
+        bpa = {"normalized": "norm", "occupancy": "occ", "peak": "peak"}[self.bpa]
+        bal = {"paper": "eq26", "mean": "mean"}[self.balance]
+        return f"ppum-{bpa}-{bal}-g{abs(self.gamma):g}-{'aged' if self.ageing else 'fresh'}"
+
+    def differs_from(self, other: PPUMReading) -> int:
+        """How many of the four factors differ from ``other``'s."""
+        return sum(
+            a != b
+            for a, b in zip(
+                (self.bpa, self.balance, self.gamma, self.ageing),
+                (other.bpa, other.balance, other.gamma, other.ageing),
+                strict=True,
+            )
+        )
+
+    def build(self, olm: OfflineMemory, wm: Callable[[], WorkingMemory]) -> PPUM:
+        """A fresh :class:`memory.PPUM` of this reading on ``olm`` (named after the reading)."""
+        return PPUM(
+            olm,
+            gamma=self.gamma,
+            mode=self.bpa,
+            balance_rule=self.balance,
+            ageing_tau=AGEING_TAU if self.ageing else None,
+            working_memory=wm(),
+            name=self.name,
+        )
+
+
+#: The paper's reading: eq. 19 masses, eq. 26 as printed, γ = −1 /m², no ageing (memory ``ppum``).
+PRINTED_READING = PPUMReading("normalized", "paper", GAMMA_PRINTED, False)
+
+#: Every reading of the grid (3 BPA × 2 balance rules × 2 γ × ageing on/off), printed one first.
+PPUM_READINGS: tuple[PPUMReading, ...] = (PRINTED_READING,) + tuple(
+    r
+    for r in (
+        PPUMReading(bpa, bal, g, age)
+        for bpa in ("normalized", "occupancy", "peak")
+        for bal in ("paper", "mean")
+        for g in (GAMMA_PRINTED, GAMMA_SIGMA)
+        for age in (False, True)
+    )
+    if r != PRINTED_READING
+)
+
+for _r in PPUM_READINGS:
+    _register(
+        _r.name,
+        _r.build,
+        f"PPUM reading: BPA {_r.bpa}, eq. 26 {_r.balance}, gamma {_r.gamma:g} /m², "
+        f"{'evidence ageing' if _r.ageing else 'no ageing'}"
+        + (" (the paper's printed reading)" if _r == PRINTED_READING else ""),
+    )
+
+#: The default reading, chosen on development seeds 0–9 by the rule of
+#: ``rho_bench/experiments/builtin/case1-fusion-dev.toml`` (see there). PENDING: set below.
+CHOSEN_READING = PRINTED_READING
+_register("ppum-chosen", CHOSEN_READING.build, "PPUM, the reading chosen on development seeds")
 
 
 def build_memories(
