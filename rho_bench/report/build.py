@@ -89,6 +89,8 @@ def _tables(tables: list[Table], absent: str) -> list[str]:
     out: list[str] = []
     for t in tables:
         out += [f"**{t.title}**", "", to_markdown(t.frame), ""]
+        if t.note:
+            out += [t.note, ""]
     return out
 
 

@@ -13,6 +13,7 @@ import numpy as np
 import pandas as pd
 
 from rho_bench.report import paper
+from rho_bench.report.fusion import CASE1_SCENARIOS, table_i_fusion
 from rho_bench.report.stats import charged_times, fmt_ci, mean_ci, paired_ts, shifted_geometric_mean
 
 __all__ = [
@@ -44,6 +45,8 @@ class Table:
 
     title: str
     frame: pd.DataFrame
+    note: str = ""
+    """A plain sentence printed under the table (empty: none)."""
 
 
 def to_markdown(frame: pd.DataFrame) -> str:
@@ -309,28 +312,10 @@ def _memory_eval_runs(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def table_i(df: pd.DataFrame) -> list[Table]:
-    """Paper Table I (Case 1): average RMSE per memory, Anomaly 1 and 2, mean ± 95 % CI over seeds."""
-    runs = _memory_eval_runs(df)
-    runs = runs[runs["scenario"].isin(["case1-anomaly1", "case1-anomaly2"])] if len(runs) else runs
-    cols = rmse_columns(runs) if len(runs) else []
-    if not cols:
-        return []
-    rows = []
-    for col in cols:
-        mem = col[5:]
-        row = {"memory": mem}
-        for scen, name in (("case1-anomaly1", "Anomaly 1"), ("case1-anomaly2", "Anomaly 2")):
-            m, half, n = mean_ci(runs.loc[runs["scenario"] == scen, col])
-            row[f"{name}: ours"] = fmt_ci(m, half, 4) + f" (n={n})"
-            pv = paper.TABLE_I.get(mem, {}).get(scen)
-            row[f"{name}: paper"] = _fmt(pv, 4) if pv is not None else "–"
-        rows.append(row)
-    return [
-        Table(
-            "Table I, Case 1: average RMSE vs ground truth over the evaluated window, mean ± 95 % CI",
-            pd.DataFrame(rows),
-        )
-    ]
+    """Paper Table I (Case 1) per experiment and protocol (robot, paper): every memory's average RMSE
+    ± 95 % CI over seeds, paired differences to the OLM and PUM, the paper's values, and a sentence on
+    whether PPUM < PUM < OLM holds (see :func:`rho_bench.report.fusion.table_i_fusion`)."""
+    return [Table(title, frame, note) for title, frame, note in table_i_fusion(df)]
 
 
 def memory_tables(df: pd.DataFrame) -> list[Table]:
@@ -338,7 +323,7 @@ def memory_tables(df: pd.DataFrame) -> list[Table]:
     runs = _memory_eval_runs(df)
     if not len(runs):
         return []
-    runs = runs[~runs["scenario"].isin(["case1-anomaly1", "case1-anomaly2"])]
+    runs = runs[~runs["scenario"].isin(list(CASE1_SCENARIOS.values()))]
     tables = []
     for scen, g in runs.groupby("scenario", sort=True):
         cols = rmse_columns(g)

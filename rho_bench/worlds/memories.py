@@ -414,7 +414,7 @@ class PPUMReading:
 
     @property
     def name(self) -> str:
-        """``ppum-<bpa>-<balance>-g<|γ|>-<fresh|aged>``, e.g. ``ppum-norm-eq26-g1-fresh`` (the printed one)."""
+        """``ppum-<bpa>-<balance>-g<|γ|>-<fresh|aged>``; the printed one is ``ppum-norm-eq26-g1-fresh``."""
         bpa = {"normalized": "norm", "occupancy": "occ", "peak": "peak"}[self.bpa]
         bal = {"paper": "eq26", "mean": "mean"}[self.balance]
         return f"ppum-{bpa}-{bal}-g{abs(self.gamma):g}-{'aged' if self.ageing else 'fresh'}"
@@ -468,9 +468,15 @@ for _r in PPUM_READINGS:
         + (" (the paper's printed reading)" if _r == PRINTED_READING else ""),
     )
 
-#: The default reading, chosen on development seeds 0–9 by the rule of
-#: ``rho_bench/experiments/builtin/case1-fusion-dev.toml`` (see there). PENDING: set below.
-CHOSEN_READING = PRINTED_READING
+#: The default reading, chosen on development seeds 0–9 by the rule written in
+#: ``rho_bench/experiments/builtin/case1-fusion-dev.toml`` before any result was seen: lowest mean over
+#: the four cells {Anomaly 1, 2} × {robot, paper} of the mean average-RMSE over seeds 0–9; within 1 %
+#: of the lowest, the fewest factors changed from the printed reading, then the lower score
+#: (``rho_bench.report.fusion.select_reading`` on ``rho-bench run case1-fusion-dev``). Scores (×10⁻³):
+#: ppum-peak-eq26-g1-aged 6.351, ppum-peak-eq26-g100-aged 6.379, ppum-peak-mean-g1-aged 6.409 (the
+#: three within 1 %; the first changes 2 factors, the others 3), next ppum-norm-mean-g100-aged 6.500;
+#: the printed reading 8.166; for comparison OLM 7.207, PUM 6.183 (PUM beat every reading).
+CHOSEN_READING = PPUMReading("peak", "paper", GAMMA_PRINTED, True)
 _register("ppum-chosen", CHOSEN_READING.build, "PPUM, the reading chosen on development seeds")
 
 
