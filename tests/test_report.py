@@ -143,7 +143,7 @@ def test_report_has_every_section_and_matching_numbers(tmp_path, monkeypatch):
     a = g[g.label == "astar"].sort_values("seed").travel_time_s.to_numpy()
     m, half = a.mean(), sps.t.ppf(0.975, len(a) - 1) * a.std(ddof=1) / math.sqrt(len(a))
     assert f"{m:.2f} ± {half:.2f} (n=5)" in md
-    assert "118.52" in md and "25.51 %" in md and "0.0076" in md
+    assert "118.52" in md and "25.51 %" in md and "| 7.6 |" in md
     # paired T_s of the reference RHO (qp-daqp: all reached) vs A*
     r = g[g.label == "rho/qp-daqp"].sort_values("seed").travel_time_s.to_numpy()
     ts = (a - r) / a
@@ -151,10 +151,11 @@ def test_report_has_every_section_and_matching_numbers(tmp_path, monkeypatch):
     assert f"{100 * tm:.1f} ± {100 * th:.1f} % (n=5)" in md
     assert "paired T_s of rho/qp-daqp" in md
 
-    # Table I: PPUM on Anomaly 1
+    # Table I: PPUM on Anomaly 1 (×10⁻³), and the ordering sentence
     v = 0.008 + 0.0005 * np.arange(4)
     mm, hh, _ = mean_ci(v)
-    assert fmt_ci(mm, hh, 4) + " (n=4)" in md
+    assert fmt_ci(mm, hh, 3, 1e3) + " (n=4)" in md
+    assert "Protocol robot: the paper's ordering PPUM < PUM < OLM" in md
 
     # Table III and IV rows exist with our T_s
     assert "Table III, Case 3.1 corridor" in md and "| 5 |" in md and "| 10 |" in md

@@ -122,9 +122,13 @@ def ordering_verdict(g: pd.DataFrame, ppum: str) -> str:
 def ordering_sentence(runs: pd.DataFrame, protocol: str) -> str:
     """One plain sentence: does PPUM < PUM < OLM hold under ``protocol`` (printed and chosen PPUM)?"""
     parts = []
-    for label, name in (("printed", PRINTED_READING.name), ("chosen", CHOSEN_READING.name)):
+    for label, names in (
+        ("printed", (PRINTED_READING.name, "ppum")),
+        ("chosen", (CHOSEN_READING.name, "ppum-chosen")),
+    ):
         if label == "chosen" and CHOSEN_READING == PRINTED_READING:
             continue
+        name = next((n for n in names if f"rmse_{n}" in runs and runs[f"rmse_{n}"].notna().any()), names[0])
         per = []
         for anomaly in ("Anomaly 1", "Anomaly 2"):
             g = runs[(runs["protocol"] == protocol) & (runs["anomaly"] == anomaly)]
