@@ -157,8 +157,13 @@ def _rows(scores: dict[str, float], seeds=(0, 1)) -> pd.DataFrame:
     rows = []
     for scen in ("case1-anomaly1", "case1-anomaly2", "case1-anomaly1-paper", "case1-anomaly2-paper"):
         for s in seeds:
-            r = {"experiment": "case1-fusion-dev", "task": "memory-eval", "scenario": scen, "seed": s,
-                 "status": "ok"}
+            r = {
+                "experiment": "case1-fusion-dev",
+                "task": "memory-eval",
+                "scenario": scen,
+                "seed": s,
+                "status": "ok",
+            }
             r.update({f"rmse_{k}": v + 1e-6 * s for k, v in scores.items()})
             rows.append(r)
     return pd.DataFrame(rows)
@@ -204,9 +209,16 @@ def test_table_i_renders_both_protocols_paired_differences_and_the_ordering():
                 base = 0.010 + 0.001 * rng.standard_normal()
                 paper = scen.endswith("-paper")
                 rows.append(
-                    {"experiment": exp, "task": "memory-eval", "scenario": scen, "seed": seed, "status": "ok",
-                     "rmse_olm": base, "rmse_pum": base - 0.001 - 1e-5 * seed,
-                     f"rmse_{PRINTED_READING.name}": base - (0.002 if paper else -0.001) - 2e-5 * seed}
+                    {
+                        "experiment": exp,
+                        "task": "memory-eval",
+                        "scenario": scen,
+                        "seed": seed,
+                        "status": "ok",
+                        "rmse_olm": base,
+                        "rmse_pum": base - 0.001 - 1e-5 * seed,
+                        f"rmse_{PRINTED_READING.name}": base - (0.002 if paper else -0.001) - 2e-5 * seed,
+                    }
                 )
     df = pd.DataFrame(rows)
     out = table_i_fusion(df)
