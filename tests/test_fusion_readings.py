@@ -235,5 +235,5 @@ def test_table_i_renders_both_protocols_paired_differences_and_the_ordering():
     assert f_robot.loc[2, "Anomaly 1: − OLM"] == f"{1e3 * dm:+.3f} ± {1e3 * dh:.3f}"
     assert f_robot.loc[0, "Anomaly 1: − OLM"] == "–" and f_robot.loc[2, "Anomaly 1: paper"] == "7.6"
     # robot: PPUM is 1e-3 worse than the OLM, so the ordering is reversed; paper: it holds
-    assert "Anomaly 1: reversed" in s_robot and "Anomaly 2: reversed" in s_robot
-    assert "Anomaly 1: holds" in s_paper and "Anomaly 2: holds" in s_paper
+    assert "Anomaly 1 reversed, Anomaly 2 reversed" in s_robot
+    assert "Anomaly 1 holds, Anomaly 2 holds" in s_paper

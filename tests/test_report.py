@@ -155,7 +155,7 @@ def test_report_has_every_section_and_matching_numbers(tmp_path, monkeypatch):
     v = 0.008 + 0.0005 * np.arange(4)
     mm, hh, _ = mean_ci(v)
     assert fmt_ci(mm, hh, 3, 1e3) + " (n=4)" in md
-    assert "Protocol robot: the paper's ordering PPUM < PUM < OLM" in md
+    assert "Protocol robot: does the paper's ordering PPUM < PUM < OLM hold" in md
 
     # Table III and IV rows exist with our T_s
     assert "Table III, Case 3.1 corridor" in md and "| 5 |" in md and "| 10 |" in md

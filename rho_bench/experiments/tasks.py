@@ -6,7 +6,10 @@
 
 - ``plan`` — plan on a simulated scenario instance (Case 2, Case 3) and score the path;
 - ``random-map`` — plan on the built-in random 20 m × 20 m map (static crowd field) and score it;
-- ``memory-eval`` — score the crowd memories against ground truth (Case 1, the recorded ATC crowd).
+- ``memory-eval`` — score the crowd memories against ground truth (Case 1, the recorded ATC crowd);
+- ``real-olm`` — score the OLMs alone on long real recordings (scenario ``atc-hours``: fitted on ATC
+  09:00–15:00, scored per hour on 17:00–20:00; ``edinburgh-days``: fitted on two Edinburgh days,
+  scored on the third; :mod:`rho_bench.evaluation.real_olms`).
 
 A task is ``run(spec) -> dict`` returning its measured columns (see
 :data:`rho_bench.experiments.store.COLUMNS`) with ``status`` set (a
@@ -51,6 +54,7 @@ import numpy as np
 
 from rho_bench.evaluation.memory_errors import MemoryErrors, memory_errors
 from rho_bench.evaluation.real_crowds import evaluate_real_atc_errors, evaluate_recorded_errors
+from rho_bench.evaluation.real_olms import OLM_NAMES, atc_hours, edinburgh_days
 from rho_bench.evaluation.scoring import score_plan, scoring_for_instance, scoring_for_static
 from rho_bench.evaluation.yardsticks import DEFAULT_YARDSTICK, YARDSTICKS
 from rho_bench.experiments.rows import SNAPSHOT_KEY, clean_row, plan_columns
@@ -77,6 +81,8 @@ __all__ = [
     "run_plan",
     "run_random_map",
     "run_memory_eval",
+    "run_real_olm",
+    "REAL_OLM_SCENARIOS",
 ]
 
 RunFunction = Callable[[RunSpec], dict[str, Any]]
@@ -93,6 +99,7 @@ RESERVED_OPTIONS: frozenset[str] = frozenset(
         "fit_hours",
         "eval_hour",
         "minutes",
+        "olms",
     }
 )
 
@@ -269,8 +276,9 @@ def run_plan(spec: RunSpec) -> dict[str, Any]:
     )
     # the scenario's content is part of the id: a file changed under the same name gets its own map
     olm_part = () if _olm_of(task_opts) == DEFAULT_OLM else (_olm_of(task_opts),)  # default ids unchanged
-    sid = snapshot_id(repr(inst.scenario), spec.crowd, spec.n_a, inst.t_plan, spec.seed, inst.memory_name,
-                      *olm_part)
+    sid = snapshot_id(
+        repr(inst.scenario), spec.crowd, spec.n_a, inst.t_plan, spec.seed, inst.memory_name, *olm_part
+    )
     out[SNAPSHOT_KEY] = snapshot_of_world(
         sid, inst.world, {"estimate": inst.world.density, "truth": scoring.truth(inst.t_plan)}
     )
@@ -361,8 +369,43 @@ def run_memory_eval(spec: RunSpec) -> dict[str, Any]:
     return out
 
 
+#: Scenarios of the ``real-olm`` task.
+REAL_OLM_SCENARIOS = ("atc-hours", "edinburgh-days")
+
+
+def run_real_olm(spec: RunSpec) -> dict[str, Any]:
+    """The OLMs alone on a long real recording (``spec.scenario``: ``atc-hours`` or ``edinburgh-days``).
+
+    Option ``olms`` (comma-separated, default ``fremen,whyte,mean``). Columns: ``rmse_<olm>`` (mean
+    over the evaluated units), ``units_json`` (JSON ``{unit: {olm: RMSE, ..., "bins": n,
+    "empty_bins": m}}``), ``missing_json`` (JSON list of data files asked for but absent).
+    """
+    opts = spec.options_dict()
+    olms = tuple(s.strip() for s in str(opts.get("olms", ",".join(OLM_NAMES))).split(",") if s.strip())
+    if spec.scenario == "atc-hours":
+        res = atc_hours(olms=olms)
+    elif spec.scenario == "edinburgh-days":
+        res = edinburgh_days(olms=olms)
+    else:
+        raise ValueError(
+            f"scenario: the real-olm task takes one of {', '.join(REAL_OLM_SCENARIOS)}, got {spec.scenario!r}"
+        )
+    out: dict[str, Any] = {"status": "ok"}
+    for o in olms:
+        out[f"rmse_{o}"] = (
+            float(np.nanmean([u[o] for u in res.units.values()])) if res.units else float("nan")
+        )
+    units = {k: {**v, "bins": res.bins[k], "empty_bins": res.empty_bins[k]} for k, v in res.units.items()}
+    out["units_json"] = json.dumps(units)
+    out["missing_json"] = json.dumps(res.missing)
+    return out
+
+
 #: Every task, built-ins first.
 TASKS: Registry[TaskKind] = Registry("task", "rho_bench.tasks")
 TASKS.add("plan", TaskKind("plan", run_plan, True, "plan on a simulated scenario instance and score it"))
 TASKS.add("random-map", TaskKind("random-map", run_random_map, True, "plan on the built-in random map"))
 TASKS.add("memory-eval", TaskKind("memory-eval", run_memory_eval, False, "score memories against the truth"))
+TASKS.add(
+    "real-olm", TaskKind("real-olm", run_real_olm, False, "score the OLMs alone on long real recordings")
+)

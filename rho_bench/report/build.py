@@ -18,6 +18,7 @@ from rho_bench.report.tables import (
     benchmark_tables,
     memory_tables,
     plan_runs,
+    real_olm_tables,
     run_overview,
     solver_summary,
     table_i,
@@ -38,6 +39,7 @@ SECTIONS: tuple[str, ...] = (
     "Paper Table III: Case 3.1 corridor",
     "Paper Table IV: Case 3.2 city",
     "Memory error on other worlds",
+    "Real crowds: the OLMs on long recordings",
     "pytest-benchmark",
     "Figures",
 )
@@ -147,6 +149,9 @@ def write_report(
     )
     lines += ["## Memory error on other worlds", ""] + _tables(
         memory_tables(df), "No memory evaluations outside Case 1."
+    )
+    lines += ["## Real crowds: the OLMs on long recordings", ""] + _tables(
+        real_olm_tables(df), "No real-olm evaluations."
     )
     lines += ["## pytest-benchmark", ""] + _tables(benchmark_tables(df), "No pytest-benchmark results.")
     lines += ["## Figures", ""]

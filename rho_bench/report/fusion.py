@@ -134,14 +134,14 @@ def ordering_sentence(runs: pd.DataFrame, protocol: str) -> str:
             g = runs[(runs["protocol"] == protocol) & (runs["anomaly"] == anomaly)]
             if f"rmse_{name}" not in g:
                 continue
-            per.append(f"{anomaly}: {ordering_verdict(g, name)}")
+            per.append(f"{anomaly} {ordering_verdict(g, name)}")
         if per:
-            parts.append(f"with the {label} PPUM ({name}) — " + "; ".join(per))
+            parts.append(f"{label} PPUM ({name}): " + ", ".join(per))
     if not parts:
         return f"Protocol {protocol}: no PPUM, PUM and OLM rows to compare."
     return (
-        f"Protocol {protocol}: the paper's ordering PPUM < PUM < OLM (both paired differences' 95 % CIs "
-        f"below 0) " + ", ".join(parts) + "."
+        f"Protocol {protocol}: does the paper's ordering PPUM < PUM < OLM hold (both paired differences' "
+        f"95 % CIs below 0)? " + "; ".join(parts) + "."
     )
 
 

@@ -6,6 +6,7 @@ an empty list means the data is absent.
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
 
@@ -28,6 +29,7 @@ __all__ = [
     "table_iii",
     "table_iv",
     "memory_tables",
+    "real_olm_tables",
     "rmse_columns",
     "to_markdown",
     "benchmark_tables",
@@ -334,6 +336,44 @@ def memory_tables(df: pd.DataFrame) -> list[Table]:
             m, half, n = mean_ci(g[col])
             rows.append({"memory": col[5:], "RMSE": fmt_ci(m, half, 4), "runs": n})
         tables.append(Table(f"Memory RMSE on {scen}, mean ± 95 % CI over seeds", pd.DataFrame(rows)))
+    return tables
+
+
+_REAL_OLM_TITLES = {
+    "atc-hours": (
+        "ATC 24 Oct 2012: OLMs fitted on 09:00–15:00, scored per hour (_test files, ~10 % of people)"
+    ),
+    "edinburgh-days": "Edinburgh Forum: OLMs fitted on two days, scored on the held-out third",
+}
+
+
+def real_olm_tables(df: pd.DataFrame) -> list[Table]:
+    """The "real crowds" table: RMSE (×10⁻³) per OLM per evaluated hour or day, beside the per-cell
+    mean (OLM ``mean``), from stored ``real-olm`` rows (:mod:`rho_bench.evaluation.real_olms`)."""
+    if not len(df) or "units_json" not in df:
+        return []
+    runs = df[(df["task"] == "real-olm") & (df["status"] == "ok")]
+    tables = []
+    for _, r in runs.sort_values(["scenario", "experiment"]).iterrows():
+        units = json.loads(r["units_json"])
+        olms = [c[5:] for c in r.index if c.startswith("rmse_") and pd.notna(r[c])]
+        olms = sorted(olms, key=lambda o: (o == "mean", o))  # the per-cell mean last, as the yardstick
+        rows = []
+        for unit, v in units.items():
+            row = {"evaluated": unit}
+            for o in olms:
+                row[f"{o} RMSE"] = _fmt(1e3 * v[o], 3) if o in v and v[o] is not None else "–"
+                if o != "mean" and "mean" in v and v.get(o) is not None and v["mean"]:
+                    row[f"{o} / mean"] = f"{v[o] / v['mean']:.3f}"
+            row["bins (60 s)"] = v.get("bins", "–")
+            row["empty bins"] = v.get("empty_bins", "–")
+            rows.append(row)
+        missing = json.loads(r.get("missing_json") or "[]") if "missing_json" in r else []
+        note = "Absent from the data folder: " + ", ".join(missing) + "." if missing else ""
+        title = _REAL_OLM_TITLES.get(str(r["scenario"]), str(r["scenario"])) + (
+            "; RMSE ×10⁻³ of the normalised maps, mean over the unit's 60 s bins"
+        )
+        tables.append(Table(title, pd.DataFrame(rows), note))
     return tables
 
 
