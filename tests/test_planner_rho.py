@@ -129,8 +129,14 @@ def test_failed_subproblem_becomes_infeasible(monkeypatch):
             c.solve = solve
             return c
 
-    r = RHOPlanner(Failing()).plan(random_world(0))
+    r = RHOPlanner(Failing(), RHOConfig(fallback=False)).plan(random_world(0))
     assert r.status == "infeasible" and "sub-problem infeasible" in r.message
+    # the safeguard steps along exactly feasible points instead, and says so
+    r = RHOPlanner(Failing()).plan(random_world(0))
+    assert r.iterations and all(i.fallback in ("tail", "guess") for i in r.iterations)
+    assert "fell back" in r.message
+    if r.status == "reached":
+        assert is_path_clear(r.path, random_world(0).obstacles, random_world(0).d_safe)
 
 
 # ---- bad input ----------------------------------------------------------------------------------

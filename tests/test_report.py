@@ -148,8 +148,9 @@ def test_report_has_every_section_and_matching_numbers(tmp_path, monkeypatch):
     r = g[g.label == "rho/qp-daqp"].sort_values("seed").travel_time_s.to_numpy()
     ts = (a - r) / a
     tm, th = ts.mean(), sps.t.ppf(0.975, 4) * ts.std(ddof=1) / math.sqrt(5)
-    assert f"{100 * tm:.1f} ± {100 * th:.1f} % (n=5)" in md
-    assert "paired T_s of rho/qp-daqp" in md
+    wins = int((r < a).sum())
+    assert f"{100 * tm:.1f} ± {100 * th:.1f} % (wins {wins}/5)" in md
+    assert "rho = rho/qp-daqp" in md
 
     # Table I: PPUM on Anomaly 1 (×10⁻³), and the ordering sentence
     v = 0.008 + 0.0005 * np.arange(4)

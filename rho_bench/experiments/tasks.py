@@ -52,11 +52,12 @@ from typing import Any
 
 import numpy as np
 
+from rho_bench.evaluation.crowd_stats import density_statistics
 from rho_bench.evaluation.memory_errors import MemoryErrors, memory_errors
 from rho_bench.evaluation.real_crowds import evaluate_real_atc_errors, evaluate_recorded_errors
 from rho_bench.evaluation.real_olms import OLM_NAMES, atc_hours, edinburgh_days
 from rho_bench.evaluation.scoring import score_plan, scoring_for_instance, scoring_for_static
-from rho_bench.evaluation.yardsticks import DEFAULT_YARDSTICK, YARDSTICKS
+from rho_bench.evaluation.yardsticks import DEFAULT_YARDSTICK, ROBOT_CROWD_V0, YARDSTICKS
 from rho_bench.experiments.rows import SNAPSHOT_KEY, clean_row, plan_columns
 from rho_bench.experiments.snapshots import snapshot_id, snapshot_of_maps, snapshot_of_world
 from rho_bench.experiments.spec import RunSpec
@@ -268,6 +269,8 @@ def run_plan(spec: RunSpec) -> dict[str, Any]:
     scoring = scoring_for_instance(inst, str(task_opts.get("yardstick", DEFAULT_YARDSTICK)))
     out = plan_columns(result)
     out.update(score_plan(result, inst.world, scoring, closed_loop=bool(task_opts.get("closed_loop", True))))
+    # how crowded the room is at planning time (the same for every planner of the instance)
+    out.update({f"room_{k}": v for k, v in density_statistics(inst).items()})
     out.update(
         memory=inst.memory_name,
         backend=result.backend,
@@ -279,8 +282,16 @@ def run_plan(spec: RunSpec) -> dict[str, Any]:
     sid = snapshot_id(
         repr(inst.scenario), spec.crowd, spec.n_a, inst.t_plan, spec.seed, inst.memory_name, *olm_part
     )
+    # "arrival": the crowd when a robot at the calibrated free speed would arrive along the straight line
+    t_arrival = inst.t_plan + float(np.linalg.norm(inst.world.goal - inst.world.start)) / ROBOT_CROWD_V0
     out[SNAPSHOT_KEY] = snapshot_of_world(
-        sid, inst.world, {"estimate": inst.world.density, "truth": scoring.truth(inst.t_plan)}
+        sid,
+        inst.world,
+        {
+            "estimate": inst.world.density,
+            "truth": scoring.truth(inst.t_plan),
+            "arrival": scoring.truth(t_arrival),
+        },
     )
     return out
 

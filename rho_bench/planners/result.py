@@ -67,6 +67,11 @@ class IterationRecord:
         call into the back-end, outside ``solve_time_s`` and the checks.
     shift_time_s : float
         Building the next warm start (s): the shifted sub-path.
+    fallback : str
+        ``""`` when the sub-problem's own solution was used; otherwise what the safeguard of
+        :class:`~rho_bench.planners.rho.RHOConfig` (``fallback``) used instead: ``"cold"`` (a second
+        solve from the initial guess), ``"tail"`` (the warm start, exactly feasible) or ``"guess"``
+        (the formulation's feasible initial guess).
     """
 
     solve_time_s: float
@@ -80,6 +85,7 @@ class IterationRecord:
     solver_calls: int = 0
     setup_time_s: float = 0.0
     shift_time_s: float = 0.0
+    fallback: str = ""
 
 
 #: Keys of :attr:`PlanResult.profile` (s) whose sum is ``plan_time_s``, in print order.

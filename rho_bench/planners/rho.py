@@ -80,6 +80,13 @@ class RHOConfig:
         Cell side (m) of the guide route's grid search.
     guide_lookahead : float
         Route length (m) past the robot within which the carrot is sought.
+    fallback : bool
+        Safeguard of a failed sub-problem (not in the paper, which does not say what to do): retry
+        once from the formulation's initial guess if it was warm-started, then use the warm start
+        (the shifted previous sub-path) or the initial guess if either is exactly feasible — the
+        receding-horizon fallback to a known feasible tail. The iteration records say which
+        (``IterationRecord.fallback``); the plan fails only when none is feasible. False: the first
+        failed sub-problem ends the plan.
     max_circles : int
         A world with more obstacle circles than this (walls included) gives each sub-problem only
         the circles a sub-path can touch (centre within ``length_max + r + d_safe`` of ``wp_1``),
@@ -104,6 +111,7 @@ class RHOConfig:
     guide_beta: float = 2.0
     guide_cell: float = 0.1
     guide_lookahead: float = 5.0
+    fallback: bool = True
     max_circles: int = 64
 
     def __post_init__(self) -> None:
@@ -265,30 +273,33 @@ class RHOPlanner:
             )
             try:
                 sol: SubSolution = compiled.solve(params, warm)
-                t_back = time.perf_counter()
             except ValueError:
                 raise
             except Exception as exc:  # a back-end that raises is a solver error, never a crash
                 status, message = "solver_error", f"{self.name} raised {type(exc).__name__}: {exc}"
                 break
-            W = sol.waypoints
-            usable = (
-                sol.feasible and np.isfinite(W).all() and sol.status in ("optimal", "feasible")
-            )
+            sols = [sol]
+            W, usable, fallback = sol.waypoints, _usable(sol), ""
+            if not usable and cfg.fallback:
+                W, usable, fallback = self._fallback(compiled, params, warm, sols)
+            t_back = time.perf_counter()
             end_dist = float(np.linalg.norm(W[-1] - goal)) if np.isfinite(W).all() else float("nan")
-            inner = sol.solve_time_s + sol.final_check_time_s  # the rest of the call is set-up
+            inner = sum(s.solve_time_s + s.final_check_time_s for s in sols)  # the rest is set-up
+            own = [s.solver_own_time_s for s in sols if np.isfinite(s.solver_own_time_s)]
             rec = IterationRecord(
-                sol.solve_time_s,
-                sol.iterations,
+                sum(s.solve_time_s for s in sols),
+                sum(s.iterations for s in sols),
                 end_dist,
-                sol.status,
-                model_time_s=sol.model_time_s,
-                solver_time_s=sol.solver_time_s,
-                solver_own_time_s=sol.solver_own_time_s,
-                check_time_s=sol.check_time_s,
-                solver_calls=sol.solver_calls,
+                sols[-1].status,
+                model_time_s=sum(s.model_time_s for s in sols),
+                solver_time_s=sum(s.solver_time_s for s in sols),
+                solver_own_time_s=sum(own) if own else float("nan"),
+                check_time_s=sum(s.check_time_s for s in sols),
+                solver_calls=sum(s.solver_calls for s in sols),
                 setup_time_s=max(t_back - t_setup - inner, 0.0),
+                fallback=fallback,
             )
+            sol = sols[-1]
             records.append(rec)
             if not usable:
                 if sol.status in ("max_iterations", "timeout"):  # a cap is not a proof of infeasibility
@@ -332,6 +343,10 @@ class RHOPlanner:
         else:
             status = "max_iterations"
             message = f"iteration cap {cfg.max_iterations} reached before the goal"
+        used = [r.fallback for r in records if r.fallback]
+        if used:
+            kinds = ", ".join(f"{k} {used.count(k)}" for k in ("cold", "tail", "guess") if k in used)
+            message = (message + "; " if message else "") + f"{len(used)} sub-problems fell back ({kinds})"
         P = _dedupe(np.asarray(path))
         plan_time = time.perf_counter() - t0 - build  # compiling a new shape is set-up, not planning
         t_check = time.perf_counter()
@@ -357,6 +372,31 @@ class RHOPlanner:
             profile=profile_from_iterations(records, plan_time, path_check),
         )
 
+    def _fallback(
+        self, compiled: Compiled, params: Params, warm: NDArray | None, sols: list[SubSolution]
+    ) -> tuple[NDArray, bool, str]:
+        """The safeguard of ``RHOConfig.fallback``: (waypoints, usable, which) after a failed solve.
+
+        A second solve from the initial guess (if the failed one was warm-started) is appended to
+        ``sols``; then the warm start and the initial guess are tried, each only if exactly feasible.
+        """
+        sp = compiled.subproblem
+        if warm is not None:
+            try:
+                again = compiled.solve(params, None)
+            except ValueError:
+                raise
+            except Exception:  # noqa: BLE001 - a raising back-end: fall through to the feasible points
+                again = None
+            if again is not None:
+                sols.append(again)
+                if _usable(again):
+                    return again.waypoints, True, "cold"
+        for which, x in (("tail", warm), ("guess", sp.initial_guess(params))):
+            if x is not None and sp.is_feasible(x, params):
+                return sp.waypoints(x, params), True, which
+        return sols[-1].waypoints, False, ""
+
     def _shift(self, W: NDArray, goal: NDArray, d_e2g: float, R: NDArray, circles: NDArray):
         """Warm start for the next sub-problem: wp_3..wp_n and one more point (a step towards the goal
         if that segment is clear, else a copy of the last point)."""
@@ -376,6 +416,11 @@ class RHOPlanner:
             if (d2 >= (R + 1e-6) ** 2).all():
                 nxt = last + h * u
         return np.concatenate([W[2:].reshape(-1), nxt])
+
+
+def _usable(sol: SubSolution) -> bool:
+    """A sub-solution the planner may step along: finite, exactly feasible, optimal or feasible."""
+    return bool(sol.feasible and np.isfinite(sol.waypoints).all() and sol.status in ("optimal", "feasible"))
 
 
 def _circles_in_reach(circles: NDArray, R: NDArray, centre: NDArray, reach: float) -> NDArray:

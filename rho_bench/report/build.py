@@ -16,6 +16,7 @@ from rho_bench.report import figures as F
 from rho_bench.report.tables import (
     Table,
     benchmark_tables,
+    crowd_met,
     memory_tables,
     plan_runs,
     real_olm_tables,
@@ -36,6 +37,7 @@ SECTIONS: tuple[str, ...] = (
     "Solver comparison",
     "Paper Table I: Case 1 memory error",
     "Paper Table II: Case 2 travel time",
+    "Crowd met: the rooms and the paths",
     "Paper Table III: Case 3.1 corridor",
     "Paper Table IV: Case 3.2 city",
     "Memory error on other worlds",
@@ -141,6 +143,9 @@ def write_report(
     lines += ["## Paper Table II: Case 2 travel time", ""] + _tables(
         table_ii(df), "No Case 2 plans with travel times."
     )
+    lines += ["## Crowd met: the rooms and the paths", ""] + _tables(
+        crowd_met(df), "No Case 2 or Case 3 plans with room statistics."
+    )
     lines += ["## Paper Table III: Case 3.1 corridor", ""] + _tables(
         table_iii(df), "No Case 3.1 (case3-corridor) plans with travel times."
     )
@@ -206,7 +211,10 @@ def _figures(df: pd.DataFrame, out: Path) -> list[str]:
     _figure(
         lines,
         "Fig. 11: Case 2 example",
-        lambda: F.path_example(df, out / "fig11_case2_example.png", "case2", "Case 2 example", crowd=100),
+        lambda: (
+            F.case2_example(df, out / "fig11_case2_example.png")
+            or F.path_example(df, out / "fig11_case2_example.png", "case2", "Case 2 example", crowd=100)
+        ),
         "no stored Case 2 paths.",
         out,
     )

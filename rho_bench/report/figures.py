@@ -26,6 +26,7 @@ __all__ = [
     "performance_profile",
     "case1_error_curves",
     "path_example",
+    "case2_example",
     "memory_map_example",
 ]
 
@@ -167,6 +168,53 @@ def path_example(
             desc += f", {k} {v:g}"
     note = "" if snap is not None else " (no stored map)"
     return plot_paths(path, snap, paths, title=f"{title}: {scenario}, {desc}{note}", dpi=90)
+
+
+#: The frameworks' labels in a Case 2 store (each planner on its own memory).
+_FRAMEWORK_BASELINES = ("astar", "cg1+olm", "cg2+pum")
+
+
+def case2_example(
+    df: pd.DataFrame, path: Path, crowd: int = 100, yardstick: str = "robot-crowd"
+) -> Path | None:
+    """Fig. 11: one Case 2 instance (lowest seed with every framework) with at most five paths.
+
+    A*, CG1+OLM, CG2+PUM and the best and the worst RHO label (paper form or guided, by travel time on
+    this instance), over the truth at planning time and beside it the truth at arrival (stored map
+    layers ``truth`` and ``arrival``). Legend outside the axes.
+    """
+    runs = plan_runs(df)
+    if not len(runs):
+        return None
+    runs = runs[(runs["scenario"] == "case2") & runs["path"].notna() & (runs["crowd"] == crowd)]
+    if "yardstick" in runs:
+        runs = runs[runs["yardstick"].fillna("weidmann") == yardstick]
+    rho = runs["planner"].isin(("rho", "rho-guided")) & ~runs["label"].str.contains("+", regex=False)
+    runs = runs[rho | runs["label"].isin(_FRAMEWORK_BASELINES)]
+    ok = runs[runs["status"] == "reached"]
+    for seed in sorted(ok["seed"].unique()):
+        g = ok[ok["seed"] == seed]
+        r = g[g["planner"].isin(("rho", "rho-guided"))].sort_values("travel_time_s")
+        if not len(r) or not set(_FRAMEWORK_BASELINES) <= set(g["label"]):
+            continue
+        pick = [g[g["label"] == b].iloc[0] for b in _FRAMEWORK_BASELINES] + [r.iloc[0]]
+        if len(r) > 1:
+            pick.append(r.iloc[-1])
+        paths = {}
+        for row in pick:
+            p = np.asarray(json.loads(row["path"]), dtype=float).reshape(-1, 2)
+            paths[f"{row['label']} ({row['travel_time_s']:.0f} s)"] = p
+        root = _results_root(df)
+        snap = None
+        if root is not None and isinstance(r.iloc[0].get("map_file"), str):
+            snap = read_snapshot(root, str(r.iloc[0]["map_file"]))
+        note = "" if snap is not None else " (no stored map)"
+        title = (
+            f"Case 2 example: crowd {crowd}, seed {int(seed)}, each planner on its own memory; travel time "
+            f"under {yardstick}{note}"
+        )
+        return plot_paths(path, snap, paths, layer=("truth", "arrival"), title=title, dpi=90)
+    return None
 
 
 def _same(runs: pd.DataFrame, first: pd.Series, cols: tuple[str, ...]) -> pd.Series:

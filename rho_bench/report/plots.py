@@ -29,11 +29,13 @@ PLANNER_STYLES: dict[str, tuple[str, str, float]] = {
     "astar": ("black", "--", 1.8),
     "cg1": ("tab:green", "-.", 1.8),
     "cg2": ("tab:purple", ":", 2.2),
+    "rho-guided": ("tab:blue", "-", 2.0),
 }
 #: Colour-bar label per snapshot layer.
 LAYER_LABELS: dict[str, str] = {
     "truth": "crowd density at planning time (people/m²)",
     "estimate": "the planner's crowd map at planning time",
+    "arrival": "crowd density at arrival (people/m²; t0 + straight distance / robot-crowd v0)",
 }
 
 
@@ -69,14 +71,15 @@ def plot_paths(
     snap: MapSnapshot | None,
     paths: Mapping[str, ArrayLike],
     *,
-    layer: str = "truth",
+    layer: str | tuple[str, ...] = "truth",
     title: str = "",
     dpi: int = 110,
 ) -> Path:
     """Write one figure: the snapshot's map (if any) with every labelled path (m, shape (N, 2)).
 
     A label's first word picks the planner's style (:data:`PLANNER_STYLES`). The legend sits outside
-    the axes so it never hides a path.
+    the axes so it never hides a path. ``layer`` may name several snapshot layers: one panel each,
+    side by side, the same paths on every panel (layers the snapshot lacks are left out).
 
     Raises
     ------
@@ -86,16 +89,23 @@ def plot_paths(
     file = Path(file)
     if not file.parent.is_dir():
         raise ValueError(f"--plot: folder {str(file.parent)!r} does not exist")
-    fig, ax = plt.subplots(figsize=(8.2, 5.8), layout="constrained")
-    if snap is not None:
-        draw_snapshot(fig, ax, snap, layer)
-    for k, (label, p) in enumerate(paths.items()):
-        q = np.asarray(p, dtype=float).reshape(-1, 2)
-        c, ls, lw = PLANNER_STYLES.get(label.split(" ")[0].split("/")[0].lower(), (f"C{k}", "-", 2.0))
-        ax.plot(q[:, 0], q[:, 1], ls, color=c, lw=lw, label=label, zorder=4)
+    wanted = (layer,) if isinstance(layer, str) else tuple(layer)
+    shown = [w for w in wanted if snap is not None and w in snap.layers] or [wanted[0]]
+    fig, axes = plt.subplots(1, len(shown), figsize=(8.2 + 5.2 * (len(shown) - 1), 5.8), layout="constrained")
+    axes = np.atleast_1d(axes)
+    for ax, name in zip(axes, shown, strict=True):
+        if snap is not None:
+            draw_snapshot(fig, ax, snap, name)
+        for k, (label, p) in enumerate(paths.items()):
+            q = np.asarray(p, dtype=float).reshape(-1, 2)
+            key = label.split(" ")[0].split("/")[0].split("+")[0].lower()
+            c, ls, lw = PLANNER_STYLES.get(key, (f"C{k}", "-", 2.0))
+            ax.plot(q[:, 0], q[:, 1], ls, color=c, lw=lw, label=label, zorder=4)
+        if len(shown) > 1:
+            ax.set_title(LAYER_LABELS.get(name, name).split(" (")[0], fontsize=9)
     if title:
-        ax.set_title(title, fontsize=9)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.25, 1.0), fontsize=8, framealpha=0.9)
+        fig.suptitle(title, fontsize=9)
+    axes[-1].legend(loc="upper left", bbox_to_anchor=(1.25, 1.0), fontsize=8, framealpha=0.9)
     fig.savefig(file, dpi=dpi, metadata={"Software": None})
     plt.close(fig)
     return file

@@ -1,0 +1,83 @@
+"""Case 2 report parts: Table II with the closed loop as a third yardstick, both RHO forms paired,
+the sign sentence, the crowd-met table, and the parameter-selection rule."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from rho_bench.report.selection import select
+from rho_bench.report.tables import CLOSED_LOOP, crowd_met, table_ii
+
+PATH = json.dumps([[1.0, 1.0], [19.0, 19.0]])
+
+
+def _rows() -> pd.DataFrame:
+    rows = []
+    for seed in range(6):
+        for planner, backend, label, base in (
+            ("rho", "qp-daqp", "rho/qp-daqp", 130.0),
+            ("rho-guided", "qp-daqp", "rho-guided/qp-daqp", 100.0),
+            ("astar", None, "astar", 120.0),
+        ):
+            for ystick, scale, cl in (("weidmann", 0.2, True), ("robot-crowd", 1.0, False)):
+                rows.append(
+                    {
+                        "experiment": "case2", "task": "plan", "scenario": "case2", "crowd": 100, "seed": seed,
+                        "planner": planner, "backend": backend, "label": label,
+                        "memory": {"astar": "truth"}.get(planner, "ppum"), "status": "reached", "success": True,
+                        "travel_time_s": scale * (base + seed), "yardstick": ystick, "path": PATH,
+                        "closed_loop_time_s": ({"rho": 20.0, "rho-guided": 25.0}.get(planner, 30.0) + seed)
+                        if cl else None,
+                        "options": json.dumps({"yardstick": ystick, "closed_loop": cl}),
+                        "plan_time_s": 0.1, "time_limit_s": 60.0, "path_length_m": 25.0,
+                        "density_integral": 25.0 * {"rho": 0.4, "rho-guided": 0.05, "astar": 0.3}[planner],
+                        "room_frac_above_0.5": 0.2, "room_frac_above_1": 0.1, "room_frac_above_2": 0.02,
+                        "room_area_above_1.5_m2": 20.0 + seed, "room_peak": 3.0, "room_line_mean": 0.3,
+                        "n_a": None, "t_plan_s": None,
+                    }
+                )
+    return pd.DataFrame(rows)
+
+
+def test_table_ii_has_three_yardsticks_both_forms_and_a_sign_sentence():
+    tables = table_ii(_rows())
+    titles = [t.title for t in tables]
+    assert len(tables) == 3 and any(CLOSED_LOOP in t for t in titles)
+    for t in tables:
+        assert {"100: T_s rho", "100: T_s rho-guided"} <= set(t.frame.columns)
+        astar = t.frame[t.frame["planner"] == "astar"].iloc[0]
+        assert "(wins 6/6)" in astar["100: T_s rho-guided"]  # guided is faster on every seed
+    # the paper form is slower than A* under weidmann/robot-crowd but faster in the closed loop
+    note = tables[-1].note
+    assert "rho-guided faster than astar" in note and "rho vs astar" in note
+
+
+def test_crowd_met_reports_room_and_paths():
+    (t,) = crowd_met(_rows())
+    f = t.frame.set_index("what")
+    assert f.loc["room: peak (/m²)", "crowd 100"].startswith("3.00")
+    assert f.loc["room: share > 1 /m²", "crowd 100"].startswith("10.00")
+    assert f.loc["path: rho-guided/qp-daqp", "crowd 100"].startswith("0.050")
+    assert f.loc["path: rho/qp-daqp", "crowd 100"].startswith("0.400")
+
+
+def test_selection_rule_prefers_admissible_then_fastest_then_nearest_default():
+    rows = []
+    for value, times, fails in ((0.3, 100.0, 0), (1.0, 99.5, 0), (3.0, 80.0, 5), (10.0, 99.2, 1)):
+        for i in range(100):
+            rows.append(
+                {"planner": "rho", "options": json.dumps({"alpha": value}),
+                 "status": "stalled" if i < fails else "reached", "travel_time_s": times}
+            )
+    chosen, cands = select(pd.DataFrame(rows), "rho", "alpha", 0.3)
+    by = {c.value: c for c in cands}
+    assert not by[3.0].admissible and by[10.0].admissible  # 5 % failed vs 1 %
+    # 10.0 is fastest among admissible (99.2); 0.3 and 1.0 lie within 1 %: nearest to 0.3 wins
+    assert chosen == 0.3
+    assert np.isclose(by[1.0].mean_travel_time_s, 99.5)
+    with pytest.raises(ValueError, match="no 'cg1' rows"):
+        select(pd.DataFrame(rows), "cg1", "beta", 2.0)
