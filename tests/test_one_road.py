@@ -35,7 +35,7 @@ def _case_id(c: dict) -> str:
 @pytest.mark.parametrize("case", [c for c in REFERENCE if c["world"] == "random"], ids=_case_id)
 def test_random_map_reference_plans(case):
     assert case["backend"] is None or case["backend"] in solvers.available()
-    r = run_planner(case["planner"], random_world(case["seed"]), case["backend"])
+    r = run_planner(case["planner"], random_world(case["seed"]), case["backend"], **case.get("options", {}))
     ref = np.asarray(case["path"])
     assert r.status == case["status"]
     assert r.path.shape == ref.shape
@@ -52,7 +52,7 @@ def test_case2_reference_plans():
     assert cases
     for c in cases:
         inst = make_instance(CASE2_REFERENCE_SCENARIO, c["seed"], crowd=c["crowd"], memory=c["memory"])
-        r = run_planner(c["planner"], inst.world, c["backend"])
+        r = run_planner(c["planner"], inst.world, c["backend"], **c.get("options", {}))
         ref = np.asarray(c["path"])
         assert r.status == c["status"], _case_id(c)
         assert r.path.shape == ref.shape and np.abs(r.path - ref).max() <= 1e-6, _case_id(c)

@@ -26,9 +26,11 @@ def _rows() -> pd.DataFrame:
             for ystick, scale, cl in (("weidmann", 0.2, True), ("robot-crowd", 1.0, False)):
                 rows.append(
                     {
-                        "experiment": "case2", "task": "plan", "scenario": "case2", "crowd": 100, "seed": seed,
+                        "experiment": "case2", "task": "plan", "scenario": "case2", "crowd": 100,
+                        "seed": seed,
                         "planner": planner, "backend": backend, "label": label,
-                        "memory": {"astar": "truth"}.get(planner, "ppum"), "status": "reached", "success": True,
+                        "memory": {"astar": "truth"}.get(planner, "ppum"), "status": "reached",
+                        "success": True,
                         "travel_time_s": scale * (base + seed), "yardstick": ystick, "path": PATH,
                         "closed_loop_time_s": ({"rho": 20.0, "rho-guided": 25.0}.get(planner, 30.0) + seed)
                         if cl else None,

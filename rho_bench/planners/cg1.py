@@ -18,10 +18,11 @@ __all__ = ["NAME", "DEFAULT_BETA", "plan"]
 
 NAME = "cg1"
 #: Congestion weight β (dimensionless with ``density_scale="max"``): a metre through the busiest
-#: cell of the map costs ``1 + β`` metres. Ours (the paper gives none): picked among
-#: {0.5, 1, 2, 4, 8} on eight Case 2 tests (PPUM map, seeds 0–2) as the best by the estimated
-#: travel time; the differences between the values were below 2 %.
-DEFAULT_BETA: float = 2.0
+#: cell of the map costs ``1 + β`` metres. Ours (the paper gives none), chosen by the rule written in
+#: ``experiments/builtin/case2-dev.toml`` (applied by ``python -m rho_bench.report.selection``) among
+#: {0.5, 1, 2, 4, 8} on Case 2's development seeds 100–109 (OLM, robot-crowd yardstick, 90 plans,
+#: all reached): mean travel time 161.1 / 161.4 / 157.7 / 155.2 / 147.9 s. 8 is the grid's edge.
+DEFAULT_BETA: float = 8.0
 
 
 def plan(

@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 import solvers
 from formulations.obstacles import is_path_clear, outside_bounds, path_clearance
 from formulations.subproblem import Params, Shape, SubProblem
+from rho_bench.planners.cg1 import DEFAULT_BETA as CG1_BETA
 from rho_bench.planners.guide import guide_route
 from rho_bench.planners.result import IterationRecord, PlanResult, profile_from_iterations
 from rho_bench.worlds.snapshot import World
@@ -57,7 +58,11 @@ class RHOConfig:
     d_s : float
         Goal radius (m): stop when the sub-path's end is this close to the goal.
     alpha : float
-        Density weight α (Remark 3), ≥ 0, for a density scaled to max 1.
+        Density weight α (Remark 3), ≥ 0, for a density scaled to max 1. 0.3 for both forms, chosen by
+        the rule of ``experiments/builtin/case2-dev.toml`` on Case 2's development seeds 100–109
+        (PPUM, qp-daqp, robot-crowd; all 90 plans reached for every α in {0.1, 0.3, 1, 3, 10}):
+        ``rho`` 167.1 / 166.7 / 170.4 / 168.3 / 170.6 s, ``rho-guided`` (β_g = 8) 153.1 / 154.6 /
+        156.9 / 156.2 / 156.8 s — 0.1 and 0.3 tie within 1 %, the tie goes to the previous 0.3.
     max_iterations : int
         Cap on receding-horizon iterations.
     stall_window : int
@@ -75,7 +80,8 @@ class RHOConfig:
         ``"none"`` (the paper's Algorithm 2: every sub-problem aims at the goal) or ``"route"`` (each
         sub-problem aims at a carrot on a congestion-aware grid route, :mod:`.guide`; ``rho-guided``).
     guide_beta : float
-        Congestion weight β_g ≥ 0 of the guide route's grid search (ρ scaled to max 1).
+        Congestion weight β_g ≥ 0 of the guide route's grid search (ρ scaled to max 1); default CG1's
+        β (the guide is CG1's search).
     guide_cell : float
         Cell side (m) of the guide route's grid search.
     guide_lookahead : float
@@ -108,7 +114,7 @@ class RHOConfig:
     wall_radius: float = 0.1
     density_scale: str = "max"
     guide: str = "none"
-    guide_beta: float = 2.0
+    guide_beta: float = CG1_BETA
     guide_cell: float = 0.1
     guide_lookahead: float = 5.0
     fallback: bool = True

@@ -61,7 +61,9 @@ def _option(options: object, key: str) -> float | None:
     return None if v is None else float(v)
 
 
-def select(rows: pd.DataFrame, planner: str, option: str, default: float) -> tuple[float, list[Candidate]]:
+def select(
+    rows: pd.DataFrame, planner: str, option: str, default: float, where: dict[str, float] | None = None
+) -> tuple[float, list[Candidate]]:
     """Apply the rule to the ``planner`` rows of a development store.
 
     Parameters
@@ -72,6 +74,8 @@ def select(rows: pd.DataFrame, planner: str, option: str, default: float) -> tup
         The planner and the option the rule chooses (``"cg1"``, ``"beta"``).
     default : float
         The previous default (> 0), for ties.
+    where : dict, optional
+        Other options the rows must have (e.g. ``{"guide_beta": 8.0}``).
 
     Returns
     -------
@@ -85,6 +89,8 @@ def select(rows: pd.DataFrame, planner: str, option: str, default: float) -> tup
     """
     sub = rows[rows["planner"] == planner].copy()
     sub["_value"] = [_option(o, option) for o in sub["options"]]
+    for key, want in (where or {}).items():
+        sub = sub[[_option(o, key) == float(want) for o in sub["options"]]]
     sub = sub[sub["_value"].notna()]
     if sub.empty:
         raise ValueError(f"selection: no {planner!r} rows with option {option!r} in the store")
@@ -110,11 +116,15 @@ def select_all(rows: pd.DataFrame) -> dict[str, dict]:
     {"chosen": value, "candidates": [...]}}``."""
     out: dict[str, dict] = {}
     for planner, option, default in PARAMETERS:
+        # stage 2: the guide route's beta_g is CG1's chosen beta
+        where = None
+        if planner == "rho-guided" and "cg1.beta" in out:
+            where = {"guide_beta": out["cg1.beta"]["chosen"]}
         try:
-            v, cands = select(rows, planner, option, default)
+            v, cands = select(rows, planner, option, default, where)
         except ValueError:
             continue
-        out[f"{planner}.{option}"] = {"chosen": v, "candidates": [asdict(c) for c in cands]}
+        out[f"{planner}.{option}"] = {"chosen": v, "candidates": [asdict(c) for c in cands], "where": where}
     return out
 
 
