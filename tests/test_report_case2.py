@@ -83,3 +83,17 @@ def test_selection_rule_prefers_admissible_then_fastest_then_nearest_default():
     assert np.isclose(by[1.0].mean_travel_time_s, 99.5)
     with pytest.raises(ValueError, match="no 'cg1' rows"):
         select(pd.DataFrame(rows), "cg1", "beta", 2.0)
+
+
+def test_map_agreement_scales_by_the_maximum():
+    from rho_bench.report.maps import map_agreement
+
+    t = np.zeros((4, 4))
+    t[1, 1] = 2.0
+    c, r = map_agreement(3.0 * t, t)  # the same map in another unit: perfect after scaling
+    assert c == pytest.approx(1.0) and r == pytest.approx(0.0)
+    c, r = map_agreement(np.rot90(t), t)
+    assert c < 0.1 and r > 0.3
+    assert all(np.isnan(v) for v in map_agreement(np.zeros((4, 4)), t))
+    with pytest.raises(ValueError, match="shapes"):
+        map_agreement(np.zeros((3, 3)), t)

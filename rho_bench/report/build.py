@@ -13,6 +13,7 @@ import pandas as pd
 
 from rho_bench.experiments.store import read_results
 from rho_bench.report import figures as F
+from rho_bench.report.maps import map_scores
 from rho_bench.report.tables import (
     Table,
     benchmark_tables,
@@ -38,6 +39,7 @@ SECTIONS: tuple[str, ...] = (
     "Paper Table I: Case 1 memory error",
     "Paper Table II: Case 2 travel time",
     "Crowd met: the rooms and the paths",
+    "The map each planner got",
     "Paper Table III: Case 3.1 corridor",
     "Paper Table IV: Case 3.2 city",
     "Memory error on other worlds",
@@ -145,6 +147,9 @@ def write_report(
     )
     lines += ["## Crowd met: the rooms and the paths", ""] + _tables(
         crowd_met(df), "No Case 2 or Case 3 plans with room statistics."
+    )
+    lines += ["## The map each planner got", ""] + _tables(
+        map_scores(df), "No stored Case 2 or Case 3 maps with a memory's estimate."
     )
     lines += ["## Paper Table III: Case 3.1 corridor", ""] + _tables(
         table_iii(df), "No Case 3.1 (case3-corridor) plans with travel times."
