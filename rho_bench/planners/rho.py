@@ -23,8 +23,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 import solvers
-from formulations.obstacles import is_path_clear, path_clearance
+from formulations.obstacles import is_path_clear, outside_bounds, path_clearance
 from formulations.subproblem import Params, Shape, SubProblem
+from rho_bench.planners.cg1 import DEFAULT_BETA as CG1_BETA
+from rho_bench.planners.guide import guide_route
 from rho_bench.planners.result import IterationRecord, PlanResult, profile_from_iterations
 from rho_bench.worlds.snapshot import World
 from solvers.base import Backend, Compiled, SubSolution
@@ -34,6 +36,8 @@ __all__ = ["RHOConfig", "RHOPlanner", "plan_rho"]
 
 #: Largest iteration cap (and stall / restart window) :class:`RHOConfig` accepts.
 MAX_ITERATIONS: int = 100_000
+#: What a sub-problem aims at: the goal (the paper) or a carrot on a guide route.
+GUIDES: tuple[str, ...] = ("none", "route")
 
 
 @dataclass(frozen=True)
@@ -54,7 +58,11 @@ class RHOConfig:
     d_s : float
         Goal radius (m): stop when the sub-path's end is this close to the goal.
     alpha : float
-        Density weight α (Remark 3), ≥ 0, for a density scaled to max 1.
+        Density weight α (Remark 3), ≥ 0, for a density scaled to max 1. 0.3 for both forms, chosen by
+        the rule of ``experiments/builtin/case2-dev.toml`` on Case 2's development seeds 100–109
+        (PPUM, qp-daqp, robot-crowd; all 90 plans reached for every α in {0.1, 0.3, 1, 3, 10}):
+        ``rho`` 167.1 / 166.7 / 170.4 / 168.3 / 170.6 s, ``rho-guided`` (β_g = 8) 153.1 / 154.6 /
+        156.9 / 156.2 / 156.8 s — 0.1 and 0.3 tie within 1 %, the tie goes to the previous 0.3.
     max_iterations : int
         Cap on receding-horizon iterations.
     stall_window : int
@@ -68,6 +76,28 @@ class RHOConfig:
         Circle chains for walls (m): centres at most ``wall_spacing`` apart, radius ``wall_radius``.
     density_scale : str
         ``"max"`` (divide the density by its map maximum) or ``"none"`` (use the values as given).
+    guide : str
+        ``"none"`` (the paper's Algorithm 2: every sub-problem aims at the goal) or ``"route"`` (each
+        sub-problem aims at a carrot on a congestion-aware grid route, :mod:`.guide`; ``rho-guided``).
+    guide_beta : float
+        Congestion weight β_g ≥ 0 of the guide route's grid search (ρ scaled to max 1); default CG1's
+        β (the guide is CG1's search).
+    guide_cell : float
+        Cell side (m) of the guide route's grid search.
+    guide_lookahead : float
+        Route length (m) past the robot within which the carrot is sought.
+    fallback : bool
+        Safeguard of a failed sub-problem (not in the paper, which does not say what to do): retry
+        once from the formulation's initial guess if it was warm-started, then use the warm start
+        (the shifted previous sub-path) or the initial guess if either is exactly feasible — the
+        receding-horizon fallback to a known feasible tail. The iteration records say which
+        (``IterationRecord.fallback``); the plan fails only when none is feasible. False: the first
+        failed sub-problem ends the plan.
+    max_circles : int
+        A world with more obstacle circles than this (walls included) gives each sub-problem only
+        the circles a sub-path can touch (centre within ``length_max + r + d_safe`` of ``wp_1``),
+        padded with inactive circles to the next power of two so that few shapes are compiled; the
+        others cannot be reached, so the sub-problem's solution set is the same.
     """
 
     n: int = 10
@@ -83,11 +113,18 @@ class RHOConfig:
     wall_spacing: float = 0.1
     wall_radius: float = 0.1
     density_scale: str = "max"
+    guide: str = "none"
+    guide_beta: float = CG1_BETA
+    guide_cell: float = 0.1
+    guide_lookahead: float = 5.0
+    fallback: bool = True
+    max_circles: int = 64
 
     def __post_init__(self) -> None:
         if isinstance(self.n, bool) or int(self.n) != self.n or self.n < 2:
             raise ValueError(f"n: waypoints per sub-path must be an integer >= 2, got {self.n}")
-        for name in ("d_I", "d_l", "d_r", "d_s", "stall_tol", "wall_spacing", "wall_radius"):
+        for name in ("d_I", "d_l", "d_r", "d_s", "stall_tol", "wall_spacing", "wall_radius", "guide_cell",
+                     "guide_lookahead"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and np.isfinite(v) and v > 0):
                 raise ValueError(f"{name}: must be a finite length > 0 m, got {v}")
@@ -101,6 +138,14 @@ class RHOConfig:
                 raise ValueError(f"{name}: must lie in [1, {MAX_ITERATIONS}], got {v}")
         if self.density_scale not in ("max", "none"):
             raise ValueError(f"density_scale: must be 'max' or 'none', got {self.density_scale!r}")
+        if self.guide not in GUIDES:
+            raise ValueError(f"guide: must be one of {', '.join(GUIDES)}, got {self.guide!r}")
+        g = self.guide_beta
+        if isinstance(g, bool) or not (isinstance(g, int | float) and np.isfinite(g) and g >= 0):
+            raise ValueError(f"guide_beta: must be finite and >= 0, got {g!r}")
+        v = self.max_circles
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise ValueError(f"max_circles: must be an integer >= 1, got {v!r}")
 
     @classmethod
     def from_dict(cls, d: dict) -> RHOConfig:
@@ -174,9 +219,6 @@ class RHOPlanner:
         if cfg.density_scale == "max":
             vmax = float(dens.values.max())
             alpha = alpha / vmax if vmax > 0 else 0.0
-        shape = Shape(cfg.n, circles.shape[0], dens.grid)
-        compiled, build = self.compiled(shape)
-        sp = compiled.subproblem
         start, goal = world.start, world.goal
         d_safe = world.d_safe
         R = circles[:, 2] + d_safe
@@ -190,57 +232,80 @@ class RHOPlanner:
                         f"{name}: ({p[0]:.3f}, {p[1]:.3f}) m is within {R[j]:.3f} m of obstacle circle "
                         f"{j} at ({circles[j, 0]:.3f}, {circles[j, 1]:.3f}) (walls count as circle chains)"
                     )
+        bounds = np.asarray(world.bounds, dtype=float)
+        local = circles.shape[0] > cfg.max_circles
+        build = 0.0
 
         t0 = time.perf_counter()
+        route = None
+        if cfg.guide == "route":
+            route = guide_route(world, cfg.guide_beta, cfg.guide_cell)
+            if route is None:
+                return PlanResult(
+                    planner="rho", status="no_path", path=start[None, :].copy(), backend=self.name,
+                    plan_time_s=time.perf_counter() - t0,
+                    message="guide route: the grid search found no path from start to goal",
+                )
         path: list[NDArray] = [start.copy()]
         records: list[IterationRecord] = []
         cur = start.copy()
         d_e2g = float(np.linalg.norm(goal - start))
+        togo = d_e2g if route is None else route.length  # progress measure (m) for the stall rule
         warm: NDArray | None = None
         status, message = "stalled", ""
-        best = d_e2g
+        best = togo
         best_at = 0
         for c in range(cfg.max_iterations):
             t_setup = time.perf_counter()
+            aim = goal if route is None else route.aim(cur, world, cfg.guide_lookahead, cfg.d_l + cfg.d_I)
+            near_goal = d_e2g <= cfg.d_r
+            reach = d_e2g if near_goal else cfg.d_l
+            sub = _circles_in_reach(circles, R, cur, reach) if local else circles
+            compiled, took = self.compiled(Shape(cfg.n, sub.shape[0], dens.grid))
+            build += took
             params = Params(
                 start=cur,
-                goal=goal,
+                goal=aim,
                 d_e2g=d_e2g,
                 alpha=alpha,
                 d_I=cfg.d_I,
                 d_l=cfg.d_l,
                 d_r=cfg.d_r,
                 d_safe=d_safe,
-                circles=circles,
+                circles=sub,
                 density=dens,
                 n=cfg.n,
+                bounds=bounds,
             )
             try:
                 sol: SubSolution = compiled.solve(params, warm)
-                t_back = time.perf_counter()
             except ValueError:
                 raise
             except Exception as exc:  # a back-end that raises is a solver error, never a crash
                 status, message = "solver_error", f"{self.name} raised {type(exc).__name__}: {exc}"
                 break
-            W = sol.waypoints
-            usable = (
-                sol.feasible and np.isfinite(W).all() and sol.status in ("optimal", "feasible")
-            )
+            sols = [sol]
+            W, usable, fallback = sol.waypoints, _usable(sol), ""
+            if not usable and cfg.fallback:
+                W, usable, fallback = self._fallback(compiled, params, warm, sols)
+            t_back = time.perf_counter()
             end_dist = float(np.linalg.norm(W[-1] - goal)) if np.isfinite(W).all() else float("nan")
-            inner = sol.solve_time_s + sol.final_check_time_s  # the rest of the call is set-up
+            inner = sum(s.solve_time_s + s.final_check_time_s for s in sols)  # the rest is set-up
+            own = [s.solver_own_time_s for s in sols if np.isfinite(s.solver_own_time_s)]
             rec = IterationRecord(
-                sol.solve_time_s,
-                sol.iterations,
+                sum(s.solve_time_s for s in sols),
+                sum(s.iterations for s in sols),
                 end_dist,
-                sol.status,
-                model_time_s=sol.model_time_s,
-                solver_time_s=sol.solver_time_s,
-                solver_own_time_s=sol.solver_own_time_s,
-                check_time_s=sol.check_time_s,
-                solver_calls=sol.solver_calls,
+                sols[-1].status,
+                model_time_s=sum(s.model_time_s for s in sols),
+                solver_time_s=sum(s.solver_time_s for s in sols),
+                solver_own_time_s=sum(own) if own else float("nan"),
+                check_time_s=sum(s.check_time_s for s in sols),
+                solver_calls=sum(s.solver_calls for s in sols),
                 setup_time_s=max(t_back - t_setup - inner, 0.0),
+                fallback=fallback,
             )
+            sol = sols[-1]
             records.append(rec)
             if not usable:
                 if sol.status in ("max_iterations", "timeout"):  # a cap is not a proof of infeasibility
@@ -261,12 +326,14 @@ class RHOPlanner:
             cur = W[1].copy()
             path.append(cur)
             d_e2g = end_dist
-            if d_e2g < best - cfg.stall_tol:
-                best, best_at = d_e2g, c
+            togo = end_dist if route is None else route.remaining(W[-1])
+            if togo < best - cfg.stall_tol:
+                best, best_at = togo, c
             elif c - best_at >= cfg.stall_window:
                 status = "stalled"
+                what = "end-to-goal distance" if route is None else "route length left"
                 message = (
-                    f"no progress: best end-to-goal distance {best:.3f} m did not improve by "
+                    f"no progress: best {what} {best:.3f} m did not improve by "
                     f"{cfg.stall_tol} m in {cfg.stall_window} iterations"
                 )
                 break
@@ -277,22 +344,30 @@ class RHOPlanner:
             stuck = c - best_at >= cfg.restart_after and (c - best_at) % cfg.restart_after == 0
             near = d_e2g <= cfg.d_r
             t_shift = time.perf_counter()
-            warm = None if (near or stuck) else self._shift(sp, W, goal, d_e2g, R, circles)
+            warm = None if (near or stuck) else self._shift(W, aim, d_e2g, R, circles)
             rec.shift_time_s = time.perf_counter() - t_shift
         else:
             status = "max_iterations"
             message = f"iteration cap {cfg.max_iterations} reached before the goal"
+        used = [r.fallback for r in records if r.fallback]
+        if used:
+            kinds = ", ".join(f"{k} {used.count(k)}" for k in ("cold", "tail", "guess") if k in used)
+            message = (message + "; " if message else "") + f"{len(used)} sub-problems fell back ({kinds})"
         P = _dedupe(np.asarray(path))
-        plan_time = time.perf_counter() - t0
+        plan_time = time.perf_counter() - t0 - build  # compiling a new shape is set-up, not planning
         t_check = time.perf_counter()
         if status == "reached" and not is_path_clear(P, world.obstacles, d_safe):
             clr = path_clearance(P, world.obstacles)
             k = int(np.argmin(clr))
             status = "infeasible"
             message = f"exact check failed: segment {k} keeps {clr[k]:.6f} m < d_safe = {d_safe} m"
+        out = outside_bounds(P, bounds)
+        if status == "reached" and out > 1e-6:
+            status = "infeasible"
+            message = f"exact check failed: the path leaves the map bounds {tuple(bounds)} by {out:.6f} m"
         path_check = time.perf_counter() - t_check
         return PlanResult(
-            planner="rho",
+            planner="rho" if route is None else "rho-guided",
             status=status,
             path=P,
             plan_time_s=plan_time,
@@ -303,7 +378,32 @@ class RHOPlanner:
             profile=profile_from_iterations(records, plan_time, path_check),
         )
 
-    def _shift(self, sp: SubProblem, W: NDArray, goal: NDArray, d_e2g: float, R: NDArray, circles: NDArray):
+    def _fallback(
+        self, compiled: Compiled, params: Params, warm: NDArray | None, sols: list[SubSolution]
+    ) -> tuple[NDArray, bool, str]:
+        """The safeguard of ``RHOConfig.fallback``: (waypoints, usable, which) after a failed solve.
+
+        A second solve from the initial guess (if the failed one was warm-started) is appended to
+        ``sols``; then the warm start and the initial guess are tried, each only if exactly feasible.
+        """
+        sp = compiled.subproblem
+        if warm is not None:
+            try:
+                again = compiled.solve(params, None)
+            except ValueError:
+                raise
+            except Exception:  # noqa: BLE001 - a raising back-end: fall through to the feasible points
+                again = None
+            if again is not None:
+                sols.append(again)
+                if _usable(again):
+                    return again.waypoints, True, "cold"
+        for which, x in (("tail", warm), ("guess", sp.initial_guess(params))):
+            if x is not None and sp.is_feasible(x, params):
+                return sp.waypoints(x, params), True, which
+        return sols[-1].waypoints, False, ""
+
+    def _shift(self, W: NDArray, goal: NDArray, d_e2g: float, R: NDArray, circles: NDArray):
         """Warm start for the next sub-problem: wp_3..wp_n and one more point (a step towards the goal
         if that segment is clear, else a copy of the last point)."""
         cfg = self.config
@@ -322,6 +422,25 @@ class RHOPlanner:
             if (d2 >= (R + 1e-6) ** 2).all():
                 nxt = last + h * u
         return np.concatenate([W[2:].reshape(-1), nxt])
+
+
+def _usable(sol: SubSolution) -> bool:
+    """A sub-solution the planner may step along: finite, exactly feasible, optimal or feasible."""
+    return bool(sol.feasible and np.isfinite(sol.waypoints).all() and sol.status in ("optimal", "feasible"))
+
+
+def _circles_in_reach(circles: NDArray, R: NDArray, centre: NDArray, reach: float) -> NDArray:
+    """The circles ``(k, 3)`` a sub-path of length ≤ ``reach`` (m) from ``centre`` can touch
+    (centre distance ≤ ``reach + R_j`` + 1 cm), padded to a power of two ≥ 16 with inactive circles
+    (radius 0.01 m, ``reach + 10`` m away: no waypoint can get near them)."""
+    d = np.linalg.norm(circles[:, :2] - centre, axis=1) - R
+    near = circles[d <= reach + 0.01]
+    size = 16
+    while size < near.shape[0]:
+        size *= 2
+    far = centre[0] + reach + 10.0 + float(R.max(initial=0.0))
+    pad = np.tile([far, centre[1], 0.01], (size - near.shape[0], 1))
+    return np.vstack([near, pad])
 
 
 def _dedupe(P: NDArray) -> NDArray:

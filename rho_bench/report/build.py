@@ -13,11 +13,14 @@ import pandas as pd
 
 from rho_bench.experiments.store import read_results
 from rho_bench.report import figures as F
+from rho_bench.report.maps import map_scores
 from rho_bench.report.tables import (
     Table,
     benchmark_tables,
+    crowd_met,
     memory_tables,
     plan_runs,
+    real_olm_tables,
     run_overview,
     solver_summary,
     table_i,
@@ -35,9 +38,12 @@ SECTIONS: tuple[str, ...] = (
     "Solver comparison",
     "Paper Table I: Case 1 memory error",
     "Paper Table II: Case 2 travel time",
+    "Crowd met: the rooms and the paths",
+    "The map each planner got",
     "Paper Table III: Case 3.1 corridor",
     "Paper Table IV: Case 3.2 city",
     "Memory error on other worlds",
+    "Real crowds: the OLMs on long recordings",
     "pytest-benchmark",
     "Figures",
 )
@@ -89,6 +95,8 @@ def _tables(tables: list[Table], absent: str) -> list[str]:
     out: list[str] = []
     for t in tables:
         out += [f"**{t.title}**", "", to_markdown(t.frame), ""]
+        if t.note:
+            out += [t.note, ""]
     return out
 
 
@@ -137,6 +145,12 @@ def write_report(
     lines += ["## Paper Table II: Case 2 travel time", ""] + _tables(
         table_ii(df), "No Case 2 plans with travel times."
     )
+    lines += ["## Crowd met: the rooms and the paths", ""] + _tables(
+        crowd_met(df), "No Case 2 or Case 3 plans with room statistics."
+    )
+    lines += ["## The map each planner got", ""] + _tables(
+        map_scores(df), "No stored Case 2 or Case 3 maps with a memory's estimate."
+    )
     lines += ["## Paper Table III: Case 3.1 corridor", ""] + _tables(
         table_iii(df), "No Case 3.1 (case3-corridor) plans with travel times."
     )
@@ -145,6 +159,9 @@ def write_report(
     )
     lines += ["## Memory error on other worlds", ""] + _tables(
         memory_tables(df), "No memory evaluations outside Case 1."
+    )
+    lines += ["## Real crowds: the OLMs on long recordings", ""] + _tables(
+        real_olm_tables(df), "No real-olm evaluations."
     )
     lines += ["## pytest-benchmark", ""] + _tables(benchmark_tables(df), "No pytest-benchmark results.")
     lines += ["## Figures", ""]
@@ -199,7 +216,10 @@ def _figures(df: pd.DataFrame, out: Path) -> list[str]:
     _figure(
         lines,
         "Fig. 11: Case 2 example",
-        lambda: F.path_example(df, out / "fig11_case2_example.png", "case2", "Case 2 example", crowd=100),
+        lambda: (
+            F.case2_example(df, out / "fig11_case2_example.png")
+            or F.path_example(df, out / "fig11_case2_example.png", "case2", "Case 2 example", crowd=100)
+        ),
         "no stored Case 2 paths.",
         out,
     )
