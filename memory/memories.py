@@ -531,7 +531,8 @@ class PPUM(_Observing):
         nz = self._nz
         ev = self.ev_counts.ravel()[nz]
         w = self.ev_w.ravel()[nz]
-        kern = _kernels.kernels() if self.ageing_tau is None else None
+        compiled = self.ageing_tau is None and self.mode in ("normalized", "occupancy")
+        kern = _kernels.kernels() if compiled else None
         if kern is not None:
             return self._estimate_compiled(kern, t, c_f, nz, ev, w)
         if self.mode == "occupancy":

@@ -1,7 +1,8 @@
 """The working memory + PPUM numbers are pinned: a fixed-seed sensor sequence gives the same maps.
 
-``tests/reference/memory_steps.json`` was written by this file's :func:`fingerprints` on main before
-the memory's sensor-rate work (``python tests/test_memory_pinned.py --write``); the test demands
+``tests/reference/memory_steps.json`` was written by this file's :func:`fingerprints` run on main's
+code (at 3f360fa, before the memory's sensor-rate work; ``python tests/test_memory_pinned.py --write``
+with main's packages on the path); the test demands
 the same fingerprints to 1e-9 relative. Each fingerprint of a (ny, nx) map: its sum, its sum of
 squares, a seeded random weighting of all cells, and the values of 32 fixed cells plus its 16
 largest values (sorted), so any change of a cell beyond the tolerance shows.
@@ -45,6 +46,7 @@ def _memories(olm: OfflineMemory) -> dict[str, object]:
     return {
         "ppum": PPUM(olm, working_memory=wm()),
         "ppum-occupancy": PPUM(olm, mode="occupancy", working_memory=wm()),
+        "ppum-peak": PPUM(olm, mode="peak", working_memory=wm()),
         "ppum-ageing-mean": PPUM(olm, ageing_tau=0.5, balance_rule="mean", working_memory=wm()),
         "pum": PUM(olm, tau=1.0, working_memory=wm()),
     }
