@@ -85,7 +85,8 @@ __all__ = [
 #: its documented route to high accuracy, solution polishing (an exact solve on the active set
 #: ADMM found) with refinement steps, adaptive ρ and an iteration cap; the ADMM tolerance is the
 #: one of {1e-3, 1e-4, 1e-5, 1e-6} under which the sequential QP solved most of the conformance
-#: sub-problems (4/4 at 1e-3; 4, 3 and 0 of 4 at the tighter ones, whose ADMM runs hit the cap):
+#: sub-problems, then with the fewest QPs (4/4 in 1-2 QPs each at 1e-3, 4/4 in 2-4 at 1e-4, 3/4 at
+#: 1e-5, 0/4 at 1e-6, where ADMM hits the cap):
 #: polishing, not ADMM's tolerance, gives the accuracy, and the row check after every solve rejects
 #: an unpolished answer that misses the rows. ProxQP: tight absolute tolerance with no relative
 #: one (as qpbenchmark's high-accuracy settings), an iteration cap, and its primal-infeasibility
