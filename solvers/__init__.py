@@ -52,7 +52,7 @@ from solvers.base import (
     guarded_solve,
     prepare_warm_start,
 )
-from solvers.registry import ENTRY_POINT_GROUP, available, excluded, get, load_errors, refresh
+from solvers.registry import ENTRY_POINT_GROUP, available, excluded, get, has, load_errors, refresh
 
 __all__ = [
     "ENTRY_POINT_GROUP",
@@ -69,6 +69,7 @@ __all__ = [
     "finish",
     "get",
     "guarded_solve",
+    "has",
     "load_errors",
     "prepare_warm_start",
     "refresh",

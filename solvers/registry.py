@@ -31,6 +31,7 @@ __all__ = [
     "available",
     "excluded",
     "get",
+    "has",
     "factories",
     "load_errors",
     "refresh",
@@ -143,6 +144,15 @@ def load_errors() -> dict[str, str]:
     """Families or entry points that failed to load, with the reason (after probing them all)."""
     factories()
     return dict(_errors)
+
+
+def has(name: str) -> bool:
+    """Whether a back-end called ``name`` works here, importing only the family that owns its
+    prefix (and the entry points, for a name no built-in family has)."""
+    for prefix, modname in BUILTIN.items():
+        if name.startswith(prefix) and name in _family(modname):
+            return True
+    return name in _entry_points()
 
 
 def get(name: str, **options: object) -> Backend:

@@ -236,3 +236,13 @@ def test_no_family_imports_another():
                     stem = mod.split(".")[1]
                     other = families.get(stem) or stem.split("_")[0]
                     assert other == owner and stem not in families, (path.name, mod)
+
+
+def test_has_imports_only_the_owning_family():
+    assert solvers.has("qp-daqp") and not solvers.has("qp-no-such-solver") and not solvers.has("nope")
+    code = (
+        "import sys, solvers; assert solvers.has('qp-daqp'); "
+        "print(sorted(m for m in ('casadi', 'cvxpy') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout

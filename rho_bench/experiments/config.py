@@ -192,10 +192,12 @@ def validate_specs(specs: list[RunSpec]) -> None:
         Naming the first unknown value, the run and the allowed values.
     """
     backends = {s.backend for s in specs if s.backend is not None}
-    if backends:
+    # only the families of the named back-ends are imported (all of them only to list them on error)
+    missing = {b for b in backends if not solvers.has(b)}
+    if missing:
         ok = solvers.available()
         for s in specs:
-            if s.backend is not None and s.backend not in ok:
+            if s.backend in missing:
                 raise ValueError(
                     f"backend: {s.backend!r} (run {s.key}) is not available here; available: {', '.join(ok)}"
                 )

@@ -121,15 +121,28 @@ class IsolatedWorker:
             except OSError:
                 pass
 
-    def close(self) -> None:
-        """Ask the child to exit, then make sure it did."""
+    def ask_to_exit(self) -> None:
+        """Tell an idle child to exit (it does so after its current read); never raises."""
         proc = self.proc
         if proc is not None and proc.poll() is None and self.spec is None:
             try:
                 pickle.dump(None, proc.stdin)
                 proc.stdin.flush()
+            except (OSError, ValueError):
+                pass
+
+    def close(self) -> None:
+        """Ask the child to exit, then make sure it did (waits up to 2 s for it).
+
+        To close several workers, call :meth:`ask_to_exit` on each first: their interpreters then
+        shut down in parallel instead of one after the other.
+        """
+        self.ask_to_exit()
+        proc = self.proc
+        if proc is not None and proc.poll() is None and self.spec is None:
+            try:
                 proc.wait(timeout=2.0)
-            except (OSError, subprocess.TimeoutExpired, ValueError):
+            except subprocess.TimeoutExpired:
                 pass
         self.kill()
         if self._log_file is not None:

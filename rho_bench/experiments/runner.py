@@ -175,6 +175,8 @@ def _process(specs: Sequence[RunSpec], workers: int, scheduler: str | None) -> I
                     continue
                 yield spec, partial, t0, time.time(), env
     finally:
+        for w in pool:  # all shut down at once
+            w.ask_to_exit()
         for w in pool:
             w.close()
 
