@@ -146,36 +146,6 @@ class Tracks:
         return cls(np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2, 2)), t)
 
 
-def _assign(
-    cost: NDArray[np.float64], allowed: NDArray[np.bool_], gate: float
-) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Rows and columns matched within the gate by the optimal assignment of ``cost`` (n, m).
-
-    Pairs outside the gate cost ``1e6 + gate``, so the optimum matches as many allowed pairs as
-    possible, then at the least total cost. The gate splits the problem into independent
-    components of the bipartite "allowed" graph; a row whose only allowed column allows only that
-    row is a component of its own, matched directly (at sensor rate most people are), and the
-    assignment runs on the other rows and columns only: the same optimum, found on a smaller
-    matrix (the same pairs, unless two assignments cost exactly the same).
-    """
-    row_n = allowed.sum(axis=1)
-    col_n = allowed.sum(axis=0)
-    first = allowed.argmax(axis=1)  # the allowed column of a row with one
-    lone = (row_n == 1) & (col_n[first] == 1)
-    rows_l = np.flatnonzero(lone)
-    cols_l = first[rows_l]
-    rest_r = np.flatnonzero(~lone & (row_n > 0))
-    if rest_r.size == 0:
-        return rows_l, cols_l
-    taken = np.zeros(cost.shape[1], bool)
-    taken[cols_l] = True
-    rest_c = np.flatnonzero(~taken & (col_n > 0))
-    sub_a = allowed[np.ix_(rest_r, rest_c)]
-    ti, di = linear_sum_assignment(np.where(sub_a, cost[np.ix_(rest_r, rest_c)], 1e6 + gate))
-    keep = sub_a[ti, di]
-    return np.concatenate([rows_l, rest_r[ti[keep]]]), np.concatenate([cols_l, rest_c[di[keep]]])
-
-
 class MultiTargetTracker:
     """Gated-Hungarian multi-target tracker with constant-velocity Kalman filters.
 
@@ -278,10 +248,11 @@ class MultiTargetTracker:
                 allowed = sub <= self.gate
                 if not np.any(allowed):
                     continue
-                ti, di = _assign(sub, allowed, self.gate)
-                mt.append(group[ti])
-                md.append(cols[di])
-                free[cols[di]] = False
+                ti, di = linear_sum_assignment(np.where(allowed, sub, 1e6 + self.gate))
+                keep = allowed[ti, di]
+                mt.append(group[ti[keep]])
+                md.append(cols[di[keep]])
+                free[cols[di[keep]]] = False
             if mt:
                 matched_t, matched_d = np.concatenate(mt), np.concatenate(md)
         if matched_t.size:
