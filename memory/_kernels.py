@@ -10,10 +10,12 @@ Kalman gain (a closed-form 2 × 2 inverse here, an LU solve in numpy): last-bit 
 (``tests/test_memory_pinned.py`` holds both paths to 1e-9 relative).
 
 Opt-in: set ``RHO_BENCH_NUMBA=1`` (and install numba, the ``fast`` extra). Measured here (2 cores,
-loaded), one PPUM sensor step for 100 people on 200 × 200 cells takes ~1.0 ms with the loops and
-~1.45 ms without, but a process pays ~0.7-0.9 s to import numba and ~1-1.5 s more to set up and
-load the cached machine code: it pays off only after several thousand sensor steps in one process
-(a long sweep's worker), never for one ``rho-bench plan`` call; hence not the default.
+load average ~7.5 from other work; ``tests/benchmarks/test_bench_memory.py``, group
+``memory-wm-ppum``, best of 300 rounds), one PPUM sensor step for 100 people on 200 × 200 cells
+takes 1.15 ms with the loops against 1.70 ms without (the truncated rasterisation alone: 0.17 ms),
+but a process pays ~0.7-0.9 s to import numba and ~1-1.5 s more to set up and load the cached
+machine code: it pays off only after several thousand sensor steps in one process (a long
+sweep's worker), never for one ``rho-bench plan`` call; hence not the default.
 Compiled code is cached on disk next to this file (numba's ``cache=True``).
 """
 
