@@ -20,6 +20,8 @@ Memories (``memory=``):
 
 from __future__ import annotations
 
+import copy
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -46,7 +48,7 @@ from rho_bench.worlds.sensor import Sensor
 from rho_bench.worlds.snapshot import World
 from rho_bench.worlds.truth import DEFAULT_SIGMA, truth_function
 
-__all__ = ["Instance", "make_instance", "random_endpoints", "corridor_endpoints"]
+__all__ = ["Instance", "make_instance", "regular_scenario", "random_endpoints", "corridor_endpoints"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -156,19 +158,7 @@ def make_instance(
     if memory == "truth":
         density = truth(tp)
     else:
-        offline = fit_olm(scn, seed, grid, duration=T, layout_seed=seed, olm=olm)
-        mem = build_memories(offline, [memory])[memory]
-        ev = scn.evaluation
-        t1 = min(ev.observe_at + ev.observe_for, tp)
-        if t1 >= ev.observe_at:
-            sensor = Sensor(scn.sensor, obstacles)
-            scans = scan_times(sensor, ev.observe_at, t1)
-            rng = np.random.default_rng([seed, 11])
-            if ev.protocol == "paper":  # the paper's Case 1 feed: the anomalous pedestrians + white noise
-                feed_anomalous([mem], df, grid, scans, rng, scn.sensor.noise_sd)
-            else:
-                feed_sensor([mem], sensor, df, grid, scans, rng)
-        density = mem.estimate(tp)
+        mem, density = _observed_memory(scn, seed, T, olm, memory, tp, df, grid, obstacles)
     s = np.asarray(scn.robot.start if start is None else start, dtype=float)
     g = np.asarray(scn.robot.goal if goal is None else goal, dtype=float)
     world = World(obstacles, density, s, g, d_safe=scn.robot.d_safe, t=tp, bounds=grid.bounds)
@@ -187,6 +177,69 @@ def make_instance(
         grid=grid,
         robot_speed=scn.robot.speed,
     )
+
+
+def regular_scenario(scn: Scenario) -> Scenario:
+    """The scenario whose regular runs (anomaly attractors off) train the OLM.
+
+    A regular run ignores ``n_anomaly_events`` (it only replaces the on/off of anomaly attractors,
+    which a regular run leaves out), so every N_a of Case 3.2 shares one set of training runs and
+    one fitted OLM, on disk and in memory.
+    """
+    return scn if scn.n_anomaly_events == -1 else scn.replace(n_anomaly_events=-1)
+
+
+@dataclass
+class _Feed:
+    """A memory fed by the robot's sensor up to ``t_fed`` (s), with the random stream it used."""
+
+    memory: object
+    t_fed: float
+    rng: np.random.Generator
+
+
+#: Memories being fed, per (scenario, seed, duration, olm, memory): the runs of one instance
+#: (Case 3: a path every minute, three path samples) arrive in increasing planning time on one
+#: worker, so each continues the last feed instead of replaying the sensor from ``observe_at``.
+#: Replaying and continuing give the same memory: the scans and the random stream are the same.
+_FEEDS: dict[tuple, _Feed] = {}
+_MAX_FEEDS = 4
+
+
+def _observed_memory(
+    scn: Scenario,
+    seed: int,
+    T: float,
+    olm: str,
+    memory: str,
+    tp: float,
+    df: pd.DataFrame,
+    grid: Grid,
+    obstacles: Obstacles,
+) -> tuple[object, DensityMap]:
+    """The memory after its observations up to ``tp`` (a copy the caller owns) and its estimate."""
+    ev = scn.evaluation
+    t1 = min(ev.observe_at + ev.observe_for, tp)
+    key = (scn, seed, T, olm, memory)
+    feed = _FEEDS.get(key)
+    if feed is None or feed.t_fed > t1:
+        offline = fit_olm(regular_scenario(scn), seed, grid, duration=T, layout_seed=seed, olm=olm)
+        feed = _Feed(build_memories(offline, [memory])[memory], -math.inf, np.random.default_rng([seed, 11]))
+    _FEEDS.pop(key, None)
+    _FEEDS[key] = feed
+    while len(_FEEDS) > _MAX_FEEDS:
+        _FEEDS.pop(next(iter(_FEEDS)))
+    if t1 >= ev.observe_at:
+        sensor = Sensor(scn.sensor, obstacles)
+        scans = scan_times(sensor, ev.observe_at, t1)
+        scans = scans[scans > feed.t_fed]
+        if scans.size:
+            if ev.protocol == "paper":  # the paper's Case 1 feed: the anomalous pedestrians + white noise
+                feed_anomalous([feed.memory], df, grid, scans, feed.rng, scn.sensor.noise_sd)
+            else:
+                feed_sensor([feed.memory], sensor, df, grid, scans, feed.rng)
+            feed.t_fed = float(scans[-1])
+    return copy.deepcopy(feed.memory), feed.memory.estimate(tp)
 
 
 def random_endpoints(

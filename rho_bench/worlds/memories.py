@@ -55,7 +55,7 @@ from rho_bench.worlds.crowd_sim import attracted_at, simulate
 from rho_bench.worlds.disk_cache import cached_olm, cached_simulation
 from rho_bench.worlds.scenario import Scenario
 from rho_bench.worlds.sensor import Sensor
-from rho_bench.worlds.trajectories import positions_at
+from rho_bench.worlds.trajectories import SampleIndex
 from rho_bench.worlds.truth import count_series, density_from_points
 
 __all__ = [
@@ -417,7 +417,7 @@ def feed_sensor(
     observe each scan. Returns the number of scans. The same detections go to every memory."""
     mems = list(memories)
     fov_cache: dict[tuple, np.ndarray] = {}
-    df = trajectories[["t", "id", "x", "y"]]
+    index = SampleIndex(trajectories)
     times = np.asarray(times, dtype=float).reshape(-1)
     for t in times:
         pose = sensor.pose_at(float(t))
@@ -426,7 +426,7 @@ def feed_sensor(
             fov = sensor.fov_mask(grid, pose)
             if sensor.spec.path is None:
                 fov_cache[pose] = fov
-        det = sensor.detect(positions_at(df, float(t)), pose, rng)
+        det = sensor.detect(index.nearest(float(t)), pose, rng)
         det = det[grid.contains(det)] if det.shape[0] else det
         for m in mems:
             m.observe(det, fov, float(t))

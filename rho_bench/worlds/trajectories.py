@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-__all__ = ["COLUMNS", "add_velocities", "positions_at", "check_table"]
+__all__ = ["COLUMNS", "SampleIndex", "add_velocities", "positions_at", "check_table"]
 
 COLUMNS = ("t", "id", "x", "y", "vx", "vy")
 
@@ -50,6 +50,41 @@ def check_table(df: pd.DataFrame, name: str = "trajectories") -> pd.DataFrame:
     if len(df) and not np.all(np.isfinite(df[["t", "x", "y"]].to_numpy(dtype=float))):
         raise ValueError(f"{name}: t, x and y must be finite")
     return df
+
+
+class SampleIndex:
+    """The rows of a trajectory table grouped by sample time, for fast repeated look-ups.
+
+    ``positions_at(df, t)`` filters the whole table (and pandas copies its ``attrs``) on every call;
+    a sensor fed for an hour at 1 Hz calls it thousands of times. This index sorts the table by
+    ``t`` once (stable, so the rows of one sample keep their order) and answers
+    :meth:`nearest` with a slice.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        A trajectory table with columns ``t, x, y`` (s, m).
+    """
+
+    def __init__(self, df: pd.DataFrame) -> None:
+        t = df["t"].to_numpy(dtype=float)
+        order = np.argsort(t, kind="stable")
+        self._t = t[order]
+        self._xy = df[["x", "y"]].to_numpy(dtype=float)[order]
+        self.times = np.unique(self._t)
+        self._lo = np.searchsorted(self._t, self.times, side="left")
+        self._hi = np.searchsorted(self._t, self.times, side="right")
+
+    def nearest(self, t: float) -> np.ndarray:
+        """Positions (m), shape ``(N, 2)``, at the sample time nearest to ``t`` (s; ties to the
+        earlier one) — the same rows, in the same order, as ``positions_at(df, t)``."""
+        times = self.times
+        if times.size == 0:
+            return np.zeros((0, 2))
+        k = int(np.clip(np.searchsorted(times, t), 0, times.size - 1))
+        if k > 0 and abs(times[k - 1] - t) <= abs(times[k] - t):
+            k -= 1
+        return self._xy[self._lo[k] : self._hi[k]]
 
 
 def positions_at(df: pd.DataFrame, t: float, mode: str = "nearest") -> np.ndarray:
