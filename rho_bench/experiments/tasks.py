@@ -271,8 +271,17 @@ def run_plan(spec: RunSpec) -> dict[str, Any]:
     olm_part = () if _olm_of(task_opts) == DEFAULT_OLM else (_olm_of(task_opts),)  # default ids unchanged
     sid = snapshot_id(repr(inst.scenario), spec.crowd, spec.n_a, inst.t_plan, spec.seed, inst.memory_name,
                       *olm_part)
+    # the truth when a robot driving the straight line at nominal speed would arrive (one map for
+    # every planner of the instance, so they share the snapshot; Case 3.2's figure draws it)
+    t_arrive = inst.t_plan + float(np.linalg.norm(inst.goal - inst.start)) / inst.robot_speed
     out[SNAPSHOT_KEY] = snapshot_of_world(
-        sid, inst.world, {"estimate": inst.world.density, "truth": scoring.truth(inst.t_plan)}
+        sid,
+        inst.world,
+        {
+            "estimate": inst.world.density,
+            "truth": scoring.truth(inst.t_plan),
+            "truth_arrival": scoring.truth(t_arrive),
+        },
     )
     return out
 

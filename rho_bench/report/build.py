@@ -16,6 +16,7 @@ from rho_bench.report import figures as F
 from rho_bench.report.tables import (
     Table,
     benchmark_tables,
+    case3_crowd_met,
     memory_tables,
     plan_runs,
     run_overview,
@@ -37,6 +38,7 @@ SECTIONS: tuple[str, ...] = (
     "Paper Table II: Case 2 travel time",
     "Paper Table III: Case 3.1 corridor",
     "Paper Table IV: Case 3.2 city",
+    "Case 3: crowd met along the paths",
     "Memory error on other worlds",
     "pytest-benchmark",
     "Figures",
@@ -143,6 +145,9 @@ def write_report(
     lines += ["## Paper Table IV: Case 3.2 city", ""] + _tables(
         table_iv(df), "No Case 3.2 (case3-city) plans with travel times."
     )
+    lines += ["## Case 3: crowd met along the paths", ""] + _tables(
+        case3_crowd_met(df), "No Case 3 plans with travel times."
+    )
     lines += ["## Memory error on other worlds", ""] + _tables(
         memory_tables(df), "No memory evaluations outside Case 1."
     )
@@ -214,9 +219,21 @@ def _figures(df: pd.DataFrame, out: Path) -> list[str]:
     )
     _figure(
         lines,
-        "Case 3.2 example",
+        "Case 3.1 travel time over the 20 minutes",
+        lambda: F.corridor_timeline(df, out / "fig_case3_corridor_timeline.png"),
+        "no Case 3.1 travel times.",
+        out,
+    )
+    _figure(
+        lines,
+        "Case 3.2 example (paper Fig. 12)",
         lambda: F.path_example(
-            df, out / "fig_case3_city_example.png", "case3-city", "Case 3.2 example", n_a=20
+            df,
+            out / "fig_case3_city_example.png",
+            "case3-city",
+            "Case 3.2 example",
+            n_a=20,
+            layer="truth_arrival",
         ),
         "no stored Case 3.2 paths.",
         out,

@@ -18,7 +18,7 @@ import pandas as pd  # noqa: E402
 from memory.fusion import combine  # noqa: E402
 from rho_bench.experiments.snapshots import read_snapshot  # noqa: E402
 from rho_bench.report.plots import plot_paths  # noqa: E402
-from rho_bench.report.stats import charged_times  # noqa: E402
+from rho_bench.report.stats import charged_times, mean_ci  # noqa: E402
 from rho_bench.report.tables import plan_runs, rmse_columns  # noqa: E402
 
 __all__ = [
@@ -27,6 +27,7 @@ __all__ = [
     "case1_error_curves",
     "path_example",
     "memory_map_example",
+    "corridor_timeline",
 ]
 
 
@@ -126,13 +127,21 @@ def _results_root(df: pd.DataFrame) -> Path | None:
 
 
 def path_example(
-    df: pd.DataFrame, path: Path, scenario: str, title: str, crowd: int | None = None, n_a: int | None = None
+    df: pd.DataFrame,
+    path: Path,
+    scenario: str,
+    title: str,
+    crowd: int | None = None,
+    n_a: int | None = None,
+    layer: str = "truth",
 ) -> Path | None:
     """Every stored path of one scenario instance (lowest seed, given crowd / N_a) over its stored map.
 
     The map (obstacles, ground-truth density at planning time) is the run's map snapshot
     (``map_file`` beside the result table, :mod:`rho_bench.experiments.snapshots`); without one the
-    paths are drawn alone and the title says so.
+    paths are drawn alone and the title says so. ``layer`` names the snapshot's map drawn under the
+    paths (``truth``: at planning time; ``truth_arrival``: at the straight-line arrival time, falling
+    back to ``truth`` for older snapshots).
     """
     runs = plan_runs(df)
     if not len(runs):
@@ -166,7 +175,11 @@ def path_example(
         if v is not None and not (isinstance(v, float) and math.isnan(v)):
             desc += f", {k} {v:g}"
     note = "" if snap is not None else " (no stored map)"
-    return plot_paths(path, snap, paths, title=f"{title}: {scenario}, {desc}{note}", dpi=90)
+    if snap is not None and layer not in snap.layers:
+        layer = "truth"
+    if snap is not None and layer == "truth_arrival":
+        note += ", truth at the straight-line arrival time"
+    return plot_paths(path, snap, paths, layer=layer, title=f"{title}: {scenario}, {desc}{note}", dpi=90)
 
 
 def _same(runs: pd.DataFrame, first: pd.Series, cols: tuple[str, ...]) -> pd.Series:
@@ -211,4 +224,43 @@ def memory_map_example(df: pd.DataFrame, path: Path) -> Path | None:
         ax.set_aspect("equal")
     fig.colorbar(im, ax=axes.ravel().tolist(), shrink=0.8, label="share of the crowd per cell")
     fig.suptitle(f"Crowd maps at t = {snap.t:g} s of {first['scenario']}, seed {int(first['seed'])}")
+    return _save(fig, path)
+
+
+def corridor_timeline(df: pd.DataFrame, path: Path, scenario: str = "case3-corridor") -> Path | None:
+    """Case 3.1: travel time (s) of each framework's path against its planning time (min), one panel
+    per yardstick; per minute the mean over seeds of the successful paths with a 95 % CI band. The
+    dashed line marks the anomaly's removal (10 min). None without Case 3.1 travel times."""
+    runs = plan_runs(df)
+    if not len(runs):
+        return None
+    runs = runs[(runs["scenario"] == scenario) & runs["travel_time_s"].notna() & runs["t_plan_s"].notna()]
+    runs = runs[runs["success"].fillna(False).astype(bool)]
+    if not len(runs):
+        return None
+    yard = runs["yardstick"].fillna("weidmann") if "yardstick" in runs else pd.Series("weidmann", runs.index)
+    runs = runs.assign(yardstick=yard)
+    ysticks = sorted(runs["yardstick"].unique())
+    fig, axes = plt.subplots(
+        1, len(ysticks), figsize=(6.2 * len(ysticks), 4.2), layout="constrained", squeeze=False
+    )
+    for ax, ystick in zip(axes[0], ysticks, strict=True):
+        g = runs[runs["yardstick"] == ystick]
+        for label in sorted(g["label"].unique()):
+            h = g[g["label"] == label]
+            ts, ms, lo, hi = [], [], [], []
+            for tp, k in h.groupby("t_plan_s"):
+                m, half, _ = mean_ci(k.groupby("seed")["travel_time_s"].mean())
+                ts.append(float(tp) / 60.0)
+                ms.append(m)
+                half = half if math.isfinite(half) else 0.0
+                lo.append(m - half)
+                hi.append(m + half)
+            (line,) = ax.plot(ts, ms, "-o", ms=3, label=label)
+            ax.fill_between(ts, lo, hi, color=line.get_color(), alpha=0.15, lw=0)
+        ax.axvline(10.0, color="k", ls="--", lw=1)
+        ax.set_xlabel("planning time (min)")
+        ax.set_ylabel("estimated travel time (s)")
+        ax.set_title(f"Case 3.1 corridor, yardstick {ystick}", fontsize=9)
+        ax.legend(fontsize=7)
     return _save(fig, path)

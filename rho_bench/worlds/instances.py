@@ -23,7 +23,7 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
@@ -196,6 +196,9 @@ class _Feed:
     memory: object
     t_fed: float
     rng: np.random.Generator
+    #: what was handed out per planning time (s): (the memory's copy, its estimate); a second block
+    #: of the same experiment (another yardstick) asks for the same times again
+    done: dict[float, tuple[object, DensityMap]] = field(default_factory=dict)
 
 
 #: Memories being fed, per (scenario, seed, duration, olm, memory): the runs of one instance
@@ -222,6 +225,9 @@ def _observed_memory(
     t1 = min(ev.observe_at + ev.observe_for, tp)
     key = (scn, seed, T, olm, memory)
     feed = _FEEDS.get(key)
+    if feed is not None and tp in feed.done:
+        mem, density = feed.done[tp]
+        return copy.deepcopy(mem), density
     if feed is None or feed.t_fed > t1:
         offline = fit_olm(regular_scenario(scn), seed, grid, duration=T, layout_seed=seed, olm=olm)
         feed = _Feed(build_memories(offline, [memory])[memory], -math.inf, np.random.default_rng([seed, 11]))
@@ -239,7 +245,9 @@ def _observed_memory(
             else:
                 feed_sensor([feed.memory], sensor, df, grid, scans, feed.rng)
             feed.t_fed = float(scans[-1])
-    return copy.deepcopy(feed.memory), feed.memory.estimate(tp)
+    out = copy.deepcopy(feed.memory), feed.memory.estimate(tp)
+    feed.done[tp] = out
+    return copy.deepcopy(out[0]), out[1]
 
 
 def random_endpoints(
