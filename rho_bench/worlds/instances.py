@@ -30,6 +30,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from formulations.obstacles import Obstacles
+from memory import OfflineOnly
 from memory.grid import DensityMap, Grid
 from rho_bench.worlds.geometry import scenario_obstacles
 from rho_bench.worlds.memories import (
@@ -235,7 +236,7 @@ def _observed_memory(
     _FEEDS[key] = feed
     while len(_FEEDS) > _MAX_FEEDS:
         _FEEDS.pop(next(iter(_FEEDS)))
-    if t1 >= ev.observe_at:
+    if t1 >= ev.observe_at and not isinstance(feed.memory, OfflineOnly):  # the OLM learns nothing on line
         sensor = Sensor(scn.sensor, obstacles)
         scans = scan_times(sensor, ev.observe_at, t1)
         scans = scans[scans > feed.t_fed]
