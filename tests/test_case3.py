@@ -154,20 +154,56 @@ def _store(root) -> ResultStore:
         for planner, backend in FRAMEWORKS:
             for seed in range(3):
                 for t in (60.0, 240.0, 360.0, 1200.0):
-                    spec = RunSpec("case3-corridor", "plan", "case3-corridor", None, None, t, None, planner,
-                                   backend, seed, 300.0, opts)
-                    cols = {"status": "reached", "memory": OWN[planner], "yardstick": yardstick,
-                            "travel_time_s": _tt(planner, seed, t, yardstick), "free_time_s": 28.0,
-                            "density_integral": 0.5, "plan_time_s": 0.1}
+                    spec = RunSpec(
+                        "case3-corridor",
+                        "plan",
+                        "case3-corridor",
+                        None,
+                        None,
+                        t,
+                        None,
+                        planner,
+                        backend,
+                        seed,
+                        300.0,
+                        opts,
+                    )
+                    cols = {
+                        "status": "reached",
+                        "memory": OWN[planner],
+                        "yardstick": yardstick,
+                        "travel_time_s": _tt(planner, seed, t, yardstick),
+                        "free_time_s": 28.0,
+                        "density_integral": 0.5,
+                        "plan_time_s": 0.1,
+                    }
                     store.write(make_row(spec, cols, 0.0, 1.0, ENV))
                 for na in (0, 20):
                     for t in (900.0, 1800.0):
-                        spec = RunSpec("case3-city", "plan", "case3-city", None, na, t, None, planner, backend,
-                                       seed, 600.0, opts)
+                        spec = RunSpec(
+                            "case3-city",
+                            "plan",
+                            "case3-city",
+                            None,
+                            na,
+                            t,
+                            None,
+                            planner,
+                            backend,
+                            seed,
+                            600.0,
+                            opts,
+                        )
                         failed = planner == "cg1" and seed == 2 and t == 900.0
-                        cols = {"status": "stalled" if failed else "reached", "memory": OWN[planner],
-                                "yardstick": yardstick, "travel_time_s": _tt(planner, seed, t, yardstick) + na,
-                                "free_time_s": 76.0, "density_integral": 1.0 + na, "plan_time_s": 0.2}
+                        cols = {
+                            "status": "stalled" if failed else "reached",
+                            "memory": OWN[planner],
+                            "yardstick": yardstick,
+                            "travel_time_s": _tt(planner, seed, t, yardstick) + na,
+                            "free_time_s": 76.0,
+                            "density_integral": 1.0 + na,
+                            "plan_time_s": 0.2,
+                        }
                         store.write(make_row(spec, cols, 0.0, 1.0, ENV))
     return store
 
@@ -186,8 +222,15 @@ def test_tables_iii_and_iv_from_a_tiny_store(tmp_path):
     assert w.loc[0, "cg1+olm (s)"] == fmt_ci(m, h) + " (n=3)"
     assert w.loc[0, "cg1 paper (s)"] == "192.10"
     # T_s of rho vs astar over all 20 min: per pair, per seed mean, mean ± CI over seeds
-    ts = [np.mean([1 - _tt("rho", s, t, "weidmann") / _tt("astar", s, t, "weidmann")
-                   for t in (60.0, 240.0, 360.0, 1200.0)]) for s in range(3)]
+    ts = [
+        np.mean(
+            [
+                1 - _tt("rho", s, t, "weidmann") / _tt("astar", s, t, "weidmann")
+                for t in (60.0, 240.0, 360.0, 1200.0)
+            ]
+        )
+        for s in range(3)
+    ]
     m, h, _ = mean_ci(ts)
     assert w.loc[3, "T_s rho vs astar"] == fmt_ci(m, h, 1, 100.0, " %")
     assert "T_s rho-guided vs cg2+pum" in w.columns and w.loc[3, "T_s vs astar paper"] == "68.10 %"
@@ -201,8 +244,11 @@ def test_tables_iii_and_iv_from_a_tiny_store(tmp_path):
     ts = []
     for s in range(3):
         times = (1800.0,) if s == 2 else (900.0, 1800.0)
-        ts.append(np.mean([1 - (_tt("rho", s, t, "weidmann") + 20) / (_tt("cg1", s, t, "weidmann") + 20)
-                           for t in times]))
+        ts.append(
+            np.mean(
+                [1 - (_tt("rho", s, t, "weidmann") + 20) / (_tt("cg1", s, t, "weidmann") + 20) for t in times]
+            )
+        )
     m, h, n = mean_ci(ts)
     assert row["N_a=20: ours"] == fmt_ci(m, h, 1, 100.0, " %") + " (n=3)"
     assert row["N_a=20: paper"] == "48.77 %"
