@@ -6,6 +6,7 @@ an empty list means the data is absent.
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
 
@@ -13,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from rho_bench.report import paper
+from rho_bench.report.fusion import CASE1_SCENARIOS, table_i_fusion
 from rho_bench.report.stats import charged_times, fmt_ci, mean_ci, paired_ts, shifted_geometric_mean
 
 __all__ = [
@@ -28,6 +30,7 @@ __all__ = [
     "table_iv",
     "case3_crowd_met",
     "memory_tables",
+    "real_olm_tables",
     "rmse_columns",
     "to_markdown",
     "benchmark_tables",
@@ -45,6 +48,8 @@ class Table:
 
     title: str
     frame: pd.DataFrame
+    note: str = ""
+    """A plain sentence printed under the table (empty: none)."""
 
 
 def to_markdown(frame: pd.DataFrame) -> str:
@@ -416,28 +421,10 @@ def _memory_eval_runs(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def table_i(df: pd.DataFrame) -> list[Table]:
-    """Paper Table I (Case 1): average RMSE per memory, Anomaly 1 and 2, mean ± 95 % CI over seeds."""
-    runs = _memory_eval_runs(df)
-    runs = runs[runs["scenario"].isin(["case1-anomaly1", "case1-anomaly2"])] if len(runs) else runs
-    cols = rmse_columns(runs) if len(runs) else []
-    if not cols:
-        return []
-    rows = []
-    for col in cols:
-        mem = col[5:]
-        row = {"memory": mem}
-        for scen, name in (("case1-anomaly1", "Anomaly 1"), ("case1-anomaly2", "Anomaly 2")):
-            m, half, n = mean_ci(runs.loc[runs["scenario"] == scen, col])
-            row[f"{name}: ours"] = fmt_ci(m, half, 4) + f" (n={n})"
-            pv = paper.TABLE_I.get(mem, {}).get(scen)
-            row[f"{name}: paper"] = _fmt(pv, 4) if pv is not None else "–"
-        rows.append(row)
-    return [
-        Table(
-            "Table I, Case 1: average RMSE vs ground truth over the evaluated window, mean ± 95 % CI",
-            pd.DataFrame(rows),
-        )
-    ]
+    """Paper Table I (Case 1) per experiment and protocol (robot, paper): every memory's average RMSE
+    ± 95 % CI over seeds, paired differences to the OLM and PUM, the paper's values, and a sentence on
+    whether PPUM < PUM < OLM holds (see :func:`rho_bench.report.fusion.table_i_fusion`)."""
+    return [Table(title, frame, note) for title, frame, note in table_i_fusion(df)]
 
 
 def memory_tables(df: pd.DataFrame) -> list[Table]:
@@ -445,7 +432,7 @@ def memory_tables(df: pd.DataFrame) -> list[Table]:
     runs = _memory_eval_runs(df)
     if not len(runs):
         return []
-    runs = runs[~runs["scenario"].isin(["case1-anomaly1", "case1-anomaly2"])]
+    runs = runs[~runs["scenario"].isin(list(CASE1_SCENARIOS.values()))]
     tables = []
     for scen, g in runs.groupby("scenario", sort=True):
         cols = rmse_columns(g)
@@ -456,6 +443,44 @@ def memory_tables(df: pd.DataFrame) -> list[Table]:
             m, half, n = mean_ci(g[col])
             rows.append({"memory": col[5:], "RMSE": fmt_ci(m, half, 4), "runs": n})
         tables.append(Table(f"Memory RMSE on {scen}, mean ± 95 % CI over seeds", pd.DataFrame(rows)))
+    return tables
+
+
+_REAL_OLM_TITLES = {
+    "atc-hours": (
+        "ATC 24 Oct 2012: OLMs fitted on 09:00–15:00, scored per hour (_test files, ~10 % of people)"
+    ),
+    "edinburgh-days": "Edinburgh Forum: OLMs fitted on two days, scored on the held-out third",
+}
+
+
+def real_olm_tables(df: pd.DataFrame) -> list[Table]:
+    """The "real crowds" table: RMSE (×10⁻³) per OLM per evaluated hour or day, beside the per-cell
+    mean (OLM ``mean``), from stored ``real-olm`` rows (:mod:`rho_bench.evaluation.real_olms`)."""
+    if not len(df) or "units_json" not in df:
+        return []
+    runs = df[(df["task"] == "real-olm") & (df["status"] == "ok")]
+    tables = []
+    for _, r in runs.sort_values(["scenario", "experiment"]).iterrows():
+        units = json.loads(r["units_json"])
+        olms = [c[5:] for c in r.index if c.startswith("rmse_") and pd.notna(r[c])]
+        olms = sorted(olms, key=lambda o: (o == "mean", o))  # the per-cell mean last, as the yardstick
+        rows = []
+        for unit, v in units.items():
+            row = {"evaluated": unit}
+            for o in olms:
+                row[f"{o} RMSE"] = _fmt(1e3 * v[o], 3) if o in v and v[o] is not None else "–"
+                if o != "mean" and "mean" in v and v.get(o) is not None and v["mean"]:
+                    row[f"{o} / mean"] = f"{v[o] / v['mean']:.3f}"
+            row["bins (60 s)"] = v.get("bins", "–")
+            row["empty bins"] = v.get("empty_bins", "–")
+            rows.append(row)
+        missing = json.loads(r.get("missing_json") or "[]") if "missing_json" in r else []
+        note = "Absent from the data folder: " + ", ".join(missing) + "." if missing else ""
+        title = _REAL_OLM_TITLES.get(str(r["scenario"]), str(r["scenario"])) + (
+            "; RMSE ×10⁻³ of the normalised maps, mean over the unit's 60 s bins"
+        )
+        tables.append(Table(title, pd.DataFrame(rows), note))
     return tables
 
 
