@@ -24,7 +24,14 @@ from typing import Any
 from rho_bench.commands import COMMANDS
 from rho_bench.commands.arguments import add_cache_arguments, nonneg_int
 from rho_bench.evaluation.yardsticks import DEFAULT_YARDSTICK, YARDSTICKS
-from rho_bench.experiments.config import MAX_CROWD, MAX_DURATION_S, MAX_SEED, MAX_T_PLAN_S, validate_specs
+from rho_bench.experiments.config import (
+    MAX_CROWD,
+    MAX_DURATION_S,
+    MAX_N_A,
+    MAX_SEED,
+    MAX_T_PLAN_S,
+    validate_specs,
+)
 from rho_bench.experiments.rows import SNAPSHOT_KEY, plan_json
 from rho_bench.experiments.runner import make_row
 from rho_bench.experiments.spec import RunSpec
@@ -68,6 +75,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--crowd", type=nonneg_int, default=None, help="Case 2 crowd size: 30, 60 or 100")
     p.add_argument(
+        "--na", type=nonneg_int, default=None, help="Case 3.2 N_a: anomaly events in the run (paper: 0 .. 20)"
+    )
+    p.add_argument(
         "--memory",
         default=None,
         help="memory every planner plans on; default each planner's own (rho ppum, cg1 olm, cg2 pum)",
@@ -107,9 +117,11 @@ def build_specs(args: argparse.Namespace) -> list[RunSpec]:
         raise ValueError(f"--seed: must be in [0, {MAX_SEED}], got {args.seed}")
     if args.crowd is not None and args.crowd > MAX_CROWD:
         raise ValueError(f"--crowd: must be in [0, {MAX_CROWD}] people, got {args.crowd}")
+    if args.na is not None and args.na > MAX_N_A:
+        raise ValueError(f"--na: must be in [0, {MAX_N_A}] anomaly events, got {args.na}")
     planners = parse_planners(args.planner)
     if args.scenario is None:
-        for name in ("crowd", "memory", "t_plan", "duration"):
+        for name in ("crowd", "na", "memory", "t_plan", "duration"):
             if getattr(args, name) is not None:
                 raise ValueError(f"--{name.replace('_', '-')}: applies to --scenario runs only")
         task, scenario = "random-map", "random"
@@ -134,6 +146,7 @@ def build_specs(args: argparse.Namespace) -> list[RunSpec]:
             task=task,
             scenario=scenario,
             crowd=args.crowd,
+            n_a=args.na,
             t_plan_s=args.t_plan,
             memory=args.memory,
             planner=name,
@@ -232,6 +245,7 @@ def main(args: argparse.Namespace) -> int:
         outs.append(o)
     if args.scenario:
         crowd = f", crowd {args.crowd}" if args.crowd is not None else ""
+        crowd += f", N_a {args.na}" if args.na is not None else ""
         title = f"{args.scenario}{crowd}, seed {args.seed}, yardstick {args.yardstick}"
     else:
         title = f"random map, seed {args.seed}, yardstick {args.yardstick}"
