@@ -178,7 +178,7 @@ def path_example(
     if snap is not None and layer not in snap.layers:
         layer = "truth"
     if snap is not None and layer == "truth_arrival":
-        note += ", truth at the straight-line arrival time"
+        note += "\nunder the truth at the straight-line arrival time (t_plan + |goal - start| / v0)"
     return plot_paths(path, snap, paths, layer=layer, title=f"{title}: {scenario}, {desc}{note}", dpi=90)
 
 
