@@ -123,9 +123,9 @@ def test_incremental_feed_equals_a_replay():
     scn = load_scenario("case3-corridor")
     ev = dataclasses.replace(scn.evaluation, observe_at=20.0, observe_for=200.0, train_runs=1)
     scn = scn.replace(duration=150.0, evaluation=ev)
-    instances._FEEDS.clear()
+    instances.clear_feeds()
     replay = instances.make_instance(scn, 3, t_plan=120.0, memory="ppum")
-    instances._FEEDS.clear()
+    instances.clear_feeds()
     first = instances.make_instance(scn, 3, t_plan=60.0, memory="ppum")
     cont = instances.make_instance(scn, 3, t_plan=120.0, memory="ppum")
     np.testing.assert_array_equal(replay.world.density.values, cont.world.density.values)
@@ -133,7 +133,7 @@ def test_incremental_feed_equals_a_replay():
     # the instance's memory is its own copy: querying it does not move the feed on
     assert cont.memory is not replay.memory
     np.testing.assert_array_equal(cont.memory.estimate(120.0).values, replay.world.density.values)
-    instances._FEEDS.clear()
+    instances.clear_feeds()
 
 
 # ---------------------------------------------------------------------------------------------------

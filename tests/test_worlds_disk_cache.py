@@ -17,7 +17,7 @@ import pytest
 from rho_bench import cli
 from rho_bench.experiments import tasks
 from rho_bench.worlds import disk_cache as dc
-from rho_bench.worlds import load_scenario, simulate
+from rho_bench.worlds import instances, load_scenario, simulate
 from rho_bench.worlds import memories as wm
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -215,6 +215,7 @@ def test_cache_dir_default_and_environment(monkeypatch: pytest.MonkeyPatch, tmp_
 def _forget_in_process() -> None:
     wm.simulate_cached.cache_clear()
     tasks._instance.cache_clear()
+    instances.clear_feeds()  # the memories fed in this process (they hold their OLM)
 
 
 def test_cli_cache_flags(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:

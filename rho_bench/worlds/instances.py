@@ -49,7 +49,14 @@ from rho_bench.worlds.sensor import Sensor
 from rho_bench.worlds.snapshot import World
 from rho_bench.worlds.truth import DEFAULT_SIGMA, truth_function
 
-__all__ = ["Instance", "make_instance", "regular_scenario", "random_endpoints", "corridor_endpoints"]
+__all__ = [
+    "Instance",
+    "make_instance",
+    "clear_feeds",
+    "regular_scenario",
+    "random_endpoints",
+    "corridor_endpoints",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -208,6 +215,12 @@ class _Feed:
 #: Replaying and continuing give the same memory: the scans and the random stream are the same.
 _FEEDS: dict[tuple, _Feed] = {}
 _MAX_FEEDS = 4
+
+
+def clear_feeds() -> None:
+    """Forget the memories being fed in this process (the next instance replays the sensor and
+    fits, or loads, its OLM again)."""
+    _FEEDS.clear()
 
 
 def _observed_memory(
