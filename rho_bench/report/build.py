@@ -13,10 +13,12 @@ import pandas as pd
 
 from rho_bench.experiments.store import read_results
 from rho_bench.report import figures as F
+from rho_bench.report.maps import map_scores
 from rho_bench.report.tables import (
     Table,
     benchmark_tables,
     case3_crowd_met,
+    crowd_met,
     memory_tables,
     plan_runs,
     real_olm_tables,
@@ -37,6 +39,8 @@ SECTIONS: tuple[str, ...] = (
     "Solver comparison",
     "Paper Table I: Case 1 memory error",
     "Paper Table II: Case 2 travel time",
+    "Crowd met: the rooms and the paths",
+    "The map each planner got",
     "Paper Table III: Case 3.1 corridor",
     "Paper Table IV: Case 3.2 city",
     "Case 3: crowd met along the paths",
@@ -143,6 +147,12 @@ def write_report(
     lines += ["## Paper Table II: Case 2 travel time", ""] + _tables(
         table_ii(df), "No Case 2 plans with travel times."
     )
+    lines += ["## Crowd met: the rooms and the paths", ""] + _tables(
+        crowd_met(df), "No Case 2 or Case 3 plans with room statistics."
+    )
+    lines += ["## The map each planner got", ""] + _tables(
+        map_scores(df), "No stored Case 2 or Case 3 maps with a memory's estimate."
+    )
     lines += ["## Paper Table III: Case 3.1 corridor", ""] + _tables(
         table_iii(df), "No Case 3.1 (case3-corridor) plans with travel times."
     )
@@ -211,7 +221,10 @@ def _figures(df: pd.DataFrame, out: Path) -> list[str]:
     _figure(
         lines,
         "Fig. 11: Case 2 example",
-        lambda: F.path_example(df, out / "fig11_case2_example.png", "case2", "Case 2 example", crowd=100),
+        lambda: (
+            F.case2_example(df, out / "fig11_case2_example.png")
+            or F.path_example(df, out / "fig11_case2_example.png", "case2", "Case 2 example", crowd=100)
+        ),
         "no stored Case 2 paths.",
         out,
     )
@@ -240,7 +253,7 @@ def _figures(df: pd.DataFrame, out: Path) -> list[str]:
             "case3-city",
             "Case 3.2 example",
             n_a=20,
-            layer="truth_arrival",
+            layer=("truth", "arrival"),
         ),
         "no stored Case 3.2 paths.",
         out,
