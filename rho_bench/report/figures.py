@@ -306,7 +306,7 @@ def corridor_timeline(df: pd.DataFrame, path: Path, scenario: str = "case3-corri
                 hi.append(m + half)
             (line,) = ax.plot(ts, ms, "-o", ms=3, label=label)
             ax.fill_between(ts, lo, hi, color=line.get_color(), alpha=0.15, lw=0)
-        ax.axvline(10.0, color="k", ls="--", lw=1)
+        ax.axvline(10.0, color="k", ls="--", lw=1, label="anomaly removed (10 min)")
         ax.set_xlabel("planning time (min)")
         ax.set_ylabel("estimated travel time (s)")
         ax.set_title(f"Case 3.1 corridor, yardstick {ystick}", fontsize=9)
