@@ -18,7 +18,7 @@ import pandas as pd  # noqa: E402
 from memory.fusion import combine  # noqa: E402
 from rho_bench.experiments.snapshots import read_snapshot  # noqa: E402
 from rho_bench.report.plots import plot_paths  # noqa: E402
-from rho_bench.report.stats import charged_times  # noqa: E402
+from rho_bench.report.stats import charged_times, mean_ci  # noqa: E402
 from rho_bench.report.tables import plan_runs, rmse_columns  # noqa: E402
 
 __all__ = [
@@ -28,6 +28,7 @@ __all__ = [
     "path_example",
     "case2_example",
     "memory_map_example",
+    "corridor_timeline",
 ]
 
 
@@ -127,13 +128,21 @@ def _results_root(df: pd.DataFrame) -> Path | None:
 
 
 def path_example(
-    df: pd.DataFrame, path: Path, scenario: str, title: str, crowd: int | None = None, n_a: int | None = None
+    df: pd.DataFrame,
+    path: Path,
+    scenario: str,
+    title: str,
+    crowd: int | None = None,
+    n_a: int | None = None,
+    layer: str | tuple[str, ...] = "truth",
 ) -> Path | None:
     """Every stored path of one scenario instance (lowest seed, given crowd / N_a) over its stored map.
 
     The map (obstacles, ground-truth density at planning time) is the run's map snapshot
     (``map_file`` beside the result table, :mod:`rho_bench.experiments.snapshots`); without one the
-    paths are drawn alone and the title says so.
+    paths are drawn alone and the title says so. ``layer`` names the snapshot's map(s) drawn under
+    the paths (``truth``: at planning time; ``("truth", "arrival")``: beside it the truth at arrival);
+    layers a snapshot lacks are left out.
     """
     runs = plan_runs(df)
     if not len(runs):
@@ -167,7 +176,11 @@ def path_example(
         if v is not None and not (isinstance(v, float) and math.isnan(v)):
             desc += f", {k} {v:g}"
     note = "" if snap is not None else " (no stored map)"
-    return plot_paths(path, snap, paths, title=f"{title}: {scenario}, {desc}{note}", dpi=90)
+    layers = (layer,) if isinstance(layer, str) else tuple(layer)
+    if snap is not None:
+        layers = tuple(k for k in layers if k in snap.layers) or ("truth",)
+    shown: str | tuple[str, ...] = layers[0] if len(layers) == 1 else layers
+    return plot_paths(path, snap, paths, layer=shown, title=f"{title}: {scenario}, {desc}{note}", dpi=90)
 
 
 #: The frameworks' labels in a Case 2 store (each planner on its own memory).
@@ -259,4 +272,43 @@ def memory_map_example(df: pd.DataFrame, path: Path) -> Path | None:
         ax.set_aspect("equal")
     fig.colorbar(im, ax=axes.ravel().tolist(), shrink=0.8, label="share of the crowd per cell")
     fig.suptitle(f"Crowd maps at t = {snap.t:g} s of {first['scenario']}, seed {int(first['seed'])}")
+    return _save(fig, path)
+
+
+def corridor_timeline(df: pd.DataFrame, path: Path, scenario: str = "case3-corridor") -> Path | None:
+    """Case 3.1: travel time (s) of each framework's path against its planning time (min), one panel
+    per yardstick; per minute the mean over seeds of the successful paths with a 95 % CI band. The
+    dashed line marks the anomaly's removal (10 min). None without Case 3.1 travel times."""
+    runs = plan_runs(df)
+    if not len(runs):
+        return None
+    runs = runs[(runs["scenario"] == scenario) & runs["travel_time_s"].notna() & runs["t_plan_s"].notna()]
+    runs = runs[runs["success"].fillna(False).astype(bool)]
+    if not len(runs):
+        return None
+    yard = runs["yardstick"].fillna("weidmann") if "yardstick" in runs else pd.Series("weidmann", runs.index)
+    runs = runs.assign(yardstick=yard)
+    ysticks = sorted(runs["yardstick"].unique())
+    fig, axes = plt.subplots(
+        1, len(ysticks), figsize=(6.2 * len(ysticks), 4.2), layout="constrained", squeeze=False
+    )
+    for ax, ystick in zip(axes[0], ysticks, strict=True):
+        g = runs[runs["yardstick"] == ystick]
+        for label in sorted(g["label"].unique()):
+            h = g[g["label"] == label]
+            ts, ms, lo, hi = [], [], [], []
+            for tp, k in h.groupby("t_plan_s"):
+                m, half, _ = mean_ci(k.groupby("seed")["travel_time_s"].mean())
+                ts.append(float(tp) / 60.0)
+                ms.append(m)
+                half = half if math.isfinite(half) else 0.0
+                lo.append(m - half)
+                hi.append(m + half)
+            (line,) = ax.plot(ts, ms, "-o", ms=3, label=label)
+            ax.fill_between(ts, lo, hi, color=line.get_color(), alpha=0.15, lw=0)
+        ax.axvline(10.0, color="k", ls="--", lw=1, label="anomaly removed (10 min)")
+        ax.set_xlabel("planning time (min)")
+        ax.set_ylabel("estimated travel time (s)")
+        ax.set_title(f"Case 3.1 corridor, yardstick {ystick}", fontsize=9)
+        ax.legend(fontsize=7)
     return _save(fig, path)
