@@ -481,7 +481,13 @@ class CompiledBase:
         The back-end's options.
     build_time_s : float
         Compile time (s).
+    form : str
+        How this object evaluates the sub-problem when the family has more than one way (e.g.
+        ``"C (gcc ..., -O1; 5 cached)"`` or ``"interpreted (no C compiler: ...)"`` for CasADi);
+        empty when it has one. Stored in a result row's ``backend_form``.
     """
+
+    form: str = ""
 
     def __init__(self, backend: BackendBase, subproblem: SubProblem) -> None:
         if not isinstance(subproblem, SubProblem):

@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 
 from formulations import expressions as ex
 from memory import DensityMap
+from solvers.casadi_codegen import DEFAULT_FLAGS, CodegenReport, Compiler, compile_functions
 from solvers.casadi_density import CASADI_OPS, CasadiDensity
 
 __all__ = ["CasadiNLP"]
@@ -95,6 +96,8 @@ class CasadiNLP:
         hessian_floor: float = 1e-6,
         hessian_cap: float = np.inf,
         reach: float | None = None,
+        compiler: Compiler | None = None,
+        compile_flags: tuple[str, ...] = DEFAULT_FLAGS,
     ) -> None:
         self.subproblem = subproblem
         n, m, nx = subproblem.n, subproblem.m, subproblem.nx
@@ -134,6 +137,9 @@ class CasadiNLP:
 
         #: Hand-built derivative functions per nlpsol plug-in (empty in "bspline" mode).
         self.derivatives: dict[str, dict[str, ca.Function]] = {}
+        #: What compiling the SX functions as C did (None: interpreted).
+        self.codegen: CodegenReport | None = None
+        self._hessian_floor, self._hessian_cap = hessian_floor, hessian_cap
         x = ca.MX.sym("x", nx)
         p = ca.MX.sym("p", self.n_p)
         W = ca.horzcat(p[0:2], ca.reshape(x, 2, n - 1))
@@ -159,54 +165,104 @@ class CasadiNLP:
             sx_g = ca.Function("rho_g", [xs, ps], [g])
             sx_grad = ca.Function("rho_grad_f", [xs, ps, Gs], [fs, grad])
             sx_jac = ca.Function("rho_jac_g", [xs, ps], [g, jac])
-            sx_jac_fg = ca.Function("rho_jac_fg", [xs, ps, Gs], [fs, grad, g, jac])
-            sx_hess = ca.Function("rho_hess_l", [xs, ps, Gs, lam_f, lam_g], [H])
             sx_hess_triu = ca.Function("rho_hess_l_triu", [xs, ps, Gs, lam_f, lam_g], [ca.triu(H)])
-            #: The expanded SX functions (for inspection).
-            self.sx = {f.name(): f for f in (sx_f, sx_g, sx_grad, sx_jac, sx_jac_fg, sx_hess, sx_hess_triu)}
             Q = self.density.clamp_sx(W)
             win = None
             if self.window is not None:
                 win = (*self.window, p[self.n_small - 2], p[self.n_small - 1])
             G = ca.vertcat(*self.density.gather(Q, p, offset=self.n_small, window=win))
             pss = p[: self.n_small]
-            f_mx = sx_f(x, pss, G)
-            g_mx = sx_g(x, pss)
             lf = ca.MX.sym("lam_f")
             lg = ca.MX.sym("lam_g", self.ng)
             xp, hin = ["x", "p"], ["x", "p", "lam_f", "lam_g"]
-            self.derivatives["ipopt"] = {
-                "grad_f": ca.Function("nlp_grad_f", [x, p], sx_grad(x, pss, G), xp, ["f", "grad_f_x"]),
-                "jac_g": ca.Function("nlp_jac_g", [x, p], sx_jac(x, pss), xp, ["g", "jac_g_x"]),
-                "hess_lag": ca.Function(
-                    "nlp_hess_l",
-                    [x, p, lf, lg],
-                    [sx_hess_triu(x, pss, G, lf, lg)],
-                    hin,
-                    ["triu_hess_gamma_x_x"],
-                ),
-            }
-            # sqpmethod needs a positive definite Hessian for its QP; CasADi's "regularize" (a
-            # Gershgorin shift) is so conservative that convergence turns linear and slow, and its
-            # "eigen-clip" misbehaves in 3.8.2, so the exact Hessian is eigen-clipped here.
-            self._clip = _EigenClip(nx, hessian_floor, hessian_cap)
-            self.derivatives["sqpmethod"] = {
-                "jac_fg": ca.Function(
-                    "nlp_jac_fg", [x, p], sx_jac_fg(x, pss, G), xp, ["f", "grad_f_x", "g", "jac_g_x"]
-                ),
-                "hess_lag": ca.Function(
-                    "nlp_hess_l",
-                    [x, p, lf, lg],
-                    [self._clip(ca.densify(sx_hess(x, pss, G, lf, lg)))],
-                    hin,
-                    ["hess_gamma_x_x"],
-                ),
-            }
+            if compiler is not None:
+                self._compiled_derivatives(
+                    compiler, compile_flags, (sx_f, sx_g, sx_grad, sx_jac, sx_hess_triu), x, p, pss, G, lf, lg
+                )
+                f_mx, g_mx = self._f_mx, self._g_mx
+            else:
+                sx_jac_fg = ca.Function("rho_jac_fg", [xs, ps, Gs], [fs, grad, g, jac])
+                sx_hess = ca.Function("rho_hess_l", [xs, ps, Gs, lam_f, lam_g], [H])
+                #: The expanded SX functions (for inspection).
+                self.sx = {
+                    f.name(): f for f in (sx_f, sx_g, sx_grad, sx_jac, sx_jac_fg, sx_hess, sx_hess_triu)
+                }
+                f_mx = sx_f(x, pss, G)
+                g_mx = sx_g(x, pss)
+                self.derivatives["ipopt"] = {
+                    "grad_f": ca.Function("nlp_grad_f", [x, p], sx_grad(x, pss, G), xp, ["f", "grad_f_x"]),
+                    "jac_g": ca.Function("nlp_jac_g", [x, p], sx_jac(x, pss), xp, ["g", "jac_g_x"]),
+                    "hess_lag": ca.Function(
+                        "nlp_hess_l",
+                        [x, p, lf, lg],
+                        [sx_hess_triu(x, pss, G, lf, lg)],
+                        hin,
+                        ["triu_hess_gamma_x_x"],
+                    ),
+                }
+                # sqpmethod needs a positive definite Hessian for its QP; CasADi's "regularize" (a
+                # Gershgorin shift) is so conservative that convergence turns linear and slow, and
+                # its "eigen-clip" misbehaves in 3.8.2, so the exact Hessian is eigen-clipped here.
+                self._clip = _EigenClip(nx, hessian_floor, hessian_cap)
+                self.derivatives["sqpmethod"] = {
+                    "jac_fg": ca.Function(
+                        "nlp_jac_fg", [x, p], sx_jac_fg(x, pss, G), xp, ["f", "grad_f_x", "g", "jac_g_x"]
+                    ),
+                    "hess_lag": ca.Function(
+                        "nlp_hess_l",
+                        [x, p, lf, lg],
+                        [self._clip(ca.densify(sx_hess(x, pss, G, lf, lg)))],
+                        hin,
+                        ["hess_gamma_x_x"],
+                    ),
+                }
         self.problem = {"x": x, "p": p, "f": f_mx, "g": g_mx}
         self.lbg = ca.DM.inf(self.ng) * -1
         self.ubg = ca.DM.zeros(self.ng)
         self._c_density: DensityMap | None = None
         self._c_dm: ca.DM | None = None
+
+    def _compiled_derivatives(
+        self,
+        compiler: Compiler,
+        flags: tuple[str, ...],
+        sx: tuple[ca.Function, ...],
+        x: ca.MX,
+        p: ca.MX,
+        pss: ca.MX,
+        G: ca.MX,
+        lf: ca.MX,
+        lg: ca.MX,
+    ) -> None:
+        """The derivative functions over compiled C twins of the five SX functions ``sx`` (f, g,
+        f + ∇f, g + Jg, upper triangle of the Lagrangian Hessian), shared by both plug-ins: the
+        ``sqpmethod`` ones combine them in MX (``jac_fg`` from two calls, the full Hessian as
+        ``U + Uᵀ − diag U`` before the eigen-clip), so one library set serves ``casadi-ipopt`` and
+        ``casadi-sqp``. Raises ``RuntimeError`` if the compiler fails."""
+        # sqpmethod builds (and never calls) a Lagrangian gradient from f and g: they carry their
+        # reverse derivative so it can be built
+        names = (sx[0].name(), sx[1].name())
+        compiled, self.codegen = compile_functions(sx, compiler, flags, reverse=names)
+        c_f, c_g, c_grad, c_jac, c_hess = compiled
+        xp, hin = ["x", "p"], ["x", "p", "lam_f", "lam_g"]
+        self.sx = {f.name(): f for f in sx}
+        self._f_mx = c_f(x, pss, G)
+        self._g_mx = c_g(x, pss)
+        U = c_hess(x, pss, G, lf, lg)
+        self.derivatives["ipopt"] = {
+            "grad_f": ca.Function("nlp_grad_f", [x, p], c_grad(x, pss, G), xp, ["f", "grad_f_x"]),
+            "jac_g": ca.Function("nlp_jac_g", [x, p], c_jac(x, pss), xp, ["g", "jac_g_x"]),
+            "hess_lag": ca.Function("nlp_hess_l", [x, p, lf, lg], [U], hin, ["triu_hess_gamma_x_x"]),
+        }
+        Ud = ca.densify(U)
+        H = Ud + Ud.T - ca.diag(ca.diag(Ud))
+        self._clip = _EigenClip(self.nx, self._hessian_floor, self._hessian_cap)
+        self.derivatives["sqpmethod"] = {
+            "jac_fg": ca.Function(
+                "nlp_jac_fg", [x, p], [*c_grad(x, pss, G), *c_jac(x, pss)], xp, ["f", "grad_f_x", "g", "jac_g_x"]
+            ),
+            "hess_lag": ca.Function("nlp_hess_l", [x, p, lf, lg], [self._clip(H)], hin, ["hess_gamma_x_x"]),
+        }
 
     def runner(self, solver: ca.Function) -> ca.Function:
         """``run(x0, lam_g0, lam_x0, lbx, ubx, small, C) -> (x, f, lam_g, lam_x)`` around ``solver``.

@@ -1,4 +1,5 @@
-"""Shared test settings: the on-disk world cache goes to a session temporary folder, never ``~``."""
+"""Shared test settings: the on-disk caches go to a session temporary folder, never ``~``; CasADi's
+functions are interpreted unless a test asks for ``compiled=True`` (compiling C costs seconds per shape)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,10 @@ from pathlib import Path
 import pytest
 
 from rho_bench.worlds.disk_cache import ENV_DIR, ENV_OFF
+
+#: ``solvers.casadi_codegen.ENV_CODEGEN`` (spelt out so that collecting tests imports no CasADi;
+#: ``tests/test_casadi_codegen.py`` checks they agree).
+ENV_CASADI_CODEGEN = "RHO_BENCH_CASADI_CODEGEN"
 
 
 @pytest.fixture(scope="session")
@@ -23,7 +28,9 @@ def world_cache_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.fixture(autouse=True)
 def _world_cache_in_tmp(world_cache_dir: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
-    """Point ``RHO_BENCH_CACHE`` at the session folder and clear ``RHO_BENCH_NO_CACHE`` for each test."""
+    """Point ``RHO_BENCH_CACHE`` at the session folder, clear ``RHO_BENCH_NO_CACHE`` and make CasADi's
+    automatic choice (``compiled=None``) interpreted, for each test."""
     monkeypatch.setenv(ENV_DIR, str(world_cache_dir))
     monkeypatch.delenv(ENV_OFF, raising=False)
+    monkeypatch.setenv(ENV_CASADI_CODEGEN, "0")
     yield

@@ -50,6 +50,7 @@ def plan_columns(result: PlanResult) -> dict[str, Any]:
         "status": result.status,
         "message": result.message or "",
         "planner": result.planner,
+        "backend_form": result.backend_form or "",
         "plan_time_s": float(result.plan_time_s),
         "build_time_s": float(result.build_time_s),
         "solve_time_s": float(result.solve_time_s),

@@ -52,6 +52,7 @@ COLUMNS: dict[str, pa.DataType] = {
     "memory": pa.string(),
     "planner": pa.string(),
     "backend": pa.string(),
+    "backend_form": pa.string(),
     "label": pa.string(),
     "status": pa.string(),
     "success": pa.bool_(),

@@ -99,6 +99,10 @@ class PlanResult:
         ``"rho"``, ``"astar"``, ``"cg1"``, ``"cg2"``, ...
     backend : str or None
         The solver back-end name for RHO (``"qp-daqp"``, ...), None for grid planners.
+    backend_form : str
+        How the back-end evaluated the sub-problems when its family has several ways (the compiled
+        object's ``form``, e.g. CasADi's ``"C (...)"`` or ``"interpreted (no C compiler ...)"``),
+        else empty.
     status : str
         One of :data:`STATUSES`.
     path : ndarray, shape (N, 2)
@@ -122,6 +126,7 @@ class PlanResult:
     path: NDArray[np.float64]
     plan_time_s: float
     backend: str | None = None
+    backend_form: str = ""
     build_time_s: float = 0.0
     iterations: list[IterationRecord] = field(default_factory=list)
     message: str = ""

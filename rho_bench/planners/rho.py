@@ -297,6 +297,7 @@ class RHOPlanner:
             path=P,
             plan_time_s=plan_time,
             backend=self.name,
+            backend_form=str(getattr(compiled, "form", "") or ""),
             build_time_s=build,
             iterations=records,
             message=message,
