@@ -95,7 +95,12 @@ class CodegenReport:
     def describe(self) -> str:
         """One line for a result row, e.g. ``"C (cc 12.2.0, -O1; 5 cached)"``."""
         what = ", ".join(
-            s for s in (f"{self.built} built" if self.built else "", f"{self.cached} cached" if self.cached else "") if s
+            s
+            for s in (
+                f"{self.built} built" if self.built else "",
+                f"{self.cached} cached" if self.cached else "",
+            )
+            if s
         )
         return f"C ({self.compiler.version}, {' '.join(self.flags)}; {what})"
 
@@ -247,7 +252,5 @@ def compile_functions(
         out[i] = loaded
     if errors:
         raise RuntimeError("C compile failed: " + " | ".join(errors))
-    report = CodegenReport(
-        compiler, flags, len(jobs), cached, time.perf_counter() - t0, str(folder)
-    )
+    report = CodegenReport(compiler, flags, len(jobs), cached, time.perf_counter() - t0, str(folder))
     return [f for f in out if f is not None], report

@@ -259,7 +259,11 @@ class CasadiNLP:
         self._clip = _EigenClip(self.nx, self._hessian_floor, self._hessian_cap)
         self.derivatives["sqpmethod"] = {
             "jac_fg": ca.Function(
-                "nlp_jac_fg", [x, p], [*c_grad(x, pss, G), *c_jac(x, pss)], xp, ["f", "grad_f_x", "g", "jac_g_x"]
+                "nlp_jac_fg",
+                [x, p],
+                [*c_grad(x, pss, G), *c_jac(x, pss)],
+                xp,
+                ["f", "grad_f_x", "g", "jac_g_x"],
             ),
             "hess_lag": ca.Function("nlp_hess_l", [x, p, lf, lg], [self._clip(H)], hin, ["hess_gamma_x_x"]),
         }

@@ -117,7 +117,11 @@ def test_the_automatic_choice_follows_the_environment(monkeypatch):
 
 @pytest.mark.parametrize(
     ("options", "error"),
-    [({"compiled": "yes"}, TypeError), ({"compile_flags": "-O1"}, TypeError), ({"compile_flags": [1]}, TypeError)],
+    [
+        ({"compiled": "yes"}, TypeError),
+        ({"compile_flags": "-O1"}, TypeError),
+        ({"compile_flags": [1]}, TypeError),
+    ],
 )
 def test_codegen_options_are_checked(options, error):
     with pytest.raises(error, match=next(iter(options))):
