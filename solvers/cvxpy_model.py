@@ -147,9 +147,32 @@ class ConvexModel:
             cons.append(cp.multiply(nx_, X) + cp.multiply(ny_, Y) >= off - sigma)
             if m > 1:
                 cons.append(cp.multiply(nx_[1:], X[:-1]) + cp.multiply(ny_[1:], Y[:-1]) >= off[1:] - sigma)
+        self.t = t if kind == "qp" else None
         self.problem = cp.Problem(cp.Minimize(obj), cons)
         if not self.problem.is_dpp():  # pragma: no cover - a programming error, caught by the tests
             raise RuntimeError("cvxpy_scp: the convex model is not DPP")
+
+    def objective_value(self, W: NDArray, sigma: float) -> float:
+        """The model's objective at a solution ``W`` ``(m, 2)`` (m), ``sigma`` (m), at the current
+        parameter values — what ``problem.objective.value`` gives after a solve, in numpy
+        (without storing the solution in CVXPY's variables and walking the expression tree)."""
+        pk, buf = self.pack, self.pack.buf
+
+        def get(name: str) -> NDArray:
+            off, k, shape = pk.layout[name]
+            return buf[off : off + k].reshape(shape) if shape else buf[off]
+
+        value = float(np.sum(get("dens") * W)) + self.penalty * float(sigma)
+        for j in ("1", "2"):
+            hc = get("hc" + j)
+            value += float(np.sum((hc[:, 0] * W[:, 0] + hc[:, 1] * W[:, 1] - get("hoff" + j)) ** 2))
+        if self.kind == "conic":
+            value += float(np.sum(np.linalg.norm(W - get("goal"), axis=1)))
+        else:
+            curv = get("curv")
+            quad = curv[:, 0] * W[:, 0] + curv[:, 1] * W[:, 1]
+            value += float(np.sum(get("lin") * W)) + float(np.sum((quad - get("curv_off")) ** 2))
+        return value
 
     # ---- parameter values at an iterate ------------------------------------------------------
     def set_point(

@@ -52,30 +52,15 @@ process with ``free(): invalid pointer``). SCIPY (LP only) and ECOS_BB (ECOS aga
 
 from __future__ import annotations
 
-import warnings
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, replace
-from typing import Any
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import cvxpy as cp
 import numpy as np
-from numpy.typing import NDArray
 
-from formulations.subproblem import Params
-from solvers.base import (
-    BackendBase,
-    CompiledBase,
-    SolveClock,
-    SubSolution,
-    check_bool,
-    check_float,
-    check_int,
-    check_mapping,
-    finish,
-    freeze,
-    prepare_warm_start,
-)
-from solvers.cvxpy_model import ConvexModel
+from solvers.base import BackendBase
+from solvers.cvxpy_loop import ConvexResult, ScpCompiledBase, ScpOptions
 
 __all__ = ["ScpOptions", "CvxpyBackend", "CvxpyCompiled", "backends", "SOLVERS", "EXCLUDED", "REGISTERED"]
 
@@ -130,108 +115,16 @@ EXCLUDED: dict[str, str] = {
     "ECOS_BB": "ECOS again (branch and bound is for integer variables)",
 }
 
-_USABLE = (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
-# An accepted step never raises the exact violation above max(current, this) (m).
-_FEAS_KEEP = 1e-7
-# The exact check's tolerance (m), as in SubProblem.is_feasible.
-_FEAS_TOL = 1e-6
-# Consecutive failed convex solves (solver failure or unusable status) before giving up.
-_MAX_FAILS = 3
+class CvxpyCompiled(ScpCompiledBase):
+    """A sub-problem shape compiled to one DPP ``cvxpy.Problem``; :meth:`solve` runs the SCP loop
+    (:class:`solvers.cvxpy_loop.ScpCompiledBase`).
 
-
-@dataclass(frozen=True)
-class ScpOptions:
-    """Settings of the SCP loop.
-
-    Parameters
-    ----------
-    max_iter : int
-        Cap on convex solves per sub-problem (≥ 1).
-    trust_radius : float or None
-        Initial ∞-norm trust radius Δ₀ (m); ``None`` uses the sub-problem's ``step_max``.
-    trust_min : float
-        Stop when a rejected step shrinks Δ below this (m).
-    xtol : float
-        Stop after an accepted step whose ∞-norm is below this (m).
-    ftol : float
-        Stop when the predicted or the actual merit decrease is below ``ftol·(1 + |merit|)``.
-    penalty : float
-        μ, the exact-penalty weight on the ℓ∞ violation (cost units per m).
-    polygon_sides : int
-        Sides (even, ≥ 8) of the inscribed polygon that replaces each SOC step bound in the QP
-        model; its vertices cluster around the current step direction (see ``_polygon_faces``).
-    obstacles_per_segment : int
-        Half-plane slots per segment (≥ 1): each iteration fills them with the circles of least
-        clearance to the current segment, so the model's size does not grow with the number of
-        circles (wall chains). Circles left out are still judged by the exact merit.
-    margin : float or None
-        Inward tightening of every bound (m); ``None`` uses the solver's default.
-    accept_model_optimum : bool
-        Also stop after an accepted, feasible step that the model predicted well
-        (``|ρ − 1| < 0.1``), that ends inside the trust region (``< Δ/2``) and is short
-        (``< step_max/4``), saving the confirming convex solve.
-    solver_options : mapping
-        Extra keyword arguments for ``cvxpy.Problem.solve`` (solver settings), merged over the
-        back-end's defaults; stored read-only.
-    """
-
-    max_iter: int = 30
-    trust_radius: float | None = None
-    trust_min: float = 1e-7
-    xtol: float = 1e-4
-    ftol: float = 1e-5
-    penalty: float = 1e3
-    polygon_sides: int = 16
-    obstacles_per_segment: int = 6
-    margin: float | None = None
-    accept_model_optimum: bool = True
-    solver_options: Mapping[str, Any] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        freeze(self, "max_iter", check_int("max_iter", self.max_iter, 1))
-        freeze(self, "trust_radius", check_float("trust_radius", self.trust_radius, 0.0, True, True, "m"))
-        for name in ("trust_min", "xtol", "ftol", "penalty"):
-            freeze(self, name, check_float(name, getattr(self, name), 0.0, strict=True))
-        sides = check_int("polygon_sides", self.polygon_sides, 8)
-        if sides % 2:
-            raise ValueError(f"polygon_sides: must be an even integer >= 8, got {sides}")
-        freeze(self, "polygon_sides", sides)
-        freeze(
-            self, "obstacles_per_segment", check_int("obstacles_per_segment", self.obstacles_per_segment, 1)
-        )
-        freeze(self, "margin", check_float("margin", self.margin, 0.0, none=True, unit="m"))
-        freeze(self, "accept_model_optimum", check_bool("accept_model_optimum", self.accept_model_optimum))
-        freeze(self, "solver_options", check_mapping("solver_options", self.solver_options))
-
-
-@dataclass(frozen=True)
-class _Local:
-    """The circles one solve can meet: those within ``reach`` (m) of ``wp_1``, plus clearance."""
-
-    params: Params
-    reach: float
-
-    @classmethod
-    def of(cls, params: Params, x: NDArray, length_max: float) -> _Local:
-        W = x.reshape(-1, 2)
-        length = float(np.linalg.norm(W[0] - params.start) + np.linalg.norm(np.diff(W, axis=0), axis=1).sum())
-        reach = 1.25 * max(length_max, length) + 1.0
-        c = params.circles
-        if not c.shape[0]:
-            return cls(params, np.inf)
-        gap = np.linalg.norm(c[:, :2] - params.start, axis=1) - c[:, 2] - params.d_safe
-        keep = gap <= reach
-        if keep.all():
-            return cls(params, np.inf)
-        return cls(replace(params, circles=c[keep]), reach)
-
-
-class CvxpyCompiled(CompiledBase):
-    """A sub-problem shape compiled to one DPP ``cvxpy.Problem``; :meth:`solve` runs the SCP loop.
-
-    A solver exception becomes status ``"solver_error"`` (message kept, last accepted iterate
-    returned); a warm start of the wrong size or not finite is replaced by the formulation's
-    initial guess.
+    Per convex solve CVXPY does only what it must: ``Problem.get_problem_data`` re-applies the
+    packed parameter vector to the cached DPP parameter map (no re-canonicalisation;
+    ``ignore_dpp=False``), the solving chain calls the solver, and the chain's inverse maps the
+    solution back; the solution is read from that inverse directly instead of
+    ``Problem.unpack_results`` (which also stores every variable and dual value and re-evaluates the
+    objective's expression tree, ~1 ms here).
 
     Attributes
     ----------
@@ -242,151 +135,40 @@ class CvxpyCompiled(CompiledBase):
         Time (s) to build the model and canonicalise it (one solve on a dummy instance).
     """
 
-    options: ScpOptions
-
-    def _build(self) -> None:
-        options, subproblem = self.options, self.subproblem
+    def _setup(self) -> None:
         spec = SOLVERS[self.solver]
+        self.kind, self.default_margin = spec.kind, spec.margin
         self.warm = spec.warm_start
         self.cold_first = spec.cold_first
-        self.margin = spec.margin if options.margin is None else options.margin
-        self.solver_kwargs = {**spec.options, **options.solver_options}
-        self.n = subproblem.shape.n
-        self.model = ConvexModel(
-            spec.kind,
-            self.n - 1,
-            subproblem.shape.n_circles,
-            options.obstacles_per_segment,
-            options.polygon_sides,
-            options.penalty,
-        )
-        #: set to a list to record ``(iteration, predicted, actual, step, radius, violation)``
-        self.trace: list | None = None
-        self._clock = SolveClock()  # the current solve's (replaced at the start of each)
-        self._warm_up()
+        self.solver_kwargs = {**spec.options, **self.options.solver_options}
 
-    def _warm_up(self) -> None:
+    def _prepare(self) -> None:
         """Canonicalise the problem once (CVXPY caches the DPP parameter map) on dummy values."""
-        pk = self.model.pack
-        pk.buf[:] = 1.0
-        pk["center"] = 0.0
-        pk["start"] = 0.0
-        if self.model.c:
-            pk["off"] = -1.0
-        pk.push()
+        self._dummy_values()
         try:
             self.model.problem.solve(solver=self.solver, warm_start=self.warm, **self.solver_kwargs)
         except cp.error.SolverError:
             pass  # the dummy instance only serves to build CVXPY's cache
 
-    def _merit(self, x: NDArray, params: Params, local: _Local) -> tuple[float, float]:
-        """True merit ``cost + μ·violation`` and the exact violation (m) at ``x``.
-
-        Judged against ``local.params`` (only the circles a sub-path of length ≤ ``local.reach``
-        can touch) when ``x`` is that short — the same numbers as with every circle — else against
-        ``params``.
-        """
-        sp = self.subproblem
-        W = x.reshape(-1, 2)
-        length = float(np.linalg.norm(W[0] - params.start) + np.linalg.norm(np.diff(W, axis=0), axis=1).sum())
-        p = local.params if length <= local.reach else params
-        with self._clock.check():
-            cost, v = sp.evaluate(x, p)
-        return cost + self.options.penalty * v, v
-
-    def _solve(self, params: Params, warm_start: NDArray | None, t0: float) -> SubSolution:
-        sp, opt, mdl = self.subproblem, self.options, self.model
-        self._clock = clock = SolveClock()
-        x = prepare_warm_start(sp, params, warm_start)
+    def _start(self) -> None:
         if self.cold_first:  # CVXPY keeps the last solution per solver name in this private cache
-            mdl.problem._solver_cache.pop(self.solver, None)
-        step_max, length_max = float(sp.step_max(params)), float(sp.length_max(params))
-        delta = step_max if opt.trust_radius is None else opt.trust_radius
-        delta = max(delta, 10 * opt.trust_min)
-        local = _Local.of(params, x, length_max)
-        merit, viol = self._merit(x, params, local)
-        converged, broke, message, it, solved, fails = False, False, "", 0, 0, 0
-        while it < opt.max_iter:
-            it += 1
-            Wk = x.reshape(-1, 2)
-            try:
-                mk = mdl.set_point(Wk, local.params, step_max, length_max, delta, self.margin)
-                with clock.solver(), warnings.catch_warnings():  # "inaccurate": the exact merit judges
-                    warnings.simplefilter("ignore", UserWarning)
-                    mdl.problem.solve(solver=self.solver, warm_start=self.warm, **self.solver_kwargs)
-                own = getattr(mdl.problem.solver_stats, "solve_time", None)
-                if isinstance(own, int | float):
-                    clock.add_own(float(own))
-                Wn, model_status = mdl.W.value, mdl.problem.status
-            except cp.error.SolverError as exc:  # the solver reported a failure: like a rejected step
-                Wn, model_status = None, f"SolverError: {exc}"
-            except Exception as exc:  # anything else is a bug in the solver stack: a status, no raise
-                msg = f"{self.solver} raised {type(exc).__name__}: {exc}"
-                return finish(sp, params, x, "solver_error", it, t0, self.build_time_s, msg, clock=clock)
-            if model_status not in _USABLE or Wn is None:
-                fails += 1
-                delta *= 0.25
-                message = f"{self.solver}: convex model status {model_status!r}"
-                if fails >= _MAX_FAILS or delta < opt.trust_min:
-                    broke = True
-                    break
-                continue
-            fails = 0
-            solved += 1
-            tol = opt.ftol * (1.0 + abs(merit))
-            pred = mk - float(mdl.problem.value)
-            if pred <= tol:
-                converged = True
-                break
-            xn = Wn.reshape(-1)
-            mn, vn = self._merit(xn, params, local)
-            actual = merit - mn
-            step = float(np.max(np.abs(xn - x)))
-            ratio = actual / pred
-            if self.trace is not None:
-                self.trace.append((it, pred, actual, step, delta, vn))
-            # once feasible, stay feasible: a step that trades cost for violation is rejected
-            if ratio >= 0.1 and vn <= max(viol, _FEAS_KEEP):
-                x, merit, viol = xn, mn, vn
-                if ratio > 0.75 and step > 0.9 * delta:
-                    delta = min(2.0 * delta, 4.0 * max(length_max, step_max))
-                elif ratio < 0.25:
-                    delta = 0.5 * delta
-                if step < opt.xtol or actual <= tol:
-                    converged = True
-                    break
-                # the model was right (ρ ≈ 1) and its minimiser lies inside the trust region: the
-                # step is a Newton-like step of an accurate local model, and what is left after it
-                # is second order in its length — stop if that length is small
-                if (
-                    opt.accept_model_optimum
-                    and abs(ratio - 1.0) < 0.1
-                    and step < 0.5 * delta
-                    and step < 0.25 * step_max
-                    and vn <= _FEAS_KEEP
-                ):
-                    converged = True
-                    break
-            else:
-                delta = 0.5 * min(delta, step)
-                if delta < opt.trust_min:
-                    converged = True
-                    break
-        feasible = viol <= _FEAS_TOL  # exact (see _merit); finish() judges again with every circle
-        if broke and feasible and solved:
-            status = "feasible"
-        elif broke:
-            # the convex solver's own iteration/time cap (CVXPY cannot tell which) vs. a failure
-            capped = model_status == cp.USER_LIMIT and not feasible
-            status = "max_iterations" if capped else "solver_error"
-        elif converged:
-            status = "optimal" if feasible else "infeasible"
-        elif feasible:
-            status = "feasible"
-            message = message or f"stopped after {it} convex solves"
-        else:
-            status = "max_iterations" if it >= opt.max_iter else "infeasible"
-        return finish(sp, params, x, status, it, t0, self.build_time_s, message, clock=clock)
+            self.model.problem._solver_cache.pop(self.solver, None)
+
+    def _convex_solve(self) -> ConvexResult:
+        prob, kw = self.model.problem, dict(self.solver_kwargs)
+        data, chain, inverse = prob.get_problem_data(self.solver, ignore_dpp=False, solver_opts=kw)
+        t0 = time.perf_counter()
+        raw = chain.solve_via_data(prob, data, self.warm, False, kw)
+        wall = time.perf_counter() - t0
+        sol = chain.invert(raw, inverse)
+        own = sol.attr.get("solve_time")
+        own = float(own) if isinstance(own, int | float) else wall
+        mdl = self.model
+        W, sigma = sol.primal_vars.get(mdl.W.id), sol.primal_vars.get(mdl.sigma.id)
+        if sol.status not in cp.settings.SOLUTION_PRESENT or W is None or sigma is None:
+            return ConvexResult(None, sol.status, float("nan"), own)
+        W = np.asarray(W, dtype=float).reshape(self.n - 1, 2)
+        return ConvexResult(W, sol.status, mdl.objective_value(W, float(np.squeeze(sigma))), own)
 
 
 class CvxpyBackend(BackendBase):

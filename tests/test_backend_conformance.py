@@ -134,8 +134,12 @@ def _make_raise(c, monkeypatch):
         monkeypatch.setattr(family.qpsolvers, "solve_problem", boom)
         if getattr(c, "_daqp", None) is not None:  # DAQP is called directly, not through qpsolvers
             monkeypatch.setattr(c, "_daqp", boom)
-    elif name.startswith("cvxpy-"):
-        monkeypatch.setattr(c.model.problem, "solve", boom)
+    elif name.startswith("cvxpy-"):  # the solver call of CVXPY's solving chain
+        from cvxpy.reductions.solvers.solving_chain import SolvingChain
+
+        monkeypatch.setattr(SolvingChain, "solve_via_data", boom)
+    elif name.startswith("cvxpygen-"):  # the generated module's solve
+        monkeypatch.setattr(c, "_cpg_solve", boom)
     elif name.startswith("casadi-"):
         monkeypatch.setattr(c, "_cold", boom)
         monkeypatch.setattr(c, "_warm", boom)

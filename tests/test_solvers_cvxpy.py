@@ -154,14 +154,16 @@ def test_solver_exception_becomes_error(monkeypatch: pytest.MonkeyPatch) -> None
     def boom(*args, **kwargs):
         raise RuntimeError("solver exploded")
 
-    monkeypatch.setattr(comp.model.problem, "solve", boom)
+    from cvxpy.reductions.solvers.solving_chain import SolvingChain
+
+    monkeypatch.setattr(SolvingChain, "solve_via_data", boom)  # the solver call, per convex solve
     sol = comp.solve(params)
     assert sol.status == "solver_error" and "solver exploded" in sol.message and not sol.success
 
     def fails(*args, **kwargs):
         raise cp.error.SolverError("numerical trouble")
 
-    monkeypatch.setattr(comp.model.problem, "solve", fails)
+    monkeypatch.setattr(SolvingChain, "solve_via_data", fails)
     sol = comp.solve(params)
     assert sol.status == "solver_error" and "numerical trouble" in sol.message
 
