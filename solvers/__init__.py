@@ -52,7 +52,7 @@ from solvers.base import (
     guarded_solve,
     prepare_warm_start,
 )
-from solvers.registry import ENTRY_POINT_GROUP, available, get, load_errors, refresh
+from solvers.registry import ENTRY_POINT_GROUP, available, excluded, get, load_errors, refresh
 
 __all__ = [
     "ENTRY_POINT_GROUP",
@@ -64,6 +64,7 @@ __all__ = [
     "CompiledBase",
     "SubSolution",
     "available",
+    "excluded",
     "failed",
     "finish",
     "get",

@@ -315,5 +315,3 @@ class ScpCompiledBase(CompiledBase):
         else:
             status = "max_iterations" if it >= opt.max_iter else "infeasible"
         return finish(sp, params, x, status, it, t0, self.build_time_s, message, clock=clock)
-
-

@@ -115,6 +115,7 @@ EXCLUDED: dict[str, str] = {
     "ECOS_BB": "ECOS again (branch and bound is for integer variables)",
 }
 
+
 class CvxpyCompiled(ScpCompiledBase):
     """A sub-problem shape compiled to one DPP ``cvxpy.Problem``; :meth:`solve` runs the SCP loop
     (:class:`solvers.cvxpy_loop.ScpCompiledBase`).

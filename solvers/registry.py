@@ -24,13 +24,23 @@ from collections.abc import Callable
 
 from solvers.base import Backend
 
-__all__ = ["BUILTIN", "ENTRY_POINT_GROUP", "available", "get", "factories", "load_errors", "refresh"]
+__all__ = [
+    "BUILTIN",
+    "ENTRY_POINT_GROUP",
+    "available",
+    "excluded",
+    "get",
+    "factories",
+    "load_errors",
+    "refresh",
+]
 
 #: Built-in families: name prefix → module, in the order their names are listed.
 BUILTIN: dict[str, str] = {
     "qp-": "solvers.qp_sqp",
     "casadi-": "solvers.casadi_backend",
     "cvxpy-": "solvers.cvxpy_scp",
+    "cvxpygen-": "solvers.cvxpygen_scp",
 }
 #: Entry-point group through which third parties add back-end families.
 ENTRY_POINT_GROUP = "rho_bench.backends"
@@ -111,6 +121,22 @@ def available() -> list[str]:
     """Names of the back-ends that work on this machine, built-in families first (imports every
     family to probe it)."""
     return list(factories())
+
+
+def excluded() -> dict[str, str]:
+    """Back-end names a built-in family knows but does not register here, with the reason (from
+    the family's optional ``excluded() -> dict[name, reason]``; imports every family)."""
+    factories()
+    out: dict[str, str] = {}
+    for modname in BUILTIN.values():
+        module = importlib.import_module(modname) if modname not in _errors else None
+        fn = getattr(module, "excluded", None)
+        if callable(fn):
+            try:
+                out.update({str(k): str(v) for k, v in fn().items()})
+            except Exception as exc:
+                out[modname] = f"excluded() raised {type(exc).__name__}: {exc}"
+    return out
 
 
 def load_errors() -> dict[str, str]:

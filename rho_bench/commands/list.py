@@ -78,6 +78,11 @@ def main(args: argparse.Namespace) -> int:
         width = max((len(n) for n in entries), default=0)
         for name, text in entries.items():
             print(f"  {name:<{width}}  {text}".rstrip())
+    left_out = solvers.excluded()
+    if left_out:
+        print("back-ends left out here:")
+        for name, why in left_out.items():
+            print(f"  {name}: {why}")
     errors = {**solvers.load_errors()}
     for reg in (PLANNERS, MEMORIES, OLMS, YARDSTICKS, SCENARIOS, TASKS):
         errors.update(reg.load_errors())

@@ -5,18 +5,25 @@ Usage (from the project root)::
     PYTHONPATH=. OPENBLAS_NUM_THREADS=1 python tests/benchmarks/side_by_side.py \\
         --tree before=/tmp/rho-base --tree after=. --seeds 0 1 2 --rounds 7
 
+    # several back-ends (with options) of one tree, e.g. CasADi compiled vs interpreted:
+    PYTHONPATH=. OPENBLAS_NUM_THREADS=1 python tests/benchmarks/side_by_side.py --tree now=. \\
+        --backend qp-daqp --backend casadi-sqp:compiled=False --backend casadi-sqp:compiled=True
+
 Each ``--tree LABEL=DIR`` is imported in turn (its ``formulations``, ``solvers``, ``memory`` and
 ``rho_bench`` packages, with the modules of the previous tree dropped from ``sys.modules``), and one
 compiled RHO planner per tree and seed is kept; then the rounds alternate between the trees, so a
 loaded machine slows every tree alike. Printed per seed: best-of-``rounds`` plan time (ms) of the
 pure-Python A* yardstick (``test_bench_solvers.astar_yardstick`` of the current tree), our compiled
-A* and RHO on ``--backend`` for every tree, and each tree's profile split (best-round plan) when it
-keeps one. Figures only; nothing is asserted.
+A* and RHO on every ``--backend NAME[:KEY=VALUE,...]`` (repeatable; values are Python literals) for
+every tree, the ratio to the first back-end, the back-end's form (CasADi compiled or interpreted),
+and each plan's profile split (best-round plan) when it keeps one. Compile time is excluded (one
+untimed plan first). Figures only; nothing is asserted.
 """
 
 from __future__ import annotations
 
 import argparse
+import ast
 import importlib
 import math
 import sys
@@ -59,23 +66,38 @@ def _best(fn: Any, rounds: int) -> tuple[float, Any]:
     return best, out
 
 
+def _backend(text: str) -> tuple[str, str, dict[str, Any]]:
+    """``NAME[:KEY=VALUE,...]`` → (label, name, options)."""
+    name, _, rest = text.partition(":")
+    options: dict[str, Any] = {}
+    for item in filter(None, rest.split(",")):
+        key, _, value = item.partition("=")
+        try:
+            options[key.strip()] = ast.literal_eval(value.strip())
+        except (ValueError, SyntaxError):
+            options[key.strip()] = value.strip()
+    return text, name, options
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--tree", action="append", required=True, metavar="LABEL=DIR")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0])
     ap.add_argument("--rounds", type=int, default=7)
-    ap.add_argument("--backend", default="qp-daqp")
+    ap.add_argument("--backend", action="append", metavar="NAME[:KEY=VALUE,...]")
     args = ap.parse_args()
+    backends = [_backend(b) for b in (args.backend or ["qp-daqp"])]
     trees = [(t.split("=", 1)[0], Path(t.split("=", 1)[1]).resolve()) for t in args.tree]
     loaded = {label: _load(path) for label, path in trees}
     last = loaded[trees[-1][0]]
     for seed in args.seeds:
         cases = {}
         for label, m in loaded.items():
-            w = m["world"](seed)
-            p = m["planner"](args.backend)
-            p.plan(w)  # compile outside the timing
-            cases[label] = (p, w)
+            for blabel, bname, bopts in backends:
+                w = m["world"](seed)
+                p = m["planner"](bname, **bopts)
+                p.plan(w)  # compile outside the timing
+                cases[f"rho/{blabel} {label}" if len(loaded) > 1 else f"rho/{blabel}"] = (p, w)
         w = last["world"](seed)
         times: dict[str, float] = {"A* pure Python": math.inf, "astar (ours)": math.inf}
         results: dict[str, Any] = {}
@@ -84,17 +106,24 @@ def main() -> None:
             times["A* pure Python"] = min(times["A* pure Python"], t)
             t, _r = _best(lambda w=w: last["run"]("astar", w), 1)
             times["astar (ours)"] = min(times["astar (ours)"], t)
-            for label, (p, wl) in cases.items():
+            for key, (p, wl) in cases.items():
                 t, r = _best(lambda p=p, wl=wl: p.plan(wl), 1)
-                key = f"rho/{args.backend} {label}"
                 if t < times.get(key, math.inf):
                     times[key], results[key] = t, r
         ref = times["A* pure Python"]
-        print(f"seed {seed}  (best of {args.rounds}, ms; ratio to the pure-Python A*)")
+        first = times[next(iter(cases))]
+        print(
+            f"seed {seed}  (best of {args.rounds}, ms; ratio to the pure-Python A*; to {next(iter(cases))})"
+        )
         for key, t in times.items():
             r = results.get(key)
-            extra = f"  {r.status}, {r.n_iterations} sub-problems, {r.inner_iterations} QPs" if r else ""
-            print(f"  {key:<28} {1e3 * t:8.1f}  {t / ref:5.2f}x{extra}")
+            extra = (
+                f"  {t / first:5.2f}x  {r.status}, {r.n_iterations} sub-problems, {r.inner_iterations} solves"
+                if r
+                else ""
+            )
+            form = getattr(r, "backend_form", "") if r else ""
+            print(f"  {key:<40} {1e3 * t:8.1f}  {t / ref:5.2f}x{extra}{'  [' + form + ']' if form else ''}")
         for key, r in results.items():
             prof = getattr(r, "profile", None)
             if prof:
