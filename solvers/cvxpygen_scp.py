@@ -116,7 +116,20 @@ _ECOS_STATUS = {
     2: cp.UNBOUNDED,
     -1: cp.USER_LIMIT,
 }
-_SCS_STATUS = {1: cp.OPTIMAL, 2: cp.OPTIMAL_INACCURATE, -2: cp.INFEASIBLE, -1: cp.UNBOUNDED}
+_SCS_STATUS: dict[int | str, str] = {
+    "solved": cp.OPTIMAL,
+    "solved inaccurate": cp.OPTIMAL_INACCURATE,
+    "solved (inaccurate - reached max_iters)": cp.OPTIMAL_INACCURATE,
+    "solved (inaccurate - reached time_limit_secs)": cp.OPTIMAL_INACCURATE,
+    "infeasible": cp.INFEASIBLE,
+    "infeasible inaccurate": cp.INFEASIBLE_INACCURATE,
+    "unbounded": cp.UNBOUNDED,
+    "unbounded inaccurate": cp.UNBOUNDED_INACCURATE,
+    1: cp.OPTIMAL,
+    2: cp.OPTIMAL_INACCURATE,
+    -2: cp.INFEASIBLE,
+    -1: cp.UNBOUNDED,
+}
 
 #: The solvers registered as ``cvxpygen-<solver>`` (when cvxpygen and a compiler are present).
 #: OSQP drives the QP model with the accuracy the exact check needs (its defaults, 1e-3, are far
@@ -132,7 +145,11 @@ SOLVERS: dict[str, CpgSpec] = {
     ),
     "ECOS": CpgSpec("conic", {}, _ECOS_STATUS),
     "SCS": CpgSpec(
-        "conic", {"eps_abs": 1e-8, "eps_rel": 1e-8, "max_iters": 20000}, _SCS_STATUS, 5e-7, "warm_start"
+        "conic",
+        {"eps_abs": 1e-8, "eps_rel": 1e-8, "max_iters": 20000, "verbose": 0},
+        _SCS_STATUS,
+        5e-7,
+        "warm_start",
     ),
 }
 #: Solvers cvxpygen supports that are not registered here, with the reason.
