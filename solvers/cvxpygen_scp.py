@@ -66,6 +66,8 @@ __all__ = ["CpgBackend", "CpgCompiled", "SOLVERS", "EXCLUDED", "backends", "excl
 
 #: Sub-folder of the project cache holding the generated extensions.
 CACHE_SUBDIR = "cvxpygen"
+#: Version of the entry layout (part of the cache key).
+FORMAT = "2"
 
 
 @dataclass(frozen=True)
@@ -156,7 +158,8 @@ SOLVERS: dict[str, CpgSpec] = {
 EXCLUDED: dict[str, str] = {
     "CLARABEL": "cvxpygen builds Clarabel.cpp, which needs Eigen3 (libeigen3-dev) for CMake and a Rust "
     "toolchain; not installed here",
-    "QOCO": "not tried yet",
+    "QOCO": "not built here: no other family drives QOCO (no cvxpy-qoco or qp-qoco to compare the "
+    "generated solver with), and each build costs ~25 s of CPU in every fresh test session",
     "PDAQP": "explicit (multi-parametric) QP: cvxpygen starts Julia to pre-solve it",
 }
 
@@ -229,6 +232,7 @@ def _compiler_banner() -> str:
 def _key(model_args: tuple, solver: str) -> str:
     """The cache key (settings are not part of it: they are set at run time)."""
     parts = [
+        FORMAT,
         repr(model_args),
         solver,
         inspect.getsource(cvxpy_model),
@@ -249,14 +253,32 @@ def _dist_version(name: str) -> str:
         return ""
 
 
+def _rename_module(code: Path, name: str) -> None:
+    """Give the generated extension the module name ``name`` instead of ``cpg_module``: CPython
+    keeps one single-phase extension module per name, so every shape's extension needs its own."""
+    cmake = code / "CMakeLists.txt"
+    text = cmake.read_text()
+    for head in (
+        "pybind11_add_module(",
+        "target_include_directories(",
+        "target_link_libraries(",
+        "install(TARGETS ",
+    ):
+        text = text.replace(head + "cpg_module", head + name)
+    cmake.write_text(text)
+    src = code / "cpp" / "src" / "cpg_module.cpp"
+    src.write_text(src.read_text().replace("PYBIND11_MODULE(cpg_module,", f"PYBIND11_MODULE({name},"))
+
+
 def _load(entry: Path) -> ModuleType | None:
-    """The extension ``cpg_module`` in ``entry`` (loaded under a private name), or None."""
-    libs = sorted(entry.glob("cpg_module*.so")) + sorted(entry.glob("cpg_module*.pyd"))
+    """The extension module in ``entry`` (named as the folder), or None."""
+    name = entry.name
+    libs = sorted(entry.glob(f"{name}*.so")) + sorted(entry.glob(f"{name}*.pyd"))
     if not libs:
         return None
     try:
-        loader = importlib.machinery.ExtensionFileLoader("cpg_module", str(libs[0]))
-        spec = importlib.util.spec_from_file_location("cpg_module", str(libs[0]), loader=loader)
+        loader = importlib.machinery.ExtensionFileLoader(name, str(libs[0]))
+        spec = importlib.util.spec_from_file_location(name, str(libs[0]), loader=loader)
         if spec is None:
             return None
         module = importlib.util.module_from_spec(spec)
@@ -294,6 +316,7 @@ def build_or_load(model: cvxpy_model.ConvexModel, model_args: tuple, solver: str
             Generator(solver=solver, prefix=f"r{digest[:12]}").generate(
                 model.problem, code_dir=name, wrapper=False
             )
+            _rename_module(work / name, name)
             env_level = os.environ.get("CMAKE_BUILD_PARALLEL_LEVEL")
             os.environ.setdefault("CMAKE_BUILD_PARALLEL_LEVEL", str(os.cpu_count() or 1))
             try:

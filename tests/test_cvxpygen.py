@@ -48,7 +48,7 @@ def test_a_second_compile_loads_the_cached_extension(world_cache_dir):
 def test_a_corrupt_entry_does_not_load(tmp_path):
     entry = tmp_path / "rho_cpg_0"
     entry.mkdir()
-    (entry / "cpg_module.cpython-311-x86_64-linux-gnu.so").write_bytes(b"not a library")
+    (entry / "rho_cpg_0.cpython-311-x86_64-linux-gnu.so").write_bytes(b"not a library")
     assert cpg._load(entry) is None  # build_or_load then removes and rebuilds it
     assert cpg._load(tmp_path / "missing") is None
 
