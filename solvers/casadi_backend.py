@@ -16,6 +16,15 @@ and, if still unsolved, by fallbacks of the same plug-in (IPOPT: monotone barrie
 sqpmethod: BFGS); the lowest objective among exactly feasible results wins, and ``iterations`` sums
 all attempts. Statuses come from ``stats()["return_status"]`` (:func:`map_status`); the exact check
 decides success.
+
+Compiled form (option ``compiled``, default: when a C compiler is found): the five expanded SX
+functions of the NLP (cost, constraints, cost + gradient, constraints + Jacobian, upper triangle of
+the Lagrangian Hessian) are generated as C by CasADi, compiled by the system compiler and loaded as
+``casadi.external`` functions (:mod:`solvers.casadi_codegen`; cached on disk by a hash of the code,
+CasADi's version, the compiler and its flags; one library set per shape serves both routes). The
+coefficient gather, the eigen-clip callback and the solvers stay as they are. The paths equal the
+interpreted form's (``tests/test_casadi_codegen.py`` holds them to the reference plans, 1e-6 m);
+:attr:`CasadiCompiled.form` says which form ran, and why when interpreted.
 """
 
 from __future__ import annotations

@@ -8,8 +8,9 @@ compiled into a Python extension (pybind11 + CMake, through ``pip install --targ
 solve the packed parameter vector is handed to that extension, which updates the solver's data in
 place and solves — no CVXPY on the solve path.
 
-Cache: one extension per (shape, model options, solver, solver settings, the code of
-:mod:`solvers.cvxpy_model`, the versions of CVXPY and cvxpygen, the compiler), in
+Cache: one extension per (shape, model options, solver, the code of :mod:`solvers.cvxpy_model` and
+of the source patches, the versions of CVXPY, cvxpygen and Python, the compiler; run-time settings
+are not part of it), in
 ``<cache>/cvxpygen/rho_cpg_<sha>`` where ``<cache>`` is ``$RHO_BENCH_CACHE``, else
 ``$XDG_CACHE_HOME/rho-bench``, else ``~/.cache/rho-bench`` (``RHO_BENCH_NO_CACHE=1``: a temporary
 folder of the process). An extension is built in a private temporary folder and renamed into place,
@@ -34,6 +35,7 @@ import importlib.util
 import inspect
 import io
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -241,6 +243,9 @@ def _key(model_args: tuple, solver: str) -> str:
         _compiler_banner(),
         sys.version.split()[0],
     ]
+    parts.append(inspect.getsource(_patch_sources))
+    if solver in SOURCE_PATCHES:
+        parts.append(repr(SOURCE_PATCHES[solver]))
     return hashlib.sha256("\n".join(parts).encode("utf-8")).hexdigest()[:24]
 
 
@@ -253,9 +258,23 @@ def _dist_version(name: str) -> str:
         return ""
 
 
-def _rename_module(code: Path, name: str) -> None:
-    """Give the generated extension the module name ``name`` instead of ``cpg_module``: CPython
-    keeps one single-phase extension module per name, so every shape's extension needs its own."""
+#: C added to the generated code of a solver (function, declaration, binding), part of the cache key.
+#: OSQP adapts ρ during a solve and keeps it (and its factorisation) for the next one, so a solve
+#: would depend on the previous one; ``reset_rho`` puts ρ back to its set-up value (the settings'
+#: ``rho``), called at the start of every sub-problem solve.
+SOURCE_PATCHES: dict[str, tuple[str, str, str]] = {
+    "OSQP": (
+        "\nvoid rho_cpg_reset_rho(){\n  osqp_update_rho(&solver, solver.settings->rho);\n}\n",
+        "    void rho_cpg_reset_rho();\n",
+        '    m.def("reset_rho", &rho_cpg_reset_rho);\n',
+    )
+}
+
+
+def _patch_sources(code: Path, name: str, solver: str) -> None:
+    """Give the generated extension the module name ``name`` instead of ``cpg_module`` (CPython
+    keeps one single-phase extension module per name, so every shape's extension needs its own),
+    and add the solver's :data:`SOURCE_PATCHES`."""
     cmake = code / "CMakeLists.txt"
     text = cmake.read_text()
     for head in (
@@ -267,7 +286,18 @@ def _rename_module(code: Path, name: str) -> None:
         text = text.replace(head + "cpg_module", head + name)
     cmake.write_text(text)
     src = code / "cpp" / "src" / "cpg_module.cpp"
-    src.write_text(src.read_text().replace("PYBIND11_MODULE(cpg_module,", f"PYBIND11_MODULE({name},"))
+    text = src.read_text().replace("PYBIND11_MODULE(cpg_module,", f"PYBIND11_MODULE({name},")
+    patch = SOURCE_PATCHES.get(solver)
+    if patch is not None:
+        c_fn, decl, binding = patch
+        solve_c = code / "c" / "src" / "cpg_solve.c"
+        solve_c.write_text(solve_c.read_text() + c_fn)
+        text = text.replace('extern "C" {\n', 'extern "C" {\n' + decl, 1)
+        solve_def = re.compile(r'\n    m\.def\("solve", &\w*solve_cpp\);\n')  # prefixed name
+        text, found = solve_def.subn(lambda mt: mt.group(0) + binding, text, count=1)
+        if not found:
+            raise RuntimeError(f"cvxpygen: the generated binding of {solver} has no solve() to extend")
+    src.write_text(text)
 
 
 def _load(entry: Path) -> ModuleType | None:
@@ -316,7 +346,7 @@ def build_or_load(model: cvxpy_model.ConvexModel, model_args: tuple, solver: str
             Generator(solver=solver, prefix=f"r{digest[:12]}").generate(
                 model.problem, code_dir=name, wrapper=False
             )
-            _rename_module(work / name, name)
+            _patch_sources(work / name, name, solver)
             env_level = os.environ.get("CMAKE_BUILD_PARALLEL_LEVEL")
             os.environ.setdefault("CMAKE_BUILD_PARALLEL_LEVEL", str(os.cpu_count() or 1))
             try:
@@ -403,6 +433,9 @@ class CpgCompiled(ScpCompiledBase):
 
     def _start(self) -> None:
         self._first = True
+        reset = getattr(self._module, "reset_rho", None)
+        if reset is not None:
+            reset()
 
     def _cpg_solve(self) -> Any:
         """One call of the generated solver at the model's current parameter vector."""
