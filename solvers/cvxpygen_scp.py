@@ -150,7 +150,8 @@ SOLVERS: dict[str, CpgSpec] = {
     "ECOS": CpgSpec("conic", {}, _ECOS_STATUS),
     "SCS": CpgSpec(
         "conic",
-        {"eps_abs": 1e-8, "eps_rel": 1e-8, "max_iters": 20000, "verbose": 0},
+        # cvxpygen's SCS defaults leave Anderson acceleration off; SCS's own default is 10
+        {"eps_abs": 1e-8, "eps_rel": 1e-8, "max_iters": 20000, "verbose": 0, "acceleration_lookback": 10},
         _SCS_STATUS,
         5e-7,
         "warm_start",
