@@ -261,11 +261,12 @@ def _dist_version(name: str) -> str:
 
 #: C added to the generated code of a solver (function, declaration, binding), part of the cache key.
 #: OSQP adapts ρ during a solve and keeps it (and its factorisation) for the next one, so a solve
-#: would depend on the previous one; ``reset_rho`` puts ρ back to its set-up value (the settings'
-#: ``rho``), called at the start of every sub-problem solve.
+#: would depend on the previous one; ``reset_rho`` puts ρ back to its set-up value (OSQP's default
+#: ``OSQP_RHO``, which cvxpygen's set-up uses; ``settings->rho`` holds the adapted value), called at
+#: the start of every sub-problem solve.
 SOURCE_PATCHES: dict[str, tuple[str, str, str]] = {
     "OSQP": (
-        "\nvoid rho_cpg_reset_rho(){\n  osqp_update_rho(&solver, solver.settings->rho);\n}\n",
+        "\nvoid rho_cpg_reset_rho(){\n  osqp_update_rho(&solver, OSQP_RHO);\n}\n",
         "    void rho_cpg_reset_rho();\n",
         '    m.def("reset_rho", &rho_cpg_reset_rho);\n',
     )

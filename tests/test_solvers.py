@@ -198,8 +198,14 @@ def test_get_imports_only_the_family_asked_for():
     assert out.stdout.strip() == "[]", out.stdout + out.stderr
 
 
+#: Helpers shared by declared families: the CVXPY model and SCP loop serve ``cvxpy-*`` and
+#: ``cvxpygen-*`` (the same DPP problem, solved through CVXPY or through cvxpygen's C).
+SHARED_HELPERS = {"cvxpy_model": {"cvxpy", "cvxpygen"}, "cvxpy_loop": {"cvxpy", "cvxpygen"}}
+
+
 def test_no_family_imports_another():
-    """Back-end families share only solvers.base; a family's helpers (casadi_*, cvxpy_*) are its own."""
+    """Back-end families share only solvers.base; a family's helpers (casadi_*, cvxpy_*) are its own,
+    except the declared :data:`SHARED_HELPERS`."""
     import ast
 
     pkg = Path(solvers.__file__).parent
@@ -217,4 +223,7 @@ def test_no_family_imports_another():
                 if mod.startswith("solvers.") and mod not in ("solvers.base", "solvers.registry"):
                     stem = mod.split(".")[1]
                     other = families.get(stem) or stem.split("_")[0]
+                    if stem in SHARED_HELPERS:
+                        assert owner in SHARED_HELPERS[stem], (path.name, mod)
+                        continue
                     assert other == owner and stem not in families, (path.name, mod)
