@@ -42,6 +42,7 @@ BUILTIN: dict[str, str] = {
     "qp-": "solvers.qp_sqp",
     "casadi-": "solvers.casadi_backend",
     "cvxpy-": "solvers.cvxpy_scp",
+    "cvxpygen-": "solvers.cvxpygen_scp",
 }
 #: Entry-point group through which third parties add back-end families.
 ENTRY_POINT_GROUP = "rho_bench.backends"
