@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 import pytest
+from test_solvers_cases import backend_params
 
 import solvers
 from formulations import Params, Shape, SubProblem, is_path_clear
@@ -26,6 +27,9 @@ from rho_bench.planners.rho import RHOConfig, RHOPlanner
 from rho_bench.worlds.random_map import random_world
 
 BACKENDS = solvers.available()
+#: Back-ends known to fail some sub-problems (tests/test_solvers_cases.py): timed, their status kept,
+#: marked as expected to fail rather than dropped.
+PARAMS = backend_params(BACKENDS)
 WORLD = random_world(0)
 CFG = RHOConfig()
 
@@ -100,7 +104,7 @@ def _warm_case(name: str):
     return compiled, p1, warm
 
 
-@pytest.mark.parametrize("name", BACKENDS)
+@pytest.mark.parametrize("name", PARAMS)
 def test_subproblem_warm(benchmark, name):
     compiled, p1, warm = _warm_case(name)
     compiled.solve(p1, warm)  # first call outside the timing (lazy set-up in some back-ends)
