@@ -435,6 +435,9 @@ class CpgCompiled(ScpCompiledBase):
 
     def _start(self) -> None:
         self._first = True
+        # the extension's solver is global C state, shared by every compiled object of one shape:
+        # put its settings back before each sub-problem so that no other object's choices leak in
+        self._apply_settings(warm=True)
         reset = getattr(self._module, "reset_rho", None)
         if reset is not None:
             reset()
