@@ -135,18 +135,12 @@ _SCS_STATUS: dict[int | str, str] = {
     -1: cp.UNBOUNDED,
 }
 
-#: The solvers registered as ``cvxpygen-<solver>`` (when cvxpygen and a compiler are present).
-#: OSQP drives the QP model with the accuracy the exact check needs (its defaults, 1e-3, are far
-#: too loose for 1e-6 m; cvxpygen's embedded OSQP has no polishing); the conic solvers keep the
-#: settings of the ``cvxpy-*`` family.
+#: The solvers registered as ``cvxpygen-<solver>`` (when cvxpygen and a compiler are present); the
+#: conic solvers keep the settings of the ``cvxpy-*`` family. OSQP was built and tried (see
+#: :data:`EXCLUDED`; its status map and ρ reset stay below, for when its embedded build is
+#: deterministic): ``CpgSpec("qp", {"eps_abs": 1e-7, "eps_rel": 1e-7, "max_iter": 20000},
+#: _OSQP_STATUS, margin=1e-6, warm="warm_starting")``.
 SOLVERS: dict[str, CpgSpec] = {
-    "OSQP": CpgSpec(
-        "qp",
-        {"eps_abs": 1e-7, "eps_rel": 1e-7, "max_iter": 20000},
-        _OSQP_STATUS,
-        margin=1e-6,
-        warm="warm_starting",
-    ),
     "ECOS": CpgSpec("conic", {}, _ECOS_STATUS),
     "SCS": CpgSpec(
         "conic",
@@ -159,6 +153,9 @@ SOLVERS: dict[str, CpgSpec] = {
 }
 #: Solvers cvxpygen supports that are not registered here, with the reason.
 EXCLUDED: dict[str, str] = {
+    "OSQP": "built and tried: the embedded OSQP's answer to a sub-problem depends on the solves before it "
+    "(the conformance test's same-question-same-answer fails in a fresh session even with warm starting "
+    "off and rho reset), and it needed 18-29 s per plan at eps 1e-7 (no polishing in the embedded build)",
     "CLARABEL": "cvxpygen builds Clarabel.cpp, which needs Eigen3 (libeigen3-dev) for CMake and a Rust "
     "toolchain; not installed here",
     "QOCO": "not built here: no other family drives QOCO (no cvxpy-qoco or qp-qoco to compare the "

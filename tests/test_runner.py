@@ -143,6 +143,9 @@ def test_raising_and_hanging_runs_give_one_row_each(tmp_path, tasks, executor, m
     if executor == "process":
         assert df.loc["fine", "blas"] == "1"  # pinned in every worker child, whatever the parent has
     assert not df.loc["raise", "success"] and not df.loc["sleep", "success"]
+    if executor == "serial":  # --retry-errors redoes the crashed run only
+        again = run_experiment(exp, out=tmp_path / "r", executor=executor, progress=False, retry_errors=True)
+        assert again.skipped == 2 and again.statuses == {"error": 1}
 
 
 def test_worker_death_is_an_error_row_and_the_pool_goes_on(tmp_path, tasks):

@@ -36,6 +36,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT (--executor dask)"
     )
     p.add_argument("--rerun", action="store_true", help="redo runs that are already stored")
+    p.add_argument(
+        "--retry-errors",
+        action="store_true",
+        help="also redo stored runs whose status is 'error' (a crash the harness caught), keep the rest",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_cache_arguments(p)
     p.set_defaults(func=main)
@@ -73,6 +78,7 @@ def main(args: argparse.Namespace) -> int:
         workers=args.workers,
         scheduler=args.scheduler,
         rerun=args.rerun,
+        retry_errors=args.retry_errors,
         progress=not args.no_progress,
         command=command,
     )

@@ -264,6 +264,7 @@ def run_specs(
     rerun: bool = False,
     progress: bool = True,
     on_row: Callable[[dict[str, Any]], None] | None = None,
+    retry_errors: bool = False,
 ) -> RunSummary:
     """Execute the specs not yet stored (all of them with ``rerun``), writing a row per run.
 
@@ -280,6 +281,9 @@ def run_specs(
         Redo runs that are already stored (their rows are replaced).
     progress : bool
         Show a tqdm progress bar on stderr (runs done, failures, ETA).
+    retry_errors : bool
+        Also redo stored runs whose status is ``error`` (a crash the harness caught, e.g. in the
+        simulator), keeping every other stored row.
     on_row : callable, optional
         Called with every stored row.
 
@@ -299,6 +303,8 @@ def run_specs(
     if len(set(keys)) != len(keys):
         raise ValueError("specs: run keys must be unique")
     done = set() if rerun else store.done_keys()
+    if retry_errors and done:
+        done -= store.keys_with_status("error")
     todo = [s for s in specs if s.key not in done]
     summary = RunSummary(total=len(specs), skipped=len(specs) - len(todo), store=store.root)
     t_start = time.monotonic()
@@ -362,6 +368,7 @@ def run_experiment(
     progress: bool = True,
     command: str | None = None,
     compact: bool = True,
+    retry_errors: bool = False,
 ) -> RunSummary:
     """Load (if needed), expand and run an experiment into the store at ``out``.
 
@@ -375,7 +382,7 @@ def run_experiment(
         Result store directory.
     seeds : int, optional
         Override the number of seeds of every block.
-    executor, workers, scheduler, rerun, progress
+    executor, workers, scheduler, rerun, progress, retry_errors
         See :func:`run_specs`.
     command : str, optional
         The command line to record (defaults to ``sys.argv``).
@@ -388,7 +395,9 @@ def run_experiment(
     store = ResultStore(out)
     store.root.mkdir(parents=True, exist_ok=True)
     started = time.time()
-    summary = run_specs(specs, store, executor, workers, scheduler, rerun, progress)
+    summary = run_specs(
+        specs, store, executor, workers, scheduler, rerun, progress, retry_errors=retry_errors
+    )
     if compact:
         store.compact()
     meta_dir = store.root / "meta"

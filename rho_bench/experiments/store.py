@@ -200,6 +200,13 @@ class ResultStore:
             keys.update(pq.read_table(p, columns=["run_key"]).column("run_key").to_pylist())
         return keys
 
+    def keys_with_status(self, status: str) -> set[str]:
+        """Run keys whose stored row has ``status`` (e.g. ``"error"``: the harness caught a crash)."""
+        df = self.read() if (self.compacted.is_file() or self._part_files()) else None
+        if df is None or not len(df) or "status" not in df:
+            return set()
+        return set(df.loc[df["status"] == status, "run_key"])
+
     def delete(self, run_keys: Iterable[str]) -> None:
         """Forget the rows of these runs (used by ``--rerun``)."""
         keys = set(run_keys)

@@ -150,16 +150,48 @@ def simulate(
     pandas.DataFrame
         Columns ``t`` (s), ``id`` (1, 2, … in order of first appearance), ``x``, ``y`` (m),
         ``vx``, ``vy`` (m/s, finite differences per id), rows sorted by ``t, id``; sample times
-        ``0, sample_dt, …`` up to ``duration``. ``attrs`` holds ``scenario``, ``seed``, ``anomaly``
-        and ``schedule`` (a list of :class:`ActiveInterval`).
+        ``0, sample_dt, …`` up to ``duration``. ``attrs`` holds ``scenario``, ``seed``, ``anomaly``,
+        ``schedule`` (a list of :class:`ActiveInterval`) and ``sim_dt``, the JuPedSim step used (s):
+        ``scenario.sim_dt``, halved up to :data:`SIM_DT_HALVINGS` times if JuPedSim reported a
+        model constraint violation.
     """
+    dt = scenario.sim_dt
+    for attempt in range(SIM_DT_HALVINGS + 1):
+        try:
+            df = _simulate(scenario, seed, duration, anomaly, sample_dt, layout_seed, dt)
+        except RuntimeError as exc:
+            # JuPedSim stops when two agents come a hair closer than the model allows (seen at
+            # 0.39998 m for 0.4 m on Case 3.2 with dt 0.1 s): the same run is simulated again with
+            # half the time step, a fixed rule, so the same seed still gives the same table
+            if "Model constraint violation" not in str(exc) or attempt == SIM_DT_HALVINGS:
+                raise
+            dt /= 2.0
+            continue
+        df.attrs["sim_dt"] = dt
+        return df
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+#: How many times :func:`simulate` halves ``sim_dt`` after a JuPedSim model constraint violation.
+SIM_DT_HALVINGS: int = 2
+
+
+def _simulate(
+    scenario: Scenario,
+    seed: int,
+    duration: float | None,
+    anomaly: bool,
+    sample_dt: float | None,
+    layout_seed: int | None,
+    dt: float,
+) -> pd.DataFrame:
+    """:func:`simulate` at JuPedSim time step ``dt`` (s)."""
     T = float(scenario.duration if duration is None else duration)
     if not T > 0:
         raise ValueError(f"duration: must be > 0 s, got {duration}")
     sdt = float(scenario.sample_dt if sample_dt is None else sample_dt)
     if not sdt > 0:
         raise ValueError(f"sample_dt: must be > 0 s, got {sample_dt}")
-    dt = scenario.sim_dt
     n_ctrl = max(1, math.ceil(sdt / 0.25 - 1e-9))  # control steps per sample
     iters = max(1, round(sdt / n_ctrl / dt))  # JuPedSim iterations per control step
     ctrl_dt = iters * dt
