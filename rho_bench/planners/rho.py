@@ -242,7 +242,7 @@ class RHOPlanner:
             route = guide_route(world, cfg.guide_beta, cfg.guide_cell)
             if route is None:
                 return PlanResult(
-                    planner="rho", status="no_path", path=start[None, :].copy(), backend=self.name,
+                    planner="rho-guided", status="no_path", path=start[None, :].copy(), backend=self.name,
                     plan_time_s=time.perf_counter() - t0,
                     message="guide route: the grid search found no path from start to goal",
                 )
