@@ -39,7 +39,6 @@ from rho_bench.experiments.tasks import execute
 from rho_bench.planners.registry import PLANNERS, parse_planners
 from rho_bench.planners.result import PROFILE_EXTRA, PROFILE_PARTS
 from rho_bench.planners.rho import RHOConfig
-from rho_bench.report.plots import plot_paths
 from rho_bench.worlds.catalog import scenario_kind
 
 __all__ = ["register", "main", "build_specs", "plan_rows"]
@@ -261,6 +260,9 @@ def main(args: argparse.Namespace) -> int:
             f"{o['label']} ({o['travel_time_s']:.1f} s)" if o.get("travel_time_s") else o["label"]: o["path"]
             for o in outs
         }
+        # deferred: matplotlib (and the report package) cost ~0.6 s of every plan call without --plot
+        from rho_bench.report.plots import plot_paths
+
         plot_paths(args.plot, snap, paths, title=title)
         if not args.json:
             print(f"plot     {args.plot}")
