@@ -22,7 +22,6 @@ file; :func:`find_compiler` says why none was found.
 
 from __future__ import annotations
 
-import atexit
 import hashlib
 import os
 import shutil
@@ -35,6 +34,8 @@ from functools import lru_cache
 from pathlib import Path
 
 import casadi as ca
+
+from solvers.cache_location import artefact_dir
 
 __all__ = [
     "CACHE_SUBDIR",
@@ -56,7 +57,6 @@ ENV_CODEGEN = "RHO_BENCH_CASADI_CODEGEN"
 #: each, on which ``-O2`` costs twice the compile time for no speed (measured on the random-map shape).
 DEFAULT_FLAGS: tuple[str, ...] = ("-O1",)
 _FALSE = {"0", "no", "false", "off"}
-_TRUE = {"1", "yes", "true", "on"}
 
 
 @dataclass(frozen=True)
@@ -111,23 +111,8 @@ def codegen_enabled_by_env() -> bool:
 
 
 def cache_dir() -> Path:
-    """The folder of compiled libraries (see the module docstring); created on use."""
-    if os.environ.get("RHO_BENCH_NO_CACHE", "").strip().lower() in _TRUE:
-        return _process_tmp()
-    d = os.environ.get("RHO_BENCH_CACHE", "").strip()
-    if d:
-        base = Path(d).expanduser()
-    else:
-        xdg = os.environ.get("XDG_CACHE_HOME", "").strip()
-        base = (Path(xdg).expanduser() if xdg else Path.home() / ".cache") / "rho-bench"
-    return base / CACHE_SUBDIR
-
-
-@lru_cache(maxsize=1)
-def _process_tmp() -> Path:
-    d = Path(tempfile.mkdtemp(prefix="rho-bench-casadi-c-"))
-    atexit.register(shutil.rmtree, d, True)
-    return d
+    """The folder of compiled libraries (:func:`solvers.cache_location.artefact_dir`)."""
+    return artefact_dir(CACHE_SUBDIR)
 
 
 @lru_cache(maxsize=8)

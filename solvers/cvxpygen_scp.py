@@ -52,6 +52,7 @@ import numpy as np
 
 from solvers import cvxpy_model
 from solvers.base import BackendBase
+from solvers.cache_location import artefact_dir
 from solvers.cvxpy_loop import ConvexResult, ScpCompiledBase, ScpOptions
 
 try:  # optional dependency: without it the family registers nothing (see excluded())
@@ -198,25 +199,8 @@ def excluded() -> dict[str, str]:
 # Building and loading the extension
 # ---------------------------------------------------------------------------------------------
 def cache_dir() -> Path:
-    """The folder of generated extensions (see the module docstring)."""
-    if os.environ.get("RHO_BENCH_NO_CACHE", "").strip().lower() in {"1", "yes", "true", "on"}:
-        return _process_tmp()
-    d = os.environ.get("RHO_BENCH_CACHE", "").strip()
-    if d:
-        base = Path(d).expanduser()
-    else:
-        xdg = os.environ.get("XDG_CACHE_HOME", "").strip()
-        base = (Path(xdg).expanduser() if xdg else Path.home() / ".cache") / "rho-bench"
-    return base / CACHE_SUBDIR
-
-
-@lru_cache(maxsize=1)
-def _process_tmp() -> Path:
-    import atexit
-
-    d = Path(tempfile.mkdtemp(prefix="rho-bench-cvxpygen-"))
-    atexit.register(shutil.rmtree, d, True)
-    return d
+    """The folder of generated extensions (:func:`solvers.cache_location.artefact_dir`)."""
+    return artefact_dir(CACHE_SUBDIR)
 
 
 @lru_cache(maxsize=1)

@@ -218,18 +218,20 @@ def test_get_imports_only_the_family_asked_for():
 
 #: Helpers shared by declared families: the CVXPY model and SCP loop serve ``cvxpy-*`` and
 #: ``cvxpygen-*`` (the same DPP problem, solved through CVXPY or through cvxpygen's C).
+#: Modules every family may import: the template, the registry, the cache folder rule.
+COMMON = ("solvers.base", "solvers.registry", "solvers.cache_location")
 SHARED_HELPERS = {"cvxpy_model": {"cvxpy", "cvxpygen"}, "cvxpy_loop": {"cvxpy", "cvxpygen"}}
 
 
 def test_no_family_imports_another():
-    """Back-end families share only solvers.base; a family's helpers (casadi_*, cvxpy_*) are its own,
+    """Back-end families share only :data:`COMMON`; a family's helpers (casadi_*, cvxpy_*) are its own,
     except the declared :data:`SHARED_HELPERS`."""
     import ast
 
     pkg = Path(solvers.__file__).parent
     families = {m.split(".")[1]: p.rstrip("-") for p, m in registry.BUILTIN.items()}
     for path in pkg.glob("*.py"):
-        if path.stem in ("__init__", "base", "registry"):
+        if path.stem in ("__init__", "base", "registry", "cache_location"):
             continue
         owner = families.get(path.stem) or path.stem.split("_")[0]
         tree = ast.parse(path.read_text())
@@ -238,7 +240,7 @@ def test_no_family_imports_another():
             if isinstance(node, ast.ImportFrom) and node.module:
                 names = [node.module]
             for mod in names:
-                if mod.startswith("solvers.") and mod not in ("solvers.base", "solvers.registry"):
+                if mod.startswith("solvers.") and mod not in COMMON:
                     stem = mod.split(".")[1]
                     other = families.get(stem) or stem.split("_")[0]
                     if stem in SHARED_HELPERS:

@@ -51,6 +51,7 @@ from numpy.typing import NDArray
 from memory import Grid
 from rho_bench.worlds.crowd_sim import ActiveInterval
 from rho_bench.worlds.scenario import Scenario
+from solvers.cache_location import ENV_DIR, ENV_OFF, cache_root
 
 __all__ = [
     "ENV_DIR",
@@ -75,10 +76,6 @@ log = logging.getLogger(__name__)
 
 T = TypeVar("T")
 
-#: Environment variable naming the cache folder.
-ENV_DIR = "RHO_BENCH_CACHE"
-#: Environment variable that turns the disk cache off when set to a true value (``1``, ``yes``, ``true``).
-ENV_OFF = "RHO_BENCH_NO_CACHE"
 #: Version of the entry layout; part of every key.
 FORMAT = 1
 
@@ -97,19 +94,13 @@ OLM_MODULES = ("rho_bench.worlds.truth", "memory.fremen", "memory.hypertime", "m
 LIBRARIES = ("numpy", "pandas", "jupedsim", "shapely", "scipy")
 
 _META = "__meta__"
-_TRUE = ("1", "true", "yes", "on")
 
 
 # ---- location ------------------------------------------------------------------------------
 def cache_dir() -> Path | None:
-    """The cache folder now in force, or ``None`` when the disk cache is off (``RHO_BENCH_NO_CACHE``)."""
-    if os.environ.get(ENV_OFF, "").strip().lower() in _TRUE:
-        return None
-    d = os.environ.get(ENV_DIR, "").strip()
-    if d:
-        return Path(d).expanduser()
-    xdg = os.environ.get("XDG_CACHE_HOME", "").strip()
-    return (Path(xdg).expanduser() if xdg else Path.home() / ".cache") / "rho-bench"
+    """The cache folder now in force, or ``None`` when the disk cache is off (``RHO_BENCH_NO_CACHE``);
+    the rule is :func:`solvers.cache_location.cache_root`, shared with the compiled back-ends."""
+    return cache_root()
 
 
 @contextlib.contextmanager
