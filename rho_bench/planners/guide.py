@@ -74,9 +74,9 @@ class GuideRoute:
         y = np.interp(s, self.arc, self.points[:, 1])
         return np.stack([x, y], axis=-1)
 
-    def project(self, p: NDArray[np.float64], window: float) -> float:
-        """Arc length (m) of the point of the route nearest to ``p`` among arc lengths
-        ``[progress, progress + window]``; also advances :attr:`progress` to it."""
+    def _nearest(self, p: NDArray[np.float64], window: float) -> float:
+        """Arc length (m) of the route point nearest to ``p`` among arc lengths
+        ``[progress, progress + window]`` (no state changes)."""
         A, B = self.points[:-1], self.points[1:]
         D = B - A
         L2 = np.maximum((D * D).sum(axis=1), 1e-300)
@@ -84,17 +84,19 @@ class GuideRoute:
         s = self.arc[:-1] + t * np.sqrt(L2)
         d = np.linalg.norm(A + t[:, None] * D - p, axis=1)
         ok = (self.arc[1:] >= self.progress) & (self.arc[:-1] <= self.progress + window)
-        d = np.where(ok, d, np.inf)
-        j = int(np.argmin(d))
-        self.progress = max(self.progress, min(float(s[j]), self.progress + window))
+        j = int(np.argmin(np.where(ok, d, np.inf)))
+        return max(self.progress, min(float(s[j]), self.progress + window))
+
+    def project(self, p: NDArray[np.float64], window: float) -> float:
+        """Arc length (m) of the point of the route nearest to ``p`` among arc lengths
+        ``[progress, progress + window]``; also advances :attr:`progress` to it."""
+        self.progress = self._nearest(p, window)
         return self.progress
 
     def remaining(self, p: NDArray[np.float64]) -> float:
         """Route length (m) left beyond the projection of ``p`` (within 2 m of route past
         :attr:`progress`, without moving it)."""
-        keep = self.progress
-        s = self.project(p, 2.0 + 1e-9)
-        self.progress = keep
+        s = self._nearest(p, 2.0 + 1e-9)
         return self.length - s + float(np.linalg.norm(self.at(s) - p))
 
     def carrot(self, p: NDArray[np.float64], world: World, lookahead: float, step: float = 0.25) -> NDArray:
