@@ -23,6 +23,7 @@ from dataclasses import asdict, dataclass
 import pandas as pd
 
 from rho_bench.experiments.store import read_results
+from rho_bench.report.tables import run_options
 
 __all__ = ["Candidate", "PARAMETERS", "select", "select_all"]
 
@@ -56,8 +57,7 @@ class Candidate:
 
 
 def _option(options: object, key: str) -> float | None:
-    d = json.loads(options) if isinstance(options, str) and options else (options or {})
-    v = d.get(key) if isinstance(d, dict) else None
+    v = run_options(options).get(key)
     return None if v is None else float(v)
 
 

@@ -30,6 +30,7 @@ __all__ = [
     "table_iv",
     "case3_crowd_met",
     "crowd_met",
+    "run_options",
     "memory_tables",
     "real_olm_tables",
     "rmse_columns",
@@ -192,7 +193,7 @@ def _case2_by_yardstick(runs: pd.DataFrame) -> pd.DataFrame:
     parts = [runs]
     if "closed_loop_time_s" in runs:
         opts = runs["options"] if "options" in runs else [None] * len(runs)
-        ran = [_options(o).get("closed_loop", True) is not False for o in opts]
+        ran = [run_options(o).get("closed_loop", True) is not False for o in opts]
         cl = runs[np.asarray(ran, dtype=bool)].copy()
         if len(cl) and cl["closed_loop_time_s"].notna().any():
             cl["travel_time_s"] = cl["closed_loop_time_s"].astype(float)
@@ -204,7 +205,8 @@ def _case2_by_yardstick(runs: pd.DataFrame) -> pd.DataFrame:
     return out.drop_duplicates(["scenario", "yardstick", "label", "crowd", "seed"], keep="first")
 
 
-def _options(o: object) -> dict:
+def run_options(o: object) -> dict:
+    """A stored row's ``options`` (a JSON object string, a dict, or empty) as a dict."""
     if isinstance(o, dict):
         return o
     if isinstance(o, str) and o:
