@@ -509,6 +509,15 @@ class CompiledBase:
     def _build(self) -> None:
         """Family hook: build solver objects for ``self.subproblem.shape``."""
 
+    def reset(self) -> None:
+        """Forget the state carried from one solve to the next (multipliers, the last point), so
+        that what follows does not depend on earlier solves; the RHO planner calls it when a plan
+        starts, which makes a plan independent of the plans before it."""
+        self._reset()
+
+    def _reset(self) -> None:
+        """Family hook of :meth:`reset` (nothing to forget by default)."""
+
     def solve(self, params: Params, warm_start: NDArray[np.float64] | None = None) -> SubSolution:
         """Solve for ``params`` from ``warm_start`` ``(nx,)`` (m) or the formulation's initial guess.
 

@@ -262,6 +262,10 @@ class CasadiCompiled(CompiledBase):
         self._clock = SolveClock()  # the current solve's (replaced at the start of each)
         self._rebuild(self.options.window_m)
 
+    def _reset(self) -> None:
+        self._last = None
+        self._memory.clear()
+
     def _compiler(self) -> tuple[Compiler | None, str]:
         """The C compiler to generate the NLP's functions with, or None and why the form is
         interpreted (option ``compiled``)."""

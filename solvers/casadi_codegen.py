@@ -16,25 +16,24 @@ Location: ``<cache>/casadi-c`` where ``<cache>`` is ``$RHO_BENCH_CACHE`` if set,
 ``$XDG_CACHE_HOME/rho-bench``, else ``~/.cache/rho-bench`` (the project's cache conventions, read
 here from the environment because ``solvers`` does not import ``rho_bench``); with
 ``RHO_BENCH_NO_CACHE=1`` the libraries go to a temporary folder of the process. The compiler is
-``$CC`` if set, else the first of ``cc``, ``gcc``, ``clang`` on the ``PATH`` that compiles a test
-file; :func:`find_compiler` says why none was found.
+found by :func:`solvers.c_compiler.find_compiler` (``$CC``, else ``cc``, ``gcc``, ``clang``),
+re-exported here.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
-import shutil
 import subprocess
 import tempfile
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import lru_cache
 from pathlib import Path
 
 import casadi as ca
 
+from solvers.c_compiler import Compiler, find_compiler
 from solvers.cache_location import artefact_dir
 
 __all__ = [
@@ -57,14 +56,6 @@ ENV_CODEGEN = "RHO_BENCH_CASADI_CODEGEN"
 #: each, on which ``-O2`` costs twice the compile time for no speed (measured on the random-map shape).
 DEFAULT_FLAGS: tuple[str, ...] = ("-O1",)
 _FALSE = {"0", "no", "false", "off"}
-
-
-@dataclass(frozen=True)
-class Compiler:
-    """A working C compiler: its command and its ``--version`` first line."""
-
-    command: str
-    version: str
 
 
 @dataclass(frozen=True)
@@ -113,41 +104,6 @@ def codegen_enabled_by_env() -> bool:
 def cache_dir() -> Path:
     """The folder of compiled libraries (:func:`solvers.cache_location.artefact_dir`)."""
     return artefact_dir(CACHE_SUBDIR)
-
-
-@lru_cache(maxsize=8)
-def _probe(command: str) -> tuple[Compiler | None, str]:
-    path = shutil.which(command)
-    if path is None:
-        return None, f"{command}: not on the PATH"
-    try:
-        banner = subprocess.run([path, "--version"], capture_output=True, text=True, timeout=30, check=True)
-        with tempfile.TemporaryDirectory(prefix="rho-cc-probe-") as tmp:
-            src = Path(tmp) / "probe.c"
-            src.write_text("double rho_probe(double x) { return x * x; }\n")
-            subprocess.run(
-                [path, "-fPIC", "-shared", str(src), "-o", str(Path(tmp) / "probe.so")],
-                capture_output=True,
-                text=True,
-                timeout=60,
-                check=True,
-            )
-    except (OSError, subprocess.SubprocessError) as exc:
-        return None, f"{command}: does not compile a shared library ({type(exc).__name__}: {exc})"
-    first = (banner.stdout or banner.stderr).strip().splitlines()
-    return Compiler(path, first[0] if first else Path(path).name), ""
-
-
-def find_compiler() -> tuple[Compiler | None, str]:
-    """The C compiler to use, or None and why not (``$CC``, else ``cc``, ``gcc``, ``clang``)."""
-    env = os.environ.get("CC", "").strip()
-    reasons = []
-    for command in [env] if env else ["cc", "gcc", "clang"]:
-        found, why = _probe(command)
-        if found is not None:
-            return found, ""
-        reasons.append(why)
-    return None, "no C compiler: " + "; ".join(reasons)
 
 
 def _generate(function: ca.Function, reverse: bool) -> str:

@@ -52,6 +52,7 @@ from numpy.typing import NDArray
 from formulations import expressions as ex
 from formulations.field import SplineField
 from formulations.subproblem import Params
+from solvers import qp_sqp_kernels
 from solvers.base import (
     BackendBase,
     CompiledBase,
@@ -220,6 +221,11 @@ class QPOptions:
         turning a segment costs little length; it bounds the step and (as a gauge) the length.
     solver_options : mapping
         Passed to ``qpsolvers.solve_problem`` (over :data:`SOLVER_DEFAULTS`); stored read-only.
+    compiled : bool or None
+        The per-iteration model (geometry, cost model, rows) in compiled C
+        (:mod:`solvers.qp_sqp_kernels`): True requires it, False uses numpy, None (default) uses C
+        when a C compiler works and ``RHO_BENCH_QP_KERNELS`` is not ``numpy``. The result row's
+        ``backend_form`` says which ran.
     """
 
     max_iter: int = 40
@@ -233,6 +239,7 @@ class QPOptions:
     reach: float = 1e-3
     polygon: tuple[float, ...] = (4.0, 20.0, 60.0, 120.0)
     solver_options: Mapping[str, Any] = field(default_factory=dict)
+    compiled: bool | None = None
 
     def __post_init__(self) -> None:
         freeze(self, "max_iter", check_int("max_iter", self.max_iter, 1))
@@ -248,6 +255,8 @@ class QPOptions:
             raise ValueError(f"polygon: angles must increase strictly within (0, 180) degrees, got {poly}")
         freeze(self, "polygon", poly)
         freeze(self, "solver_options", check_mapping("solver_options", self.solver_options))
+        if self.compiled is not None and not isinstance(self.compiled, bool):
+            raise TypeError(f"compiled: must be True, False or None, got {self.compiled!r}")
 
 
 def _is_angle(a: object) -> bool:
@@ -278,51 +287,26 @@ class QPCompiled(CompiledBase):
         self._memory = WarmMemory()
         self._ar = np.arange(self.k)
         self._edges = _polygon_edges(opt.polygon)
-        self._cph, self._sph = np.cos(self._edges[0]), np.sin(self._edges[0])
-        k = self.k
-        # flat indices of the 2×2 blocks of the (2k × 2k) Hessian: diagonal blocks, then the
-        # blocks (i, i+1) and (i+1, i)
-        a = np.arange(2)
-        blk = lambda i, j: ((2 * i)[:, None, None] + a[None, :, None]) * (2 * k) + (2 * j)[:, None, None] + a  # noqa: E731
-        ar = np.arange(k)
-        self._diag_idx = blk(ar, ar).reshape(-1)
-        self._up_idx = blk(ar[:-1], ar[1:]).reshape(-1)
-        self._lo_idx = blk(ar[1:], ar[:-1]).reshape(-1)
-        self._ridge_idx = np.arange(2 * k) * (2 * k + 1)
-        ne = self._edges[0].size
-        self._len_rows = (np.repeat(np.arange(k), ne), np.tile(np.arange(ne), k))  # gauge rows (s, e)
+        phi_e, c_e = self._edges
+        self._kern = qp_sqp_kernels.make(
+            self.k, self.subproblem.m, np.cos(phi_e), np.sin(phi_e), c_e, opt.compiled
+        )
+        self.form = self._kern.form
         self._clock = SolveClock()  # the current solve's (replaced at the start of each)
         # DAQP is called directly (same arrays as through qpsolvers); buffers for its bounds
         self._daqp = _daqp_solve_function() if self.solver == "daqp" else None
+        k = self.k
         self._bounds_buffers(3 * k + 1 + 2 * k * self._edges[0].size + 1 + 2 * k * self.subproblem.m)
+
+    def _reset(self) -> None:
+        self._lam = np.zeros(self.k + 1)
+        self._memory.clear()
 
     def _bounds_buffers(self, rows: int) -> None:
         """(Re)allocate DAQP's bound and sense vectors for up to ``rows`` entries (boxes + rows)."""
         self._bu = np.empty(rows)
         self._bl = np.full(rows, -1e30)
         self._sense = np.zeros(rows, dtype=ctypes.c_int)
-
-    # ---- evaluation helpers ----------------------------------------------------------------
-    def _geometry(self, W: NDArray, O: NDArray, R: NDArray, S: float, L: float):
-        """Segment vectors, lengths, closest points and the exact ℓ∞ violation at waypoints W."""
-        D = W[1:] - W[:-1]
-        ell2 = (D * D).sum(axis=1)
-        ell = np.sqrt(ell2)
-        v_step = float(ell.max()) - S
-        v_len = float(ell.sum()) - L
-        if O.shape[0]:
-            Dm = D[:, None, :]
-            rel = O[None, :, :] - W[:-1, None, :]  # (k, m, 2): centre minus segment start
-            t = (rel * Dm).sum(axis=2) / np.maximum(ell2, 1e-300)[:, None]  # 0 for zero-length segments
-            t = np.minimum(np.maximum(t, 0.0), 1.0)
-            E = t[..., None] * Dm - rel  # closest point minus centre
-            dist = np.sqrt((E * E).sum(axis=2))
-            v_clr = float((R[None, :] - dist).max())
-        else:
-            E = dist = None
-            v_clr = -np.inf
-        V = max(v_step, v_len, v_clr, 0.0)
-        return D, ell, E, dist, V
 
     # ---- the solve -------------------------------------------------------------------------
     def _solve(self, params: Params, warm_start, t0: float) -> SubSolution:
@@ -334,8 +318,9 @@ class QPCompiled(CompiledBase):
         start, goal = params.start, params.goal
         beta = params.beta
         S, L = params.step_max, params.length_max
-        O = params.circles[:, :2]
-        R = params.clearance
+        O = np.ascontiguousarray(params.circles[:, :2])
+        R = np.ascontiguousarray(params.clearance)
+        goal = np.ascontiguousarray(goal, dtype=float)
         kappa = self.margin
         mu = opt.penalty
         field_ = SplineField.of(params.density)
@@ -344,17 +329,19 @@ class QPCompiled(CompiledBase):
         nt = k if use_len else 0
         nv = 2 * k + nt + 1
         isig = nv - 1
-        phi_e, c_e = self._edges
+        c_e = self._edges[1]
+        kern = self._kern
+        density = params.density
+        cur = 0  # the kernels' buffer slot holding the current iterate's geometry
 
         lo, hi = params.box(k)  # the map bounds on the free waypoints (±inf if none)
         x = np.clip(x, lo, hi)
         W = np.vstack([start, x.reshape(k, 2)])
-        D, ell, E, dist, V = self._geometry(W, O, R, S, L)
+        D, ell, E, dist, V, f = kern.point(W, cur, O, R, S, L, goal, beta, density, field_)
         if V > 0:  # infeasible warm start (e.g. the bounds shrank near the goal): start afresh
             x = sp.initial_guess(params)
             W = np.vstack([start, x.reshape(k, 2)])
-            D, ell, E, dist, V = self._geometry(W, O, R, S, L)
-        f = _cost(W, goal, beta, params.density)
+            D, ell, E, dist, V, f = kern.point(W, cur, O, R, S, L, goal, beta, density, field_)
         phi = f + mu * V
         rho = 0.5 * S if opt.trust_radius is None else opt.trust_radius
         rho_max = 2.0 * S
@@ -371,89 +358,15 @@ class QPCompiled(CompiledBase):
         ub = np.empty(nv)
         for it in range(1, opt.max_iter + 1):  # noqa: B007 - it is reported
             if need_model:
-                g, B = self._model(W, D, ell, goal, beta, field_, lam)
+                g, B = kern.model(W, D, ell, goal, beta, field_, lam, opt.ridge)
                 P[: 2 * k, : 2 * k] = B
                 q[: 2 * k] = g
                 need_model = False
-            # --- directions of the segments (towards the goal for zero-length ones) ----------
-            small = ell < 1e-9
-            U = D / np.maximum(ell, 1e-9)[:, None]
-            if small.any():
-                to_goal = goal - W[:-1][small]
-                nrm = np.linalg.norm(to_goal, axis=1)
-                U[small] = np.where(
-                    nrm[:, None] > 0, to_goal / np.where(nrm > 0, nrm, 1.0)[:, None], [1.0, 0.0]
-                )
-            # polygon edge normals per segment, a vertex of the polygon on the direction u_s
-            cph, sph = self._cph, self._sph
-            Nx = U[:, 0:1] * cph - U[:, 1:2] * sph  # (k, E)
-            Ny = U[:, 1:2] * cph + U[:, 0:1] * sph
-            nd = Nx * D[:, 0:1] + Ny * D[:, 1:2]  # n·d_s at the current point
             reach = 2.0 * np.sqrt(2.0) * rho
-            # one dense (m × nv) G, filled in place in the order: step rows, gauge rows (+ Σ t ≤ L),
-            # clearance rows of the segments' first end points (s ≥ 1), then of their second ones
-            # step rows: n·(Δ_{s+1} − Δ_s) − σ ≤ S c_e − κ − n·d_s (only edges within reach)
-            ss, ee = np.nonzero(nd + reach >= S * c_e[None, :] - kappa)
+            G, h, ss, ee, i_len = kern.rows(
+                W, D, ell, E, dist, goal, O, R, S, L, kappa, reach, opt.reach, use_len, nv
+            )
             n_step = ss.size
-            nl = k * phi_e.size if use_len else 0
-            n_len = nl + 1 if use_len else 0
-            sel_s = sel_j = None
-            n_c1 = n_c2 = 0
-            if dist is not None:
-                sel_s, sel_j = np.nonzero(dist <= R[None, :] + reach + opt.reach)
-                first = sel_s >= 1
-                n_c1 = int(np.count_nonzero(first))
-                n_c2 = sel_s.size
-            m_rows = n_step + n_len + n_c1 + n_c2
-            G = np.zeros((m_rows, nv))
-            h = np.empty(m_rows)
-            if n_step:
-                r = np.arange(n_step)
-                nx_, ny_ = Nx[ss, ee], Ny[ss, ee]
-                c2 = 2 * ss
-                G[r, c2] = nx_
-                G[r, c2 + 1] = ny_
-                m1 = ss >= 1
-                G[r[m1], c2[m1] - 2] = -nx_[m1]
-                G[r[m1], c2[m1] - 1] = -ny_[m1]
-                G[:n_step, isig] = -1.0
-                h[:n_step] = S * c_e[ee] - kappa - nd[ss, ee]
-            if use_len:
-                # gauge rows: n·(d_s + Δd_s) ≤ c_e t_s + σ, and Σ t_s ≤ L − κ + σ
-                sl, el = self._len_rows
-                r = n_step + np.arange(nl)
-                nx_, ny_ = Nx[sl, el], Ny[sl, el]
-                G[r, 2 * sl] = nx_
-                G[r, 2 * sl + 1] = ny_
-                m1 = sl >= 1
-                G[r[m1], 2 * sl[m1] - 2] = -nx_[m1]
-                G[r[m1], 2 * sl[m1] - 1] = -ny_[m1]
-                G[r, 2 * k + sl] = -c_e[el]
-                G[n_step : n_step + nl, isig] = -1.0
-                G[n_step + nl, 2 * k : 2 * k + k] = 1.0
-                G[n_step + nl, isig] = -1.0
-                h[n_step : n_step + nl] = -nd[sl, el]
-                h[n_step + nl] = L - kappa
-            i_len = n_step + nl  # row of Σ t ≤ L, if any
-            if n_c2:
-                dv = dist[sel_s, sel_j]
-                vn = E[sel_s, sel_j] / np.where(dv > 0, dv, 1.0)[:, None]
-                vn[dv <= 0] = (1.0, 0.0)  # centre on the segment: any side will do
-                req = np.minimum(R[sel_j] + kappa, dv)
-                Oj = O[sel_j]
-                # end point s (a variable unless s == 0) and end point s + 1 (always a variable)
-                row = n_step + n_len
-                for e, vm, o, rq in (
-                    (sel_s[first], vn[first], Oj[first], req[first]),
-                    (sel_s + 1, vn, Oj, req),
-                ):
-                    if not e.size:
-                        continue
-                    r = row + np.arange(e.size)
-                    G[r, 2 * e - 2] = -vm[:, 0]
-                    G[r, 2 * e - 1] = -vm[:, 1]
-                    h[row : row + e.size] = np.einsum("ij,ij->i", vm, W[e] - o) - rq
-                    row += e.size
             xw = W[1:].reshape(-1)
             np.maximum(lo - xw, -rho, out=lb[: 2 * k])  # trust box ∩ map bounds
             np.minimum(hi - xw, rho, out=ub[: 2 * k])
@@ -491,12 +404,12 @@ class QPCompiled(CompiledBase):
                 break
             Wn = W.copy()
             Wn[1:] += dx.reshape(k, 2)
-            Dn, elln, En, distn, Vn = self._geometry(Wn, O, R, S, L)
-            fn = _cost(Wn, goal, beta, params.density)
+            Dn, elln, En, distn, Vn, fn = kern.point(Wn, 1 - cur, O, R, S, L, goal, beta, density, field_)
             phin = fn + mu * Vn
             ratio = (phi - phin) / pred
             if ratio >= 0.1:
                 W, D, ell, E, dist, V, f, phi = Wn, Dn, elln, En, distn, Vn, fn, phin
+                cur = 1 - cur
                 if lam_new is not None:
                     lam = lam_new
                 need_model = True
@@ -521,49 +434,6 @@ class QPCompiled(CompiledBase):
             status = "feasible"
         # cost and exact violation of the returned point: the formulation's (finish)
         return finish(sp, params, xs, status, it, t0, self.build_time_s, message, clock=clock)
-
-    def _model(self, W, D, ell, goal, beta, field_: SplineField, lam):
-        k = self.k
-        Wv = W[1:]
-        Gv = Wv - goal
-        r = np.sqrt(np.einsum("ij,ij->i", Gv, Gv) + ex.GOAL_EPS**2)
-        ug = Gv / r[:, None]
-        _, gP, HP = field_.derivatives(Wv)
-        g = (ug + beta * gP).reshape(-1)
-        I2 = _I2
-        rr = np.maximum(r, 1e-3)
-        Hb = (I2[None] - ug[:, :, None] * ug[:, None, :]) / rr[:, None, None]
-        if beta > 0:
-            Hd = beta * HP
-            lo = 0.5 * (Hd[:, 0, 0] + Hd[:, 1, 1]) - np.sqrt(
-                0.25 * (Hd[:, 0, 0] - Hd[:, 1, 1]) ** 2 + Hd[:, 0, 1] ** 2
-            )
-            neg = lo < 0
-            if neg.any():  # project those 2×2 blocks onto the PSD cone (closed form)
-                hi = Hd[:, 0, 0] + Hd[:, 1, 1] - lo  # the larger eigenvalue
-                gap = hi - lo
-                # l1⁺ v1 v1ᵀ with v1 v1ᵀ = (H − l2 I)/(l1 − l2); 0 if both eigenvalues are ≤ 0
-                w = np.where(
-                    neg & (hi > 0) & (gap > 0), np.maximum(hi, 0.0) / np.where(gap > 0, gap, 1.0), 0.0
-                )
-                Hp = (Hd - lo[:, None, None] * _I2[None]) * w[:, None, None]
-                Hd = np.where(neg[:, None, None], Hp, Hd)
-            Hb = Hb + Hd
-        B = np.zeros((2 * k, 2 * k))
-        Bf = B.reshape(-1)
-        # curvature of step and length constraints: λ (I − uuᵀ)/‖d‖ on segment s = (wp_s, wp_{s+1})
-        lam_s = np.maximum(lam[:k], 0.0) + max(float(lam[k]), 0.0)
-        if (lam_s > 0).any():
-            ellc = np.maximum(ell, 1e-3)
-            U = D / ellc[:, None]
-            K = lam_s[:, None, None] * (I2[None] - U[:, :, None] * U[:, None, :]) / ellc[:, None, None]
-            Hb = Hb + K  # variable wp_{s+1} is index s
-            Hb[:-1] += K[1:]  # wp_s for s >= 1 is index s - 1
-            Bf[self._up_idx] = -K[1:].reshape(-1)
-            Bf[self._lo_idx] = -K[1:].reshape(-1)
-        Bf[self._diag_idx] = Hb.reshape(-1)
-        Bf[self._ridge_idx] += self.opt.ridge
-        return g, B
 
     def _qp(self, P, q, G, h, lb, ub, scale: float = 1.0, iteration: int = 0):
         """Solve the QP in units of ``scale`` (m): ``Δ = scale · z``; rows divided by ``scale``.
@@ -669,15 +539,6 @@ def _proxqp_status(sol: qpsolvers.Solution) -> str:
     info = (sol.extras or {}).get("info")
     status = getattr(info, "status", None)
     return str(getattr(status, "name", "")) if status is not None else ""
-
-
-def _cost(W: NDArray, goal: NDArray, beta: float, density: Any) -> float:
-    """Eq. 31 (m) at the waypoints ``W`` (n × 2, ``wp_1`` first): ``SubProblem.cost`` with the same
-    operations on the same numbers (so the same float), without its conversions (~25 µs less)."""
-    dx = W[:, 0] - goal[0]
-    dy = W[:, 1] - goal[1]
-    gd = np.sqrt(dx * dx + dy * dy + _GOAL_EPS2) - ex.GOAL_EPS
-    return float(np.sum(gd) + beta * np.sum(density.value(W)))
 
 
 def _daqp_solve_function() -> Callable[..., Any] | None:

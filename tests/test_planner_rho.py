@@ -55,6 +55,18 @@ def test_plan_is_deterministic_and_avoids_the_crowd():
     )
 
 
+def test_one_planner_plans_the_same_world_twice_alike():
+    """The multipliers a back-end carries from solve to solve are forgotten when a plan starts."""
+    for name in ("qp-daqp", "casadi-sqp"):
+        p = RHOPlanner(name)
+        w = random_world(2)
+        a = p.plan(w)
+        p.plan(random_world(4))  # another plan in between changes nothing either
+        b = p.plan(w)
+        assert a.status == b.status == "reached"
+        assert np.array_equal(a.path, b.path), name
+
+
 def test_iteration_records_and_timings():
     r = plan_rho(random_world(5), "qp-daqp")
     assert r.success

@@ -218,8 +218,8 @@ def test_get_imports_only_the_family_asked_for():
 
 #: Helpers shared by declared families: the CVXPY model and SCP loop serve ``cvxpy-*`` and
 #: ``cvxpygen-*`` (the same DPP problem, solved through CVXPY or through cvxpygen's C).
-#: Modules every family may import: the template, the registry, the cache folder rule.
-COMMON = ("solvers.base", "solvers.registry", "solvers.cache_location")
+#: Modules every family may import: the template, the registry, the cache folder rule, the C compiler.
+COMMON = ("solvers.base", "solvers.registry", "solvers.cache_location", "solvers.c_compiler")
 SHARED_HELPERS = {"cvxpy_model": {"cvxpy", "cvxpygen"}, "cvxpy_loop": {"cvxpy", "cvxpygen"}}
 
 
@@ -231,7 +231,7 @@ def test_no_family_imports_another():
     pkg = Path(solvers.__file__).parent
     families = {m.split(".")[1]: p.rstrip("-") for p, m in registry.BUILTIN.items()}
     for path in pkg.glob("*.py"):
-        if path.stem in ("__init__", "base", "registry", "cache_location"):
+        if path.stem in ("__init__", "base", "registry", "cache_location", "c_compiler"):
             continue
         owner = families.get(path.stem) or path.stem.split("_")[0]
         tree = ast.parse(path.read_text())

@@ -237,6 +237,10 @@ class RHOPlanner:
         build = 0.0
 
         t0 = time.perf_counter()
+        for c in self._compiled.values():  # a plan starts from no carried solver state
+            reset = getattr(c, "reset", None)  # (a third-party Compiled may have none)
+            if callable(reset):
+                reset()
         route = None
         if cfg.guide == "route":
             route = guide_route(world, cfg.guide_beta, cfg.guide_cell)

@@ -31,7 +31,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-PACKAGES = ("formulations", "solvers", "memory", "rho_bench", "test_bench_solvers")
+PACKAGES = ("formulations", "solvers", "memory", "rho_bench", "test_bench_solvers", "test_solvers_cases")
 
 
 def _load(tree: Path) -> dict[str, Any]:
@@ -39,14 +39,14 @@ def _load(tree: Path) -> dict[str, Any]:
     for name in list(sys.modules):
         if name.split(".")[0] in PACKAGES:
             del sys.modules[name]
-    sys.path[:0] = [str(tree), str(tree / "tests" / "benchmarks")]
+    sys.path[:0] = [str(tree), str(tree / "tests" / "benchmarks"), str(tree / "tests")]
     try:
         rho = importlib.import_module("rho_bench.planners.rho")
         maps = importlib.import_module("rho_bench.worlds.random_map")
         reg = importlib.import_module("rho_bench.planners.registry")
         bench = importlib.import_module("test_bench_solvers")
     finally:
-        del sys.path[:2]
+        del sys.path[:3]
     return {
         "planner": rho.RHOPlanner,
         "world": maps.random_world,

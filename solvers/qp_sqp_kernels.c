@@ -1,0 +1,301 @@
+/* Sequential-QP family: the per-iteration model of qp_sqp.py, in C (see qp_sqp_kernels.py).
+ *
+ * Three kernels, each the twin of numpy code in solvers/qp_sqp.py (same formulas, same order of
+ * operations where numpy's is fixed; sums of two terms as a + b):
+ *   qp_point  - segment geometry, exact l-inf violation and eq. 31 cost at the waypoints W;
+ *   qp_model  - gradient g and PSD Hessian B of the cost model (QPCompiled._model);
+ *   qp_rows   - the linearised rows G z <= h (step, gauge, clearance) of one QP.
+ * Arrays are C-contiguous float64 unless said; shapes in the comments (k segments, m circles,
+ * ne polygon edges). The spline is the cubic B-spline of formulations.field.SplineField.
+ */
+#include <math.h>
+#include <string.h>
+
+typedef struct {
+    const double *lower;  /* (2,) clamp rectangle, lower corner (m) */
+    const double *upper;  /* (2,) upper corner (m) */
+    const double *bx;     /* (nbx,) breakpoints along x */
+    const double *by;     /* (nby,) breakpoints along y */
+    const double *Mx;     /* (nbx-1, 4, 12) powers -> bases and their 1st, 2nd derivatives */
+    const double *My;     /* (nby-1, 4, 12) */
+    const double *coef;   /* (nxc, nyc) spline coefficients */
+    int nbx, nby, nyc;
+} spline_t;
+
+/* index i of the interval with b[i] <= x < b[i+1] (searchsorted right - 1), clipped to [0, nb-2] */
+static int interval(const double *b, int nb, double x) {
+    int lo = 0, hi = nb; /* first index with b[idx] > x, in [0, nb] */
+    while (lo < hi) {
+        int mid = (lo + hi) >> 1;
+        if (b[mid] <= x) lo = mid + 1; else hi = mid;
+    }
+    int i = lo - 1;
+    if (i < 0) i = 0;
+    if (i > nb - 2) i = nb - 2;
+    return i;
+}
+
+/* D[a][b] = d^a/dx^a d^b/dy^b of the spline at p for a, b <= order (order <= 2); inside[2] */
+static void spline_eval(const spline_t *s, const double *p, int order, double D[3][3], int inside[2]) {
+    double q[2];
+    for (int a = 0; a < 2; ++a) {
+        double v = p[a] > s->lower[a] ? p[a] : s->lower[a];
+        q[a] = v < s->upper[a] ? v : s->upper[a];
+        inside[a] = (p[a] >= s->lower[a]) && (p[a] <= s->upper[a]);
+    }
+    int ix = interval(s->bx, s->nbx, q[0]);
+    int iy = interval(s->by, s->nby, q[1]);
+    double dx = q[0] - s->bx[ix], dy = q[1] - s->by[iy];
+    double vx[4] = {1.0, dx, dx * dx, dx * dx * dx};
+    double vy[4] = {1.0, dy, dy * dy, dy * dy * dy};
+    double Bx[3][4], By[3][4];
+    const double *Mx = s->Mx + (long)ix * 48, *My = s->My + (long)iy * 48;
+    for (int o = 0; o <= order; ++o)
+        for (int c = 0; c < 4; ++c) {
+            double ax = 0.0, ay = 0.0;
+            for (int pw = 0; pw < 4; ++pw) {
+                ax += vx[pw] * Mx[pw * 12 + 4 * o + c];
+                ay += vy[pw] * My[pw * 12 + 4 * o + c];
+            }
+            Bx[o][c] = ax;
+            By[o][c] = ay;
+        }
+    const double *C = s->coef + (long)ix * s->nyc + iy;
+    for (int a = 0; a <= order; ++a) {
+        double T[4]; /* (Bx[a] C)[j] */
+        for (int j = 0; j < 4; ++j) {
+            double t = 0.0;
+            for (int i = 0; i < 4; ++i) t += Bx[a][i] * C[(long)i * s->nyc + j];
+            T[j] = t;
+        }
+        for (int b = 0; b <= order; ++b) {
+            double t = 0.0;
+            for (int j = 0; j < 4; ++j) t += T[j] * By[b][j];
+            D[a][b] = t;
+        }
+    }
+}
+
+/* Geometry at W (k+1, 2): D (k, 2), ell (k), E (k, m, 2) closest point minus centre, dist (k, m);
+ * *f = eq. 31 cost; returns the exact l-inf violation max(step, length, clearance, 0). */
+double qp_point(int k, int m, const double *W, const double *goal, double beta, double goal_eps,
+                const spline_t *sp, const double *O, const double *R, double S, double L,
+                double *D, double *ell, double *E, double *dist, double *f) {
+    double lmax = -INFINITY, lsum = 0.0, vclr = -INFINITY;
+    for (int s = 0; s < k; ++s) {
+        double d0 = W[2 * s + 2] - W[2 * s], d1 = W[2 * s + 3] - W[2 * s + 1];
+        D[2 * s] = d0;
+        D[2 * s + 1] = d1;
+        double l2 = d0 * d0 + d1 * d1;
+        double l = sqrt(l2);
+        ell[s] = l;
+        if (l > lmax) lmax = l;
+        lsum += l;
+        double den = l2 > 1e-300 ? l2 : 1e-300;
+        for (int j = 0; j < m; ++j) {
+            double r0 = O[2 * j] - W[2 * s], r1 = O[2 * j + 1] - W[2 * s + 1];
+            double t = (r0 * d0 + r1 * d1) / den;
+            t = t > 0.0 ? t : 0.0;
+            t = t < 1.0 ? t : 1.0;
+            double e0 = t * d0 - r0, e1 = t * d1 - r1;
+            long i = (long)s * m + j;
+            E[2 * i] = e0;
+            E[2 * i + 1] = e1;
+            double dd = sqrt(e0 * e0 + e1 * e1);
+            dist[i] = dd;
+            if (R[j] - dd > vclr) vclr = R[j] - dd;
+        }
+    }
+    double V = 0.0;
+    if (lmax - S > V) V = lmax - S;
+    if (lsum - L > V) V = lsum - L;
+    if (vclr > V) V = vclr;
+    double gd = 0.0, pd = 0.0, eps2 = goal_eps * goal_eps;
+    for (int i = 0; i <= k; ++i) {
+        double x0 = W[2 * i] - goal[0], x1 = W[2 * i + 1] - goal[1];
+        gd += sqrt(x0 * x0 + x1 * x1 + eps2) - goal_eps;
+        if (beta != 0.0) {
+            double Dv[3][3];
+            int in[2];
+            spline_eval(sp, W + 2 * i, 0, Dv, in);
+            pd += Dv[0][0];
+        }
+    }
+    *f = gd + beta * pd;
+    return V;
+}
+
+/* Cost model at W: g (2k) and B (2k, 2k), as QPCompiled._model. lam (k+1): step multipliers and
+ * the length multiplier of the previous QP. */
+void qp_model(int k, const double *W, const double *D, const double *ell, const double *goal,
+              double beta, double goal_eps, const spline_t *sp, const double *lam, double ridge,
+              double *g, double *B) {
+    int n2 = 2 * k;
+    memset(B, 0, sizeof(double) * (size_t)n2 * n2);
+    double lam_len = lam[k] > 0.0 ? lam[k] : 0.0;
+    int any_lam = 0;
+    for (int s = 0; s < k; ++s)
+        if ((lam[s] > 0.0 ? lam[s] : 0.0) + lam_len > 0.0) any_lam = 1;
+    double K[2][2];
+    for (int v = 0; v < k; ++v) { /* free waypoint v is W[v + 1], the end of segment v */
+        const double *w = W + 2 * (v + 1);
+        double G0 = w[0] - goal[0], G1 = w[1] - goal[1];
+        double r = sqrt((G0 * G0 + G1 * G1) + goal_eps * goal_eps);
+        double u0 = G0 / r, u1 = G1 / r;
+        double Dv[3][3];
+        int in[2];
+        spline_eval(sp, w, 2, Dv, in);
+        double ix = in[0] ? 1.0 : 0.0, iy = in[1] ? 1.0 : 0.0;
+        g[2 * v] = u0 + beta * (Dv[1][0] * ix);
+        g[2 * v + 1] = u1 + beta * (Dv[0][1] * iy);
+        double rr = r > 1e-3 ? r : 1e-3;
+        double H[2][2] = {{(1.0 - u0 * u0) / rr, (0.0 - u0 * u1) / rr},
+                          {(0.0 - u1 * u0) / rr, (1.0 - u1 * u1) / rr}};
+        if (beta > 0) {
+            double hxy = Dv[1][1] * ix * iy;
+            double Hd[2][2] = {{beta * (Dv[2][0] * ix), beta * hxy}, {beta * hxy, beta * (Dv[0][2] * iy)}};
+            double a = Hd[0][0] - Hd[1][1];
+            double lo = 0.5 * (Hd[0][0] + Hd[1][1]) - sqrt(0.25 * (a * a) + Hd[0][1] * Hd[0][1]);
+            if (lo < 0) { /* project onto the PSD cone (closed form) */
+                double hi = Hd[0][0] + Hd[1][1] - lo;
+                double gap = hi - lo;
+                double wgt = (hi > 0 && gap > 0) ? (hi > 0.0 ? hi : 0.0) / gap : 0.0;
+                Hd[0][0] = (Hd[0][0] - lo) * wgt;
+                Hd[0][1] = (Hd[0][1] - 0.0 * lo) * wgt;
+                Hd[1][0] = (Hd[1][0] - 0.0 * lo) * wgt;
+                Hd[1][1] = (Hd[1][1] - lo) * wgt;
+            }
+            for (int a2 = 0; a2 < 2; ++a2)
+                for (int b2 = 0; b2 < 2; ++b2) H[a2][b2] = H[a2][b2] + Hd[a2][b2];
+        }
+        if (any_lam) {
+            /* K of segment v (ends at this waypoint) and of segment v + 1 (starts here) */
+            for (int pass = 0; pass < 2; ++pass) {
+                int s = v + pass;
+                if (s >= k) break;
+                double ls = (lam[s] > 0.0 ? lam[s] : 0.0) + lam_len;
+                double ellc = ell[s] > 1e-3 ? ell[s] : 1e-3;
+                double U0 = D[2 * s] / ellc, U1 = D[2 * s + 1] / ellc;
+                K[0][0] = ls * (1.0 - U0 * U0) / ellc;
+                K[0][1] = ls * (0.0 - U0 * U1) / ellc;
+                K[1][0] = ls * (0.0 - U1 * U0) / ellc;
+                K[1][1] = ls * (1.0 - U1 * U1) / ellc;
+                for (int a2 = 0; a2 < 2; ++a2)
+                    for (int b2 = 0; b2 < 2; ++b2) H[a2][b2] = H[a2][b2] + K[a2][b2];
+                if (pass == 1) { /* off-diagonal blocks (v, v+1) and (v+1, v): -K of segment v+1 */
+                    for (int a2 = 0; a2 < 2; ++a2)
+                        for (int b2 = 0; b2 < 2; ++b2) {
+                            B[(long)(2 * v + a2) * n2 + 2 * (v + 1) + b2] = -K[a2][b2];
+                            B[(long)(2 * (v + 1) + a2) * n2 + 2 * v + b2] = -K[a2][b2];
+                        }
+                }
+            }
+        }
+        for (int a2 = 0; a2 < 2; ++a2)
+            for (int b2 = 0; b2 < 2; ++b2) B[(long)(2 * v + a2) * n2 + 2 * v + b2] = H[a2][b2];
+    }
+    for (int i = 0; i < n2; ++i) B[(long)i * n2 + i] += ridge;
+}
+
+/* Rows of one QP in z = [dx (2k), t (k if use_len), sigma]: fills G (rows, nv) and h (rows) and
+ * returns the number of rows; counts = {n_step, n_len, n_c1, n_c2}; ss, ee (k*ne) the (segment,
+ * edge) of each step row; Nx, Ny, nd (k, ne) receive the edge normals and n.d_s. */
+int qp_rows(int k, int m, int ne, int nv, int use_len, const double *W, const double *D,
+            const double *ell, const double *E, const double *dist, const double *goal,
+            const double *cph, const double *sph, const double *c_e, const double *O,
+            const double *R, double S, double L, double kappa, double reach, double reach_extra,
+            double *G, double *h, int *ss, int *ee, int *counts, double *Nx, double *Ny, double *nd) {
+    int isig = nv - 1;
+    for (int s = 0; s < k; ++s) {
+        double U0, U1;
+        if (ell[s] < 1e-9) {
+            double t0 = goal[0] - W[2 * s], t1 = goal[1] - W[2 * s + 1];
+            double nrm = sqrt(t0 * t0 + t1 * t1);
+            if (nrm > 0) { U0 = t0 / nrm; U1 = t1 / nrm; } else { U0 = 1.0; U1 = 0.0; }
+        } else {
+            double e = ell[s] > 1e-9 ? ell[s] : 1e-9;
+            U0 = D[2 * s] / e;
+            U1 = D[2 * s + 1] / e;
+        }
+        for (int e = 0; e < ne; ++e) {
+            double nx = U0 * cph[e] - U1 * sph[e], ny = U1 * cph[e] + U0 * sph[e];
+            Nx[s * ne + e] = nx;
+            Ny[s * ne + e] = ny;
+            nd[s * ne + e] = nx * D[2 * s] + ny * D[2 * s + 1];
+        }
+    }
+    int n_step = 0;
+    for (int s = 0; s < k; ++s)
+        for (int e = 0; e < ne; ++e)
+            if (nd[s * ne + e] + reach >= S * c_e[e] - kappa) {
+                ss[n_step] = s;
+                ee[n_step] = e;
+                ++n_step;
+            }
+    int nl = use_len ? k * ne : 0, n_len = use_len ? nl + 1 : 0;
+    int n_c2 = 0, n_c1 = 0;
+    for (int s = 0; s < k; ++s)
+        for (int j = 0; j < m; ++j)
+            if (dist[(long)s * m + j] <= R[j] + reach + reach_extra) {
+                ++n_c2;
+                if (s >= 1) ++n_c1;
+            }
+    int rows = n_step + n_len + n_c1 + n_c2;
+    memset(G, 0, sizeof(double) * (size_t)rows * nv);
+    for (int r = 0; r < n_step; ++r) {
+        int s = ss[r], e = ee[r];
+        double nx = Nx[s * ne + e], ny = Ny[s * ne + e];
+        double *row = G + (long)r * nv;
+        row[2 * s] = nx;
+        row[2 * s + 1] = ny;
+        if (s >= 1) { row[2 * s - 2] = -nx; row[2 * s - 1] = -ny; }
+        row[isig] = -1.0;
+        h[r] = S * c_e[e] - kappa - nd[s * ne + e];
+    }
+    if (use_len) {
+        for (int s = 0; s < k; ++s)
+            for (int e = 0; e < ne; ++e) {
+                int r = n_step + s * ne + e;
+                double nx = Nx[s * ne + e], ny = Ny[s * ne + e];
+                double *row = G + (long)r * nv;
+                row[2 * s] = nx;
+                row[2 * s + 1] = ny;
+                if (s >= 1) { row[2 * s - 2] = -nx; row[2 * s - 1] = -ny; }
+                row[2 * k + s] = -c_e[e];
+                row[isig] = -1.0;
+                h[r] = -nd[s * ne + e];
+            }
+        double *row = G + (long)(n_step + nl) * nv;
+        for (int s = 0; s < k; ++s) row[2 * k + s] = 1.0;
+        row[isig] = -1.0;
+        h[n_step + nl] = L - kappa;
+    }
+    /* clearance rows: first end points (s >= 1) in (s, j) order, then second end points */
+    int r1 = n_step + n_len, r2 = r1 + n_c1;
+    for (int s = 0; s < k; ++s)
+        for (int j = 0; j < m; ++j) {
+            long i = (long)s * m + j;
+            double dv = dist[i];
+            if (!(dv <= R[j] + reach + reach_extra)) continue;
+            double v0, v1;
+            if (dv > 0) { v0 = E[2 * i] / dv; v1 = E[2 * i + 1] / dv; } else { v0 = 1.0; v1 = 0.0; }
+            double rq = R[j] + kappa < dv ? R[j] + kappa : dv;
+            if (s >= 1) {
+                double *row = G + (long)r1 * nv;
+                row[2 * s - 2] = -v0;
+                row[2 * s - 1] = -v1;
+                h[r1] = (v0 * (W[2 * s] - O[2 * j]) + v1 * (W[2 * s + 1] - O[2 * j + 1])) - rq;
+                ++r1;
+            }
+            double *row = G + (long)r2 * nv;
+            row[2 * s] = -v0;
+            row[2 * s + 1] = -v1;
+            h[r2] = (v0 * (W[2 * s + 2] - O[2 * j]) + v1 * (W[2 * s + 3] - O[2 * j + 1])) - rq;
+            ++r2;
+        }
+    counts[0] = n_step;
+    counts[1] = n_len;
+    counts[2] = n_c1;
+    counts[3] = n_c2;
+    return rows;
+}
