@@ -170,13 +170,35 @@ def _update(
         x2, p2 = np.empty_like(x), np.empty_like(p)
         kern.kalman_update(x, p, z, float(r * r), x2, p2)
         return x2, p2
-    s = _innovation(p, r)
-    k = np.linalg.solve(s, p[:, :2, :]).transpose(0, 2, 1)  # P Hᵀ S⁻¹, (n, 4, 2); S and P symmetric
+    # K = P Hᵀ S⁻¹ (n, 4, 2) with the closed-form inverse of each 2 × 2 S = H P Hᵀ + r² I (as the
+    # compiled loop; an LU solve differs in the last bits only)
+    r2 = r * r
+    s00 = p[:, 0, 0] + r2
+    s01 = p[:, 0, 1]
+    s10 = p[:, 1, 0]
+    s11 = p[:, 1, 1] + r2
+    det = s00 * s11 - s01 * s10
+    inv = np.empty((p.shape[0], 2, 2))
+    inv[:, 0, 0] = s11 / det
+    inv[:, 0, 1] = -s01 / det
+    inv[:, 1, 0] = -s10 / det
+    inv[:, 1, 1] = s00 / det
+    k = p[:, :, 0:1] * inv[:, None, 0, :]
+    k += p[:, :, 1:2] * inv[:, None, 1, :]
     resid = z - x[:, :2]
-    x2 = x + (k @ resid[:, :, None])[:, :, 0]
-    ikh = np.eye(4)[None] - k @ H[None]
-    p2 = ikh @ p @ ikh.transpose(0, 2, 1) + (r * r) * (k @ k.transpose(0, 2, 1))
-    p2 = 0.5 * (p2 + p2.transpose(0, 2, 1))
+    x2 = x + (k[:, :, 0] * resid[:, 0:1] + k[:, :, 1] * resid[:, 1:2])
+    eye = np.broadcast_to(np.eye(4), p.shape)
+    ikh = eye.copy()  # I − K H
+    ikh[:, :, :2] -= k
+    ikh_t = eye.copy()  # its transpose, contiguous (a strided operand slows matmul down)
+    ikh_t[:, :2, :] -= k.transpose(0, 2, 1)
+    p2 = ikh @ p @ ikh_t
+    kk = k[:, :, None, 0] * k[:, None, :, 0]  # K Kᵀ, entry by entry
+    kk += k[:, :, None, 1] * k[:, None, :, 1]
+    kk *= r2
+    p2 += kk
+    p2 += p2.transpose(0, 2, 1).copy()
+    p2 *= 0.5
     return x2, p2
 
 

@@ -30,6 +30,64 @@ from memory.kalman import MAX_STEP_S, _innovation, _predict, _update
 __all__ = ["Tracks", "MultiTargetTracker", "check_detections"]
 
 
+def _gated_pairs(
+    x: NDArray[np.float64], s: NDArray[np.float64], z: NDArray[np.float64], gate: float
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+    """Every (track, detection) pair inside the gate: rows (k,), cols (k,), squared Mahalanobis d² (k,).
+
+    Same numbers as the dense ``(n, m)`` matrix ``(dx, dy) S⁻¹ (dx, dy)ᵀ`` (the same formula, entry by
+    entry), but only for the pairs that can pass: d² >= |d|² / λ_max(S), so a detection farther than
+    √(gate λ_max) from a track (a window along x on the detections sorted by x, then the disc) cannot.
+    """
+    s00, s01, s10, s11 = s[:, 0, 0], s[:, 0, 1], s[:, 1, 0], s[:, 1, 1]
+    half = 0.5 * (s00 - s11)
+    lam = 0.5 * (s00 + s11) + np.sqrt(half * half + s01 * s01)  # λ_max of each (symmetric) S
+    r2 = gate * lam * (1.0 + 1e-6) + 1e-300  # a margin over rounding: the exact test follows
+    rad = np.sqrt(r2)
+    order = np.argsort(z[:, 0], kind="stable")
+    zx = z[order, 0]
+    lo = np.searchsorted(zx, x[:, 0] - rad, "left")
+    hi = np.searchsorted(zx, x[:, 0] + rad, "right")
+    cnt = hi - lo
+    k = int(cnt.sum())
+    if k == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
+    rows = np.repeat(np.arange(x.shape[0]), cnt)
+    starts = np.cumsum(cnt) - cnt
+    cols = order[np.repeat(lo - starts, cnt) + np.arange(k)]
+    dx = z[cols, 0] - x[rows, 0]
+    dy = z[cols, 1] - x[rows, 1]
+    near = dx * dx + dy * dy <= r2[rows]
+    rows, cols, dx, dy = rows[near], cols[near], dx[near], dy[near]
+    det = s00 * s11 - s01 * s10
+    d2 = (s11[rows] * dx * dx - 2.0 * s01[rows] * dx * dy + s00[rows] * dy * dy) / det[rows]
+    ok = d2 <= gate
+    return rows[ok], cols[ok], d2[ok]
+
+
+def _assign(
+    rows: NDArray[np.int64], cols: NDArray[np.int64], d2: NDArray[np.float64], gate: float
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Optimal assignment over the gated pairs: matched (tracks, detections).
+
+    The same pairs as ``linear_sum_assignment`` on the dense matrix with every pair outside the gate
+    priced ``1e6 + gate`` (it then maximises the number of gated pairs, then minimises their d²,
+    which splits over the connected components of the gate graph): a pair that is the only one of
+    both its track and its detection is matched as it is; the rest go to ``linear_sum_assignment``.
+    """
+    lone = (np.bincount(rows)[rows] == 1) & (np.bincount(cols)[cols] == 1)
+    if lone.all():
+        return rows, cols
+    rest = ~lone
+    rr, rri = np.unique(rows[rest], return_inverse=True)
+    cc, cci = np.unique(cols[rest], return_inverse=True)
+    cost = np.full((rr.size, cc.size), 1e6 + gate)
+    cost[rri, cci] = d2[rest]
+    ti, di = linear_sum_assignment(cost)
+    keep = cost[ti, di] <= gate
+    return np.concatenate([rows[lone], rr[ti[keep]]]), np.concatenate([cols[lone], cc[di[keep]]])
+
+
 def check_detections(detections: ArrayLike | None, name: str = "detections") -> NDArray[np.float64]:
     """Return detections (m) as a float ``(N, 2)`` array; ``None`` or an empty array gives ``(0, 2)``.
 
@@ -228,31 +286,22 @@ class MultiTargetTracker:
         matched_t = np.zeros(0, np.int64)
         matched_d = np.zeros(0, np.int64)
         if n and m:
-            s = _innovation(self.P, self.r)
-            det = s[:, 0, 0] * s[:, 1, 1] - s[:, 0, 1] * s[:, 1, 0]
-            dx = z[None, :, 0] - self.x[:, 0, None]
-            dy = z[None, :, 1] - self.x[:, 1, None]
-            # (dx, dy) S⁻¹ (dx, dy)ᵀ with the closed-form 2 × 2 inverse
-            d2 = (
-                s[:, 1, 1, None] * dx * dx - 2.0 * s[:, 0, 1, None] * dx * dy + s[:, 0, 0, None] * dy * dy
-            ) / det[:, None]
+            rows, cols, d2 = _gated_pairs(self.x, _innovation(self.P, self.r), z, self.gate)
             # Cascade: confirmed tracks choose first, tentative ones (wide covariances, hence small
             # Mahalanobis distances) only get the detections left over.
             free = np.ones(m, bool)
             mt, md = [], []
-            for group in (np.flatnonzero(self.confirmed), np.flatnonzero(~self.confirmed)):
-                cols = np.flatnonzero(free)
-                if group.size == 0 or cols.size == 0:
+            conf = self.confirmed[rows]
+            for sel in (conf, ~conf):
+                if not sel.any():
                     continue
-                sub = d2 if (group.size == n and cols.size == m) else d2[np.ix_(group, cols)]
-                allowed = sub <= self.gate
-                if not np.any(allowed):
+                ok = sel & free[cols]
+                if not ok.any():
                     continue
-                ti, di = linear_sum_assignment(np.where(allowed, sub, 1e6 + self.gate))
-                keep = allowed[ti, di]
-                mt.append(group[ti[keep]])
-                md.append(cols[di[keep]])
-                free[cols[di[keep]]] = False
+                ti, di = _assign(rows[ok], cols[ok], d2[ok], self.gate)
+                mt.append(ti)
+                md.append(di)
+                free[di] = False
             if mt:
                 matched_t, matched_d = np.concatenate(mt), np.concatenate(md)
         if matched_t.size:
