@@ -141,6 +141,7 @@ class FreMEn:
             self._phase = np.arctan2(np.take_along_axis(sn, idx, axis=0), np.take_along_axis(cs, idx, axis=0))
             self._idx = idx
         self._omega_cand = 2.0 * np.pi / cand
+        self._const = None  # _constant_components, found on first use
         # a cos(ωt − φ) = (a cos φ) cos ωt + (a sin φ) sin ωt: cos ωt and sin ωt are needed only for the
         # n_periods candidates, then gathered per cell.
         self._ac = self._amp * np.cos(self._phase)
@@ -226,13 +227,67 @@ class FreMEn:
             out = out.reshape(tt.shape[0], *self.shape)
             return out[0] if scalar else out
         for j, tj in enumerate(tt):
-            v = mu.copy()
-            if self.order:
-                ang = self._omega_cand * tj
-                cw, sw = np.cos(ang), np.sin(ang)
-                for i in range(self.order):
-                    v += self._ac[i] * cw[self._idx[i]]
-                    v += self._as[i] * sw[self._idx[i]]
-            np.maximum(v, 0.0, out=out[j])
+            self._evaluate(tj, None, out[j])
         out = out.reshape(tt.shape[0], *self.shape)
         return out[0] if scalar else out
+
+    def predict_cells(self, t: float, cells: NDArray[np.intp]) -> NDArray[np.float64]:
+        """Predicted counts at one time ``t`` (s) on some cells only: the same numbers as
+        ``predict(t).ravel()[cells]``.
+
+        Parameters
+        ----------
+        t : float
+            Finite time (s).
+        cells : ndarray of int, shape (k,)
+            Flat (row-major) indices of the cells, 0 <= cells < ny · nx.
+
+        Returns
+        -------
+        ndarray, shape (k,)
+        """
+        self._check_fitted()
+        t = ck.scalar(t, "t", "s")
+        out = np.empty(cells.shape[0])
+        self._evaluate(t, cells, out)
+        return out
+
+    def _constant_components(self) -> list[int | None]:
+        """Per component, its candidate index when every cell picked the same one, else None."""
+        const = getattr(self, "_const", None)
+        if const is None or len(const) != self._idx.shape[0]:
+            const = []
+            for row in self._idx:
+                first = int(row[0]) if row.size else 0
+                const.append(first if row.size and bool(np.all(row == first)) else None)
+            self._const = const
+        return const
+
+    def _evaluate(self, t: float, cells: NDArray[np.intp] | None, out: NDArray[np.float64]) -> None:
+        """out = max(μ + Σ_i ac_i cos ω_{idx_i} t + as_i sin ω_{idx_i} t, 0) on ``cells`` (None: all),
+        terms added in that order (a component all cells share is one scalar, not a gather)."""
+        mu = self.mean.reshape(-1)
+        if cells is None:
+            np.copyto(out, mu)
+        else:
+            np.take(mu, cells, out=out)
+        if self.order:
+            ang = self._omega_cand * t
+            cw, sw = np.cos(ang), np.sin(ang)
+            buf = np.empty_like(out)
+            for i, k in enumerate(self._constant_components()):
+                ac, as_ = self._ac[i], self._as[i]
+                if cells is not None:
+                    ac, as_ = ac[cells], as_[cells]
+                if k is not None:
+                    np.multiply(ac, cw[k], out=buf)
+                    out += buf
+                    np.multiply(as_, sw[k], out=buf)
+                    out += buf
+                else:
+                    ix = self._idx[i] if cells is None else self._idx[i][cells]
+                    np.multiply(ac, cw[ix], out=buf)
+                    out += buf
+                    np.multiply(as_, sw[ix], out=buf)
+                    out += buf
+        np.maximum(out, 0.0, out=out)

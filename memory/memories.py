@@ -179,6 +179,24 @@ class OfflineMemory:
         self._cache = (t, c)
         return c
 
+    def counts_at(self, t: float, cells: NDArray[np.intp]) -> NDArray[np.float64]:
+        """Expected people per cell at ``t`` (s) on some cells: ``counts(t).ravel()[cells]``, shape (k,).
+
+        ``cells`` are flat (row-major) indices, valid by construction (the caller's own). A model with
+        ``predict_cells(t, cells)`` (:class:`memory.fremen.FreMEn`) evaluates those cells only,
+        unless the whole map at ``t`` is cached already; the numbers are the same either way.
+        """
+        t = ck.scalar(t, "t", "s")
+        if self._cache is not None and self._cache[0] == t:
+            return self._cache[1].ravel()[cells]
+        part = getattr(self.model, "predict_cells", None)
+        if part is None or not callable(part) or 2 * cells.shape[0] > self.grid.ny * self.grid.nx:
+            return self.counts(t).ravel()[cells]
+        c = np.asarray(part(t, cells), dtype=float)
+        if c.shape != cells.shape or not (c.size == 0 or (c.min() >= 0.0 and c.max() < np.inf)):
+            return self.counts(t).ravel()[cells]  # the full map's checks name the problem
+        return c
+
     def density(self, t: float) -> NDArray[np.float64]:
         """Expected people per m² at ``t`` (s), shape (ny, nx)."""
         return self.counts(t) / self.grid.cell_area
@@ -480,7 +498,7 @@ class PPUM(_Observing):
     def _store(self, t: float, warm_up: int) -> None:
         kern = _kernels.kernels()
         if kern is None:
-            super()._store(t, warm_up)
+            self._store_numpy(t, warm_up)
             return
         # _Observing._store + _store_extra + _refresh in one compiled pass over the cells
         w = float(source_weight(self.wm.mean_variance, self.gamma))
@@ -502,6 +520,37 @@ class PPUM(_Observing):
         self._nz = self._nz_buf[:n].copy()
         self.t = t
 
+    def _store_numpy(self, t: float, warm_up: int) -> None:
+        """_Observing._store + _store_extra (the same arrays), with the full-view case (every cell
+        stored: a static sensor that sees the map) as fills instead of masked copies."""
+        v = self.wm.fov
+        self.in_view += 1
+        self.in_view *= v
+        f = v & (self.in_view >= warm_up) if warm_up > 1 else v
+        if not f.all():
+            self.seen |= f
+            np.copyto(self.ev_counts, self.wm.counts, where=f)
+            np.copyto(self.ev_t, t, where=f)
+            self._store_extra(f, t)
+        else:
+            self.seen.fill(True)
+            np.copyto(self.ev_counts, self.wm.counts)
+            self.ev_t.fill(t)
+            w = float(source_weight(self.wm.mean_variance, self.gamma))
+            self.ev_w.fill(w)
+            self._wf_seen.fill(1.0 - w)
+            self._unseen_f.fill(0.0)
+            self._nz = np.flatnonzero(self.ev_counts.reshape(-1) > 0.0)
+        self._update_unseen()
+        self.t = t
+
+    def _update_unseen(self) -> None:
+        # flat indices of the never-seen cells, recomputed only when the seen area grew
+        n_seen = int(np.count_nonzero(self.seen))
+        if n_seen != self._n_seen:
+            self._n_seen = n_seen
+            self._unseen = np.flatnonzero(~self.seen.reshape(-1))
+
     def _store_extra(self, f, t) -> None:
         w = source_weight(self.wm.mean_variance, self.gamma)
         np.copyto(self.ev_w, w, where=f)
@@ -520,11 +569,12 @@ class PPUM(_Observing):
         self._nz = np.flatnonzero(self.ev_counts.ravel() > 0.0)
         self._wf_seen = (1.0 - self.ev_w.ravel()) * s
         self._unseen_f = (~s).astype(float)
+        self._n_seen = -1
+        self._update_unseen()
 
     def estimate(self, t: float) -> DensityMap:
         """Fused mass of "crowded" at ``t`` (s); cells never seen hold the OLM's mass."""
         t = ck.scalar(t, "t", "s")
-        c_f = self.olm.counts(t).ravel()
         s = self.seen.ravel()
         if not s.any():
             return DensityMap(self.grid, self._bpa_from_counts(self.olm.counts(t)), t)
@@ -534,7 +584,10 @@ class PPUM(_Observing):
         compiled = self.ageing_tau is None and self.mode in ("normalized", "occupancy")
         kern = _kernels.kernels() if compiled else None
         if kern is not None:
-            return self._estimate_compiled(kern, t, c_f, nz, ev, w)
+            return self._estimate_compiled(kern, t, self.olm.counts(t).ravel(), nz, ev, w)
+        if compiled:
+            return self._estimate_cells(t, nz, ev, w)
+        c_f = self.olm.counts(t).ravel()
         if self.mode == "occupancy":
             c_c = self.rho_c * self.grid.cell_area  # ρ / (ρ + ρ_c) with ρ = c / area
             m_f = c_f / (c_f + c_c)
@@ -568,6 +621,38 @@ class PPUM(_Observing):
             age = np.maximum(t - np.where(s, self.ev_t.ravel(), t), 0.0)
             out = np.where(s, m_f + np.exp(-age / self.ageing_tau) * (fused - m_f), m_f)
         # a fresh array, finite and in [0, 1] by construction: no checks, no copy
+        return DensityMap._trusted(self.grid, out.reshape(self.grid.shape), t)
+
+    def _estimate_cells(self, t: float, nz, ev, w) -> DensityMap:
+        """:meth:`estimate` without ageing (normalised and occupancy BPA), on the cells that need it:
+        the output is the OLM's mass on never-seen cells, the fused mass on the non-empty evidence
+        cells and exactly 0 on the rest of the seen area. The occupancy BPA needs the OLM on those
+        cells only; the normalised one also needs Σ c_OLM and Σ w_f c_OLM over the grid. The same
+        numbers (Σ w_f m_f is taken as Σ w_f c_OLM / N here, not Σ w_f (c_OLM / N): last bits)."""
+        uns = self._unseen
+        out = np.zeros(self.grid.ny * self.grid.nx)
+        if self.mode == "occupancy":
+            c_c = self.rho_c * self.grid.cell_area
+            c = self.olm.counts_at(t, np.concatenate([uns, nz]) if uns.size else nz)
+            m = c / (c + c_c)
+            out[uns] = m[: uns.size]
+            fused_nz = _fuse(ev / (ev + c_c), m[uns.size :], w, self.balance_rule)
+        else:
+            c_f = self.olm.counts(t).ravel()
+            n_ref = max(float(c_f.sum()), float(ev.sum()))
+            if n_ref <= 0:
+                return DensityMap(self.grid, self.grid.zeros(), t)
+            inv = 1.0 / n_ref
+            ms_nz = np.minimum(ev / n_ref, 1.0)
+            fused_nz = _fuse(ms_nz, c_f[nz] * inv, w, self.balance_rule)
+            target = float(np.dot(w, ms_nz) + np.dot(self._wf_seen, c_f) * inv)
+            total = float(fused_nz.sum())
+            if total > 0:
+                fused_nz *= target / total
+                np.minimum(fused_nz, 1.0, out=fused_nz)
+            if uns.size:
+                out[uns] = c_f[uns] * inv
+        out[nz] = fused_nz
         return DensityMap._trusted(self.grid, out.reshape(self.grid.shape), t)
 
     def _estimate_compiled(self, kern, t: float, c_f, nz, ev, w) -> DensityMap:
