@@ -533,13 +533,14 @@ class PPUM(_Observing):
             np.copyto(self.ev_t, t, where=f)
             self._store_extra(f, t)
         else:
-            self.seen.fill(True)
+            if self._n_seen != self.seen.size:  # else every cell is seen already
+                self.seen.fill(True)
+                self._unseen_f.fill(0.0)
             np.copyto(self.ev_counts, self.wm.counts)
             self.ev_t.fill(t)
             w = float(source_weight(self.wm.mean_variance, self.gamma))
             self.ev_w.fill(w)
             self._wf_seen.fill(1.0 - w)
-            self._unseen_f.fill(0.0)
             self._nz = np.flatnonzero(self.ev_counts.reshape(-1) > 0.0)
         self._update_unseen()
         self.t = t

@@ -172,7 +172,8 @@ class WorkingMemory:
             if self.person_sigma > 0:
                 cov = cov + (self.person_sigma**2) * np.eye(2)
             c = rasterize_gmm(self.grid, tracks.positions, cov, np.ones(len(tracks)), self.n_sigma)
-            c *= mask
+            if not mask.all():  # a full view keeps every cell
+                c *= mask
         else:
             c = self.grid.zeros()
         self.counts, self.fov, self.tracks, self.t = c, mask, tracks, t
