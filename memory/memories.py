@@ -141,10 +141,19 @@ class OfflineMemory:
     model : CountModel
         Anything with ``predict(t) -> (ny, nx)`` expected people per cell, e.g. a fitted
         :class:`memory.fremen.FreMEn` or :class:`StaticCounts`.
+    time_step : float, optional
+        Opt-in, not the paper (it changes the numbers): predict once per bin of ``time_step`` s,
+        at the bin's start ``floor(t / time_step) · time_step``, so a memory queried at sensor rate
+        evaluates the model once per bin (the prediction is cached per time). The OLM is then off
+        by at most ``time_step`` × its rate of change (FreMEn: Σ_k a_k 2π / T_k people per cell
+        per second). Default None: predict at ``t`` itself.
     """
 
-    def __init__(self, grid: Grid, model: CountModel) -> None:
+    def __init__(self, grid: Grid, model: CountModel, time_step: float | None = None) -> None:
         ck.instance(grid, Grid, "grid", "a memory.Grid")
+        self.time_step = (
+            None if time_step is None else ck.scalar(time_step, "time_step", "s, the OLM's time bin", gt=0.0)
+        )
         if not callable(getattr(model, "predict", None)):
             raise ck.ArgumentTypeError(
                 "model: needs a predict(t) method returning (ny, nx) people per cell, "
@@ -163,7 +172,7 @@ class OfflineMemory:
             ``t`` not a finite number (``t: ...``), or the model predicted the wrong shape, NaN,
             infinite or negative counts (``model: ...``).
         """
-        t = ck.scalar(t, "t", "s")
+        t = self._model_time(ck.scalar(t, "t", "s"))
         if self._cache is not None and self._cache[0] == t:
             return self._cache[1]
         c = ck.float_array(self.model.predict(t), "model")
@@ -187,6 +196,8 @@ class OfflineMemory:
         unless the whole map at ``t`` is cached already; the numbers are the same either way.
         """
         t = ck.scalar(t, "t", "s")
+        if self.time_step is not None:  # one full prediction per bin, cached, beats one per call
+            return self.counts(t).ravel()[cells]
         if self._cache is not None and self._cache[0] == t:
             return self._cache[1].ravel()[cells]
         part = getattr(self.model, "predict_cells", None)
@@ -196,6 +207,12 @@ class OfflineMemory:
         if c.shape != cells.shape or not (c.size == 0 or (c.min() >= 0.0 and c.max() < np.inf)):
             return self.counts(t).ravel()[cells]  # the full map's checks name the problem
         return c
+
+    def _model_time(self, t: float) -> float:
+        """The time the model is evaluated at for a query at ``t`` (s): ``t``, or its bin's start."""
+        if self.time_step is None:
+            return t
+        return float(np.floor(t / self.time_step) * self.time_step)
 
     def density(self, t: float) -> NDArray[np.float64]:
         """Expected people per m² at ``t`` (s), shape (ny, nx)."""

@@ -301,3 +301,22 @@ def test_ppum_mean_balance_rule_matches_public_combine(mode):
     assert np.abs(est - paper.estimate(3.0).values).max() > 0  # a different rule, a different map
     with pytest.raises(ValueError, match="rule"):
         PPUM(olm, balance_rule="murphy")
+
+
+def test_olm_time_step_predicts_at_the_bin_start():
+    """The opt-in ``time_step`` evaluates the model at floor(t / step) · step (and is off otherwise)."""
+    from memory import FreMEn
+
+    t = np.arange(48) * 1800.0
+    daily = 1.0 + np.cos(2 * np.pi * t / 86400.0)
+    series = np.random.default_rng(3).random((6, 5))[None] * daily[:, None, None]
+    model = FreMEn(order=2, n_periods=8).fit(t, series)
+    grid = Grid((0.0, 0.0), 1.0, (6, 5))
+    binned = OfflineMemory(grid, model, time_step=60.0)
+    assert np.array_equal(binned.counts(3659.0), model.predict(3600.0))
+    assert np.array_equal(binned.counts_at(3659.0, np.array([0, 7])), model.predict(3600.0).ravel()[[0, 7]])
+    plain = OfflineMemory(grid, model)
+    assert np.array_equal(plain.counts_at(3659.0, np.array([0, 7])), model.predict(3659.0).ravel()[[0, 7]])
+    assert not np.array_equal(plain.counts(3659.0), binned.counts(3659.0))
+    with pytest.raises(ValueError, match="time_step"):
+        OfflineMemory(grid, model, time_step=0.0)
