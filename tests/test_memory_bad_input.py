@@ -310,7 +310,12 @@ TARGETS = [
         (),
     ),
     ("StaticCounts", StaticCounts, dict(counts=np.ones(GRID.shape)), ()),
-    ("OfflineMemory", OfflineMemory, dict(grid=GRID, model=StaticCounts(np.ones(GRID.shape))), ()),
+    (
+        "OfflineMemory",
+        OfflineMemory,
+        dict(grid=GRID, model=StaticCounts(np.ones(GRID.shape)), time_step=60.0),
+        (),
+    ),
     ("OfflineMemory.counts", _olm().counts, dict(t=3.0), ()),
     ("OfflineOnly", OfflineOnly, dict(olm=_olm(), mode="occupancy", rho_c=0.5, name="x"), ()),
     (
