@@ -134,7 +134,9 @@ class Params:
         if self.bounds is None:
             return np.full(2 * k, -np.inf), np.full(2 * k, np.inf)
         b = self.bounds
-        return np.tile(b[[0, 2]], k), np.tile(b[[1, 3]], k)
+        lo, hi = np.empty(2 * k), np.empty(2 * k)
+        lo[0::2], lo[1::2], hi[0::2], hi[1::2] = b[0], b[2], b[1], b[3]
+        return lo, hi
 
     @property
     def near_goal(self) -> bool:
@@ -264,7 +266,11 @@ class SubProblem:
     # ---- cost ------------------------------------------------------------------------------
     def cost(self, x: ArrayLike, params: Params) -> float:
         """Eq. 31 (m): ``Σ_{i=1..n} ‖wp_i − goal‖_ε + α d_e2g Σ_{i=1..n} P(wp_i)``."""
-        W = self.waypoints(x, params)
+        return self._cost_at(self.waypoints(x, params), params)
+
+    @staticmethod
+    def _cost_at(W: NDArray[np.float64], params: Params) -> float:
+        """:meth:`cost` at the waypoints ``W`` ``(n, 2)``."""
         return float(ex.cost(W[:, 0], W[:, 1], params.goal, params.beta, lambda X, Y: _density(params, X, Y)))
 
     def cost_grad(self, x: ArrayLike, params: Params) -> NDArray[np.float64]:
@@ -362,9 +368,33 @@ class SubProblem:
         return out
 
     def violation(self, x: ArrayLike, params: Params) -> float:
-        """Largest exact constraint violation (m), 0 if feasible."""
-        v = self.violations(x, params)
-        worst = max(float(np.max(a)) if a.size else -np.inf for a in v.values())
+        """Largest exact constraint violation (m), 0 if feasible: the largest entry of
+        :meth:`violations` (the same numbers, computed without building the groups)."""
+        return self._violation_at(self.waypoints(x, params), params)
+
+    def _violation_at(self, W: NDArray[np.float64], params: Params) -> float:
+        """:meth:`violation` at the waypoints ``W`` ``(n, 2)``."""
+        L = np.linalg.norm(W[1:] - W[:-1], axis=1)
+        worst = max(float(L.max()) - self.step_max(params), float(L.sum()) - self.length_max(params))
+        b = params.bounds
+        if b is not None:
+            xs, ys = W[1:, 0], W[1:, 1]
+            worst = max(
+                worst, float(max((b[0] - xs).max(), (xs - b[1]).max(), (b[2] - ys).max(), (ys - b[3]).max()))
+            )
+        if self.m:
+            # point_segment_distance(centres, W[:-1], W[1:]) by coordinates: the same operations
+            c = params.circles
+            ax, ay = W[:-1, 0:1], W[:-1, 1:2]  # (k, 1) segment starts
+            abx, aby = W[1:, 0:1] - ax, W[1:, 1:2] - ay
+            denom = abx * abx + aby * aby
+            pos = denom > 0
+            cx, cy = c[None, :, 0], c[None, :, 1]
+            t = np.where(pos, ((cx - ax) * abx + (cy - ay) * aby) / np.where(pos, denom, 1.0), 0.0)
+            t = np.clip(t, 0.0, 1.0)
+            ex_, ey_ = cx - (ax + t * abx), cy - (ay + t * aby)
+            dist = np.sqrt(ex_ * ex_ + ey_ * ey_)
+            worst = max(worst, float((params.clearance[None, :] - dist).max()))
         return max(worst, 0.0)
 
     def evaluate(self, x: ArrayLike, params: Params) -> tuple[float, float]:
@@ -376,7 +406,8 @@ class SubProblem:
         xa = np.asarray(x, dtype=float).reshape(-1)
         if xa.shape != (self.nx,) or not np.isfinite(xa).all():
             return float("nan"), float("inf")
-        return self.cost(xa, params), self.violation(xa, params)
+        W = self.waypoints(xa, params)
+        return self._cost_at(W, params), self._violation_at(W, params)
 
     def is_feasible(self, x: ArrayLike, params: Params, tol: float = 1e-6) -> bool:
         """True if :meth:`violation` ≤ ``tol`` (m) and ``x`` is finite."""

@@ -436,10 +436,13 @@ class DensityMap:
 
     def _clamp(self, points: ArrayLike) -> tuple[NDArray, NDArray, NDArray]:
         p = as_points(points)
-        g = self.grid
-        lo = np.array([g.x_centers[0], g.y_centers[0]])
-        hi = np.array([g.x_centers[-1], g.y_centers[-1]])
-        q = np.clip(p, lo, hi)
+        box = self._cache.get("centre_box")
+        if box is None:
+            g = self.grid
+            box = (np.array([g.x_centers[0], g.y_centers[0]]), np.array([g.x_centers[-1], g.y_centers[-1]]))
+            self._cache["centre_box"] = box
+        lo, hi = box
+        q = np.minimum(np.maximum(p, lo), hi)  # np.clip's numbers, without its overhead
         inside = (p >= lo) & (p <= hi)
         return q, inside, p
 

@@ -200,3 +200,36 @@ def test_density_hessian_matches_finite_differences():
         e[a] = h
         fd = (d.gradient(p + e) - d.gradient(p - e)) / (2 * h)
         np.testing.assert_allclose(H[:, :, a], fd, atol=1e-4)
+
+
+def test_violation_is_exactly_the_largest_entry_of_violations():
+    """``violation`` computes the groups' maxima without building them: the same float."""
+    from rho_bench.worlds.random_map import random_world
+
+    rng = np.random.default_rng(0)
+    density = random_world(0).density
+    for trial in range(300):
+        m = int(rng.integers(0, 12))
+        c = np.column_stack([rng.uniform(0, 20, (m, 2)), rng.uniform(0.1, 1, m)])
+        p = Params(
+            start=rng.uniform(1, 19, 2),
+            goal=rng.uniform(1, 19, 2),
+            d_e2g=float(rng.uniform(0.5, 20)),
+            alpha=0.3,
+            d_I=0.5,
+            d_l=4.5,
+            d_r=1.0,
+            d_safe=0.1,
+            circles=c,
+            density=density,
+            n=10,
+            bounds=None if trial % 3 == 0 else np.array([0.0, 20.0, 0.0, 20.0]),
+        )
+        sp = SubProblem(Shape(10, m, density.grid))
+        x = rng.uniform(-1, 21, 18)
+        if trial % 7 == 0:
+            x[2:4] = x[0:2]  # a zero-length segment
+        groups = sp.violations(x, p)
+        largest = max(max(float(np.max(a)) if a.size else -np.inf for a in groups.values()), 0.0)
+        assert sp.violation(x, p) == largest
+        assert sp.evaluate(x, p) == (sp.cost(x, p), largest)

@@ -16,8 +16,9 @@ loaded machine slows every tree alike. Printed per seed: best-of-``rounds`` plan
 pure-Python A* yardstick (``test_bench_solvers.astar_yardstick`` of the current tree), our compiled
 A* and RHO on every ``--backend NAME[:KEY=VALUE,...]`` (repeatable; values are Python literals) for
 every tree, the ratio to the first back-end, the back-end's form (CasADi compiled or interpreted),
-and each plan's profile split (best-round plan) when it keeps one. Compile time is excluded (one
-untimed plan first). Figures only; nothing is asserted.
+and each plan's profile split (best-round plan) when it keeps one; at the end, the median over the
+maps of every line and its ratio to the pure-Python A*'s median (the issue's table). Compile time is
+excluded (one untimed plan first). Figures only; nothing is asserted.
 """
 
 from __future__ import annotations
@@ -90,6 +91,7 @@ def main() -> None:
     trees = [(t.split("=", 1)[0], Path(t.split("=", 1)[1]).resolve()) for t in args.tree]
     loaded = {label: _load(path) for label, path in trees}
     last = loaded[trees[-1][0]]
+    medians: dict[str, list[float]] = {}
     for seed in args.seeds:
         cases = {}
         for label, m in loaded.items():
@@ -110,6 +112,8 @@ def main() -> None:
                 t, r = _best(lambda p=p, wl=wl: p.plan(wl), 1)
                 if t < times.get(key, math.inf):
                     times[key], results[key] = t, r
+        for key, t in times.items():
+            medians.setdefault(key, []).append(t)
         ref = times["A* pure Python"]
         first = times[next(iter(cases))]
         print(
@@ -129,6 +133,21 @@ def main() -> None:
             if prof:
                 parts = ", ".join(f"{k} {1e3 * v:.1f}" for k, v in prof.items() if v == v)
                 print(f"  profile {key}: {parts}")
+
+    _summary(medians, len(args.seeds))
+
+
+def _summary(times: dict[str, list[float]], n_maps: int) -> None:
+    """The issue's table: median whole-plan time over the maps and its ratio to the pure-Python A*'s."""
+    med = {
+        key: sorted(v)[len(v) // 2] if len(v) % 2 else 0.5 * sum(sorted(v)[len(v) // 2 - 1 : len(v) // 2 + 1])
+        for key, v in times.items()
+    }
+    ref = med["A* pure Python"]
+    print(f"\nmedian whole plan over {n_maps} maps (best of the rounds per map)")
+    print(f"  {'planner':<40} {'median ms':>10}  vs pure-Python A*")
+    for key, t in med.items():
+        print(f"  {key:<40} {1e3 * t:10.1f}  {t / ref:5.2f}x")
 
 
 if __name__ == "__main__":
