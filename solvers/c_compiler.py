@@ -3,7 +3,9 @@
 Shared by the families that compile C (:mod:`solvers.casadi_codegen` for CasADi's generated
 functions, :mod:`solvers.qp_sqp_kernels` for the sequential QP's model); it imports no solver
 library. The compiler is ``$CC`` if set, else the first of ``cc``, ``gcc``, ``clang`` on the
-``PATH`` that builds a test shared library; :func:`find_compiler` says why none was found.
+``PATH`` that runs; :func:`find_compiler` says why none was found. A compiler that runs but cannot
+build a shared library shows at the first compile (:func:`shared_library` raises ``RuntimeError``;
+the families then fall back to their interpreted form and say why).
 
 :func:`shared_library` names the library by the SHA-256 of its source, the compiler's
 ``--version`` banner and the flags, so a changed source or compiler misses every older entry; it
@@ -36,29 +38,23 @@ class Compiler:
 
 @lru_cache(maxsize=8)
 def _probe(command: str) -> tuple[Compiler | None, str]:
+    """``command``'s ``--version`` banner (a few ms), or why it cannot be run. Whether it builds a
+    shared library is left to the first real compile, whose failure every caller handles (a test
+    compile here cost ~0.6 s per process)."""
     path = shutil.which(command)
     if path is None:
         return None, f"{command}: not on the PATH"
     try:
         banner = subprocess.run([path, "--version"], capture_output=True, text=True, timeout=30, check=True)
-        with tempfile.TemporaryDirectory(prefix="rho-cc-probe-") as tmp:
-            src = Path(tmp) / "probe.c"
-            src.write_text("double rho_probe(double x) { return x * x; }\n")
-            subprocess.run(
-                [path, "-fPIC", "-shared", str(src), "-o", str(Path(tmp) / "probe.so")],
-                capture_output=True,
-                text=True,
-                timeout=60,
-                check=True,
-            )
     except (OSError, subprocess.SubprocessError) as exc:
-        return None, f"{command}: does not compile a shared library ({type(exc).__name__}: {exc})"
+        return None, f"{command}: does not run ({type(exc).__name__}: {exc})"
     first = (banner.stdout or banner.stderr).strip().splitlines()
     return Compiler(path, first[0] if first else Path(path).name), ""
 
 
 def find_compiler() -> tuple[Compiler | None, str]:
-    """The C compiler to use, or None and why not (``$CC``, else ``cc``, ``gcc``, ``clang``)."""
+    """The C compiler to use, or None and why not (``$CC``, else ``cc``, ``gcc``, ``clang``: the
+    first that runs and prints a ``--version`` banner)."""
     env = os.environ.get("CC", "").strip()
     reasons = []
     for command in [env] if env else ["cc", "gcc", "clang"]:
