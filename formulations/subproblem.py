@@ -382,9 +382,9 @@ class SubProblem:
             worst = max(
                 worst, float(max((b[0] - xs).max(), (xs - b[1]).max(), (b[2] - ys).max(), (ys - b[3]).max()))
             )
-        if self.m:
+        c = params.circles
+        if c.shape[0]:  # (a caller may judge against a subset of the shape's circles, even none)
             # point_segment_distance(centres, W[:-1], W[1:]) by coordinates: the same operations
-            c = params.circles
             ax, ay = W[:-1, 0:1], W[:-1, 1:2]  # (k, 1) segment starts
             abx, aby = W[1:, 0:1] - ax, W[1:, 1:2] - ay
             denom = abx * abx + aby * aby

@@ -233,3 +233,8 @@ def test_violation_is_exactly_the_largest_entry_of_violations():
         largest = max(max(float(np.max(a)) if a.size else -np.inf for a in groups.values()), 0.0)
         assert sp.violation(x, p) == largest
         assert sp.evaluate(x, p) == (sp.cost(x, p), largest)
+        # judged against a subset of the circles (the CVXPY family's local check), even none
+        sub = dataclasses.replace(p, circles=c[: trial % 3])
+        groups = sp.violations(x, sub)
+        largest = max(max(float(np.max(a)) if a.size else -np.inf for a in groups.values()), 0.0)
+        assert sp.evaluate(x, sub) == (sp.cost(x, sub), largest)
