@@ -25,7 +25,9 @@ A warm start that violates clearance is replaced by ``SubProblem.initial_guess``
 feasible). ``κ`` (``margin``, default 1e-6 m) absorbs the QP solvers' own tolerances so that the
 returned point passes the exact 1e-6 m check. Dense matrices are used throughout: at n = 10 and
 ≤ 20 nearby obstacles (≤ 19 variables, a few dozen rows) dense beats sparse; sparse-only solvers get
-``scipy.sparse`` copies.
+``scipy.sparse`` copies. The per-iteration model (geometry, cost model, rows) is built by
+:mod:`solvers.qp_sqp_kernels`, in compiled C where a C compiler works, else in numpy (option
+``compiled``; the form is in ``backend_form``).
 
 **Recording the QPs.** ``with recording(callback): ...`` calls ``callback(QPRecord)`` after every QP
 this family hands to ``qpsolvers`` in the current thread or task (a :class:`contextvars.ContextVar`),
@@ -49,7 +51,6 @@ import qpsolvers
 import scipy.sparse as spa
 from numpy.typing import NDArray
 
-from formulations import expressions as ex
 from formulations.field import SplineField
 from formulations.subproblem import Params
 from solvers import qp_sqp_kernels
@@ -529,9 +530,6 @@ class QPCompiled(CompiledBase):
             if np.isfinite(zz).all():
                 zd = np.maximum(zz, 0.0)
         return z, zd, problem, sol
-
-
-_GOAL_EPS2 = ex.GOAL_EPS**2
 
 
 def _proxqp_status(sol: qpsolvers.Solution) -> str:
