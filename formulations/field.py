@@ -101,6 +101,14 @@ class SplineField:
         D = Bx @ C @ By.transpose(0, 2, 1)  # (N, order+1, order+1): d^a/dx^a d^b/dy^b
         return D, inside
 
+    def tables(self) -> tuple[NDArray, NDArray, NDArray, NDArray, NDArray, NDArray, NDArray]:
+        """The arrays that define the field, for a compiled evaluator of the same spline:
+        ``(lower (2,), upper (2,), bx (nbx,), by (nby,), Mx (nbx−1, 4, 12), My (nby−1, 4, 12),
+        coeffs (nxc, nyc))`` — the clamp rectangle (m), the breakpoints along x and y (m), per
+        interval the powers-to-bases matrices of the value and its first and second derivatives,
+        and the spline coefficients. Read-only by convention."""
+        return self.lower, self.upper, self._bx, self._by, self._Mx, self._My, self.coeffs
+
     def value(self, points: ArrayLike) -> NDArray[np.float64]:
         """Field value at each point (m), shape ``(N,)``; same as ``DensityMap.value``."""
         D, _ = self._eval(points, 0)

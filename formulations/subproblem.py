@@ -29,7 +29,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from formulations import expressions as ex
-from formulations.obstacles import point_segment_distance
 from memory.grid import DensityMap, Grid
 
 __all__ = ["Shape", "Params", "SubProblem", "CONSTRAINT_GROUPS"]
@@ -359,17 +358,12 @@ class SubProblem:
             "length": np.atleast_1d(L.sum() - self.length_max(params)),
             "bounds": np.maximum(lo - xf, xf - hi),
         }
-        c = params.circles
-        if self.m:
-            dist = point_segment_distance(c[None, :, :2], W[:-1, None, :], W[1:, None, :])
-            out["clearance"] = params.clearance[None, :] - dist
-        else:
-            out["clearance"] = np.zeros((self.n - 1, 0))
+        out["clearance"] = _clearance_excess(W, params)
         return out
 
     def violation(self, x: ArrayLike, params: Params) -> float:
         """Largest exact constraint violation (m), 0 if feasible: the largest entry of
-        :meth:`violations` (the same numbers, computed without building the groups)."""
+        :meth:`violations` (the same numbers, without building the groups)."""
         return self._violation_at(self.waypoints(x, params), params)
 
     def _violation_at(self, W: NDArray[np.float64], params: Params) -> float:
@@ -382,19 +376,9 @@ class SubProblem:
             worst = max(
                 worst, float(max((b[0] - xs).max(), (xs - b[1]).max(), (b[2] - ys).max(), (ys - b[3]).max()))
             )
-        c = params.circles
-        if c.shape[0]:  # (a caller may judge against a subset of the shape's circles, even none)
-            # point_segment_distance(centres, W[:-1], W[1:]) by coordinates: the same operations
-            ax, ay = W[:-1, 0:1], W[:-1, 1:2]  # (k, 1) segment starts
-            abx, aby = W[1:, 0:1] - ax, W[1:, 1:2] - ay
-            denom = abx * abx + aby * aby
-            pos = denom > 0
-            cx, cy = c[None, :, 0], c[None, :, 1]
-            t = np.where(pos, ((cx - ax) * abx + (cy - ay) * aby) / np.where(pos, denom, 1.0), 0.0)
-            t = np.clip(t, 0.0, 1.0)
-            ex_, ey_ = cx - (ax + t * abx), cy - (ay + t * aby)
-            dist = np.sqrt(ex_ * ex_ + ey_ * ey_)
-            worst = max(worst, float((params.clearance[None, :] - dist).max()))
+        excess = _clearance_excess(W, params)
+        if excess.size:
+            worst = max(worst, float(excess.max()))
         return max(worst, 0.0)
 
     def evaluate(self, x: ArrayLike, params: Params) -> tuple[float, float]:
@@ -461,6 +445,28 @@ class SubProblem:
                 p = cand[int(np.argmax(ok))]
             out[i] = p
         return out.reshape(-1)
+
+
+def _clearance_excess(W: NDArray[np.float64], params: Params) -> NDArray[np.float64]:
+    """``R_j − dist(segment s, O_j)`` (m), shape ``(n−1, m)`` for the circles in ``params`` (a
+    caller may judge against a subset of the shape's circles, even none).
+
+    :func:`formulations.obstacles.point_segment_distance` written out by coordinates: the same
+    operations on the same numbers, without its broadcasting over ``(..., 2)`` (a few times faster
+    at this size; the exact check runs after every sub-problem).
+    """
+    c = params.circles
+    if not c.shape[0]:
+        return np.zeros((W.shape[0] - 1, 0))
+    ax, ay = W[:-1, 0:1], W[:-1, 1:2]  # (k, 1) segment starts
+    abx, aby = W[1:, 0:1] - ax, W[1:, 1:2] - ay
+    denom = abx * abx + aby * aby
+    pos = denom > 0
+    cx, cy = c[None, :, 0], c[None, :, 1]
+    t = np.where(pos, ((cx - ax) * abx + (cy - ay) * aby) / np.where(pos, denom, 1.0), 0.0)
+    t = np.clip(t, 0.0, 1.0)
+    ex_, ey_ = cx - (ax + t * abx), cy - (ay + t * aby)
+    return params.clearance[None, :] - np.sqrt(ex_ * ex_ + ey_ * ey_)
 
 
 def _density(params: Params, X: NDArray, Y: NDArray) -> NDArray:

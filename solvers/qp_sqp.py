@@ -286,7 +286,6 @@ class QPCompiled(CompiledBase):
         self.k = n - 1  # segments == free waypoints
         self._lam = np.zeros(self.k + 1)  # step multipliers (k) and length multiplier
         self._memory = WarmMemory()
-        self._ar = np.arange(self.k)
         self._edges = _polygon_edges(opt.polygon)
         phi_e, c_e = self._edges
         self._kern = qp_sqp_kernels.make(

@@ -343,23 +343,12 @@ class CKernels:
         """Point the C spline struct at ``field_``'s tables (kept alive while bound)."""
         if field_ is self._field:
             return
-        arrays = [
-            np.ascontiguousarray(a, dtype=float)
-            for a in (
-                field_.lower,
-                field_.upper,
-                field_._bx,
-                field_._by,
-                field_._Mx,
-                field_._My,
-                field_._flat,
-            )
-        ]
+        arrays = [np.ascontiguousarray(a, dtype=float) for a in field_.tables()]
         if arrays[4].shape[1:] != (4, 12) or arrays[5].shape[1:] != (4, 12):
             raise ValueError("spline tables: expected (intervals, 4, 12) basis matrices")
         s = self._spline
         s.lower, s.upper, s.bx, s.by, s.Mx, s.My, s.coef = (a.ctypes.data for a in arrays)
-        s.nbx, s.nby, s.nyc = arrays[2].size, arrays[3].size, int(field_._nyc)
+        s.nbx, s.nby, s.nyc = arrays[2].size, arrays[3].size, arrays[6].shape[1]
         self._field, self._field_arrays = field_, arrays
 
     def point(self, W, slot, O, R, S, L, goal, beta, density, field_):

@@ -9,6 +9,7 @@ import pytest
 
 from formulations import CONSTRAINT_GROUPS, Params, Shape, SubProblem, expressions
 from formulations.field import SplineField
+from formulations.obstacles import point_segment_distance
 from memory.grid import DensityMap, Grid
 
 GRID = Grid((0.0, 0.0), 0.25, (40, 40))  # 10 m × 10 m
@@ -230,6 +231,10 @@ def test_violation_is_exactly_the_largest_entry_of_violations():
         if trial % 7 == 0:
             x[2:4] = x[0:2]  # a zero-length segment
         groups = sp.violations(x, p)
+        # the clearance group is point_segment_distance's numbers, written out by coordinates
+        W = sp.waypoints(x, p)
+        dist = point_segment_distance(c[None, :, :2], W[:-1, None, :], W[1:, None, :])
+        assert np.array_equal(groups["clearance"], p.clearance[None, :] - dist)
         largest = max(max(float(np.max(a)) if a.size else -np.inf for a in groups.values()), 0.0)
         assert sp.violation(x, p) == largest
         assert sp.evaluate(x, p) == (sp.cost(x, p), largest)
