@@ -1,19 +1,18 @@
 """CasADi's NLP functions as compiled C (``compiled`` option of ``casadi-*``): same plans, cached, honest.
 
-The compiled plans are compared with the stored reference plans of ``tests/test_one_road.py`` (made by
-the interpreted form) to 1e-6 m. The random maps share one shape, so the session compiles one set
-of libraries (into the session's cache folder) and every later test loads them.
+The compiled plans are held to the stored reference plans of ``tests/test_one_road.py`` (made by
+the interpreted form) by the same cross-CPU rule (``tests/reference_check.py``). The random maps
+share one shape, so the session compiles one set of libraries (into the session's cache folder) and
+every later test loads them.
 """
 
 from __future__ import annotations
-
-import json
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
 import pytest
 from conftest import ENV_CASADI_CODEGEN
+from reference_check import cap_findings, load_cases, mismatches
 from test_solvers_cases import make_case, subproblem
 
 import solvers
@@ -24,11 +23,7 @@ from solvers import casadi_codegen as cg
 
 COMPILER, WHY = cg.find_compiler()
 needs_cc = pytest.mark.skipif(COMPILER is None, reason=WHY or "no C compiler")
-REFERENCE = [
-    c
-    for c in json.loads((Path(__file__).parent / "reference" / "plans.json").read_text())["cases"]
-    if c["world"] == "random" and str(c["backend"]).startswith("casadi-")
-]
+REFERENCE = [c for c in load_cases() if c["world"] == "random" and str(c["backend"]).startswith("casadi-")]
 _PLANNERS: dict[str, RHOPlanner] = {}
 
 
@@ -45,14 +40,13 @@ def test_env_variable_name_agrees_with_conftest():
 
 @needs_cc
 @pytest.mark.parametrize("case", REFERENCE, ids=lambda c: f"{c['backend']}-{c['seed']}")
-def test_compiled_plans_equal_the_interpreted_reference(case):
-    r = planner(case["backend"]).plan(random_world(case["seed"]))
+def test_compiled_plans_match_the_interpreted_reference(case):
+    world = random_world(case["seed"])
+    r = planner(case["backend"]).plan(world)
     assert r.backend_form.startswith("C ("), r.backend_form
     assert plan_columns(r)["backend_form"] == r.backend_form
-    ref = np.asarray(case["path"])
-    assert r.status == case["status"]
-    assert r.path.shape == ref.shape
-    assert np.abs(r.path - ref).max() <= 1e-6
+    assert mismatches(r, case, world) == []
+    assert cap_findings(r) == []
 
 
 @needs_cc

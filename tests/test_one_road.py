@@ -2,8 +2,10 @@
 
 ``tests/reference/plans.json`` holds paths planned on main before the refactor that made the task
 road (random maps × every planner on several back-ends, a Case 2 instance on three memories); a
-change that moves any of them by more than 1e-6 m changed a number and fails here. The Case 2 plans
-were made on the room before per-seed gatherings, kept as ``case2-roaming`` (same numbers).
+plan must match its reference in what holds on every CPU (``tests/reference_check.py``: status,
+iterations, waypoints, eq. 31 cost and length within bounds derived from the stop rules, exact
+feasibility here, no case on a cap; the grid planners to 1e-9 m). The Case 2 plans were made on the
+room before per-seed gatherings, kept as ``case2-roaming`` (same numbers).
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from reference_check import cap_findings, case_id, load_cases, mismatches
 
 import solvers
 from rho_bench.cli import main
@@ -22,24 +25,23 @@ from rho_bench.planners.registry import PLANNERS, run_planner
 from rho_bench.worlds.instances import make_instance
 from rho_bench.worlds.random_map import random_world
 
-REFERENCE = json.loads((Path(__file__).parent / "reference" / "plans.json").read_text())["cases"]
+REFERENCE = load_cases()
 #: Columns that differ between two executions of one spec by design: identity of the sweep, timings,
 #: the machine.
 NOT_COMPARED = {*TIMING_COLUMNS, "experiment", "run_key", "host", "cpu", "python", "versions", "map_file"}
 
 
-def _case_id(c: dict) -> str:
-    return f"{c['world']}-{c['seed']}-{c['memory']}-{c['planner']}-{c['backend']}"
+_case_id = case_id
 
 
 @pytest.mark.parametrize("case", [c for c in REFERENCE if c["world"] == "random"], ids=_case_id)
 def test_random_map_reference_plans(case):
     assert case["backend"] is None or case["backend"] in solvers.available()
-    r = run_planner(case["planner"], random_world(case["seed"]), case["backend"], **case.get("options", {}))
-    ref = np.asarray(case["path"])
-    assert r.status == case["status"]
-    assert r.path.shape == ref.shape
-    assert np.abs(r.path - ref).max() <= 1e-6
+    world = random_world(case["seed"])
+    r = run_planner(case["planner"], world, case["backend"], **case.get("options", {}))
+    assert mismatches(r, case, world) == []
+    if case["backend"] is not None:
+        assert cap_findings(r) == [], "a reference case must not sit on a cap"
 
 
 #: The room the stored Case 2 plans were made on (``case2`` gathers at per-seed spots since).
@@ -53,9 +55,9 @@ def test_case2_reference_plans():
     for c in cases:
         inst = make_instance(CASE2_REFERENCE_SCENARIO, c["seed"], crowd=c["crowd"], memory=c["memory"])
         r = run_planner(c["planner"], inst.world, c["backend"], **c.get("options", {}))
-        ref = np.asarray(c["path"])
-        assert r.status == c["status"], _case_id(c)
-        assert r.path.shape == ref.shape and np.abs(r.path - ref).max() <= 1e-6, _case_id(c)
+        assert mismatches(r, c, inst.world) == [], _case_id(c)
+        if c["backend"] is not None:
+            assert cap_findings(r) == [], _case_id(c)
 
 
 def _experiment(tmp_path: Path, planners: list[str]) -> Path:

@@ -15,6 +15,7 @@ import sys
 
 import numpy as np
 import pytest
+from reference_check import cap_findings, case_id, load_cases, mismatches
 
 import solvers
 from formulations import Params, Shape, SubProblem
@@ -173,3 +174,17 @@ def test_c_form_with_no_circles_plans_a_straight_line():
     sol = solvers.get("qp-daqp", compiled=True).compile(SubProblem(Shape(10, 0, w.density.grid))).solve(p)
     assert sol.success
     assert np.abs(sol.waypoints[:, 1] - 1.0).max() < 1e-6
+
+
+QP_REFERENCE = [c for c in load_cases() if c["world"] == "random" and str(c["backend"]).startswith("qp-")]
+
+
+@needs_c
+@pytest.mark.parametrize("case", QP_REFERENCE, ids=case_id)
+def test_c_form_plans_match_the_reference(case):
+    """The form users run by default, held to the stored references by the cross-CPU rule."""
+    world = random_world(case["seed"])
+    r = RHOPlanner(case["backend"], compiled=True).plan(world)
+    assert r.backend_form.startswith("C"), r.backend_form
+    assert mismatches(r, case, world) == []
+    assert cap_findings(r) == []
