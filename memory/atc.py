@@ -1,7 +1,8 @@
 """Loader for the ATC shopping-centre tracks (24 Oct 2012) → per-cell count series on a grid.
 
 The files live in ``<data>/atc_20121024/atc-1024-H_{train,test}.csv`` (H = the hour, JST), where
-``<data>`` is ``$RHO_BENCH_DATA`` if set, else ``<project root>/../shared/data/crowds``. Each CSV has
+``<data>`` is the crowd-data folder of :func:`memory.data_folder.data_root` (``$RHO_BENCH_DATA``, else
+``<project root>/../shared/data/crowds`` if present, else the user's data folder). Each CSV has
 no header and the columns ``time`` (Unix s), ``person_id``, ``x``, ``y`` (m, ATC frame),
 ``velocity`` (m/s), ``motion_angle`` (rad), sampled at about 1 Hz per person. ``_test`` holds a
 random ~10 % of each hour's people and ``_train`` the other ~90 % (only for hours 13, 14, 15 here):
@@ -25,6 +26,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from memory import _checks as ck
+from memory.data_folder import data_root
 from memory.grid import Grid
 
 __all__ = [
@@ -50,14 +52,6 @@ _PARTS = ("train", "test")
 
 class AtcDataMissing(FileNotFoundError, ValueError):
     """The ATC files asked for are not where the loader looks (message says which and where)."""
-
-
-def data_root() -> Path:
-    """The crowd-data folder: ``$RHO_BENCH_DATA``, else ``<project root>/../shared/data/crowds``."""
-    env = os.environ.get("RHO_BENCH_DATA")
-    if env:
-        return Path(env)
-    return Path(__file__).resolve().parent.parent.parent / "shared" / "data" / "crowds"
 
 
 def atc_dir(data_dir: str | os.PathLike | None = None) -> Path:
@@ -111,8 +105,9 @@ def atc_files(
         names = ", ".join(f.name for f in missing)
         raise AtcDataMissing(
             f"data_dir: ATC data missing: put {names} (ATC 24 Oct 2012, 1 Hz, from test-bai-cpu/online-mod "
-            f"dataset/atc/split_data_random/) into {folder}/ — or point $RHO_BENCH_DATA at a folder "
-            f"holding {ATC_FOLDER}/. Only hours 13, 14 and 15 have _train files."
+            f"dataset/atc/split_data_random/) into {folder}/ (`rho-bench data fetch {ATC_FOLDER}` does) — "
+            f"or point $RHO_BENCH_DATA at a folder holding {ATC_FOLDER}/. Only hours 13, 14 and 15 have "
+            "_train files."
         )
     return files
 

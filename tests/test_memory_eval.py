@@ -69,17 +69,13 @@ def test_cli_json(short_case1, tmp_path, capsys):
     assert main(["memory-eval", "--scenario", str(p), "--memories", "oracle"]) == 2
 
 
+@pytest.mark.data(
+    *(f"atc_20121024/atc-1024-{h}.csv" for h in ("14_test", "14_train", "15_test", "15_train", "9_test"))
+)
 def test_real_atc_world():
     from rho_bench.evaluation.real_crowds import evaluate_real_atc_errors, resample
     from rho_bench.worlds import datasets
 
-    need = [
-        datasets.data_dir() / "atc_20121024" / f"atc-1024-{h}_{p}.csv"
-        for h in (14, 15)
-        for p in ("test", "train")
-    ]
-    if not all(p.is_file() for p in need):
-        pytest.skip(f"ATC data absent under {datasets.data_dir()} (set RHO_BENCH_DATA)")
     res = evaluate_real_atc_errors(0, fit_hours=(14,), eval_hour=15, memories=("olm", "ppum"), minutes=1.0)
     assert res.times.size == 7 and all(np.all(np.isfinite(v)) and np.all(v > 0) for v in res.errors.values())
     with pytest.raises(ValueError, match="eval_hour"):

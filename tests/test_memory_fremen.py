@@ -71,17 +71,9 @@ def test_atc_missing_data_names_files(tmp_path):
         atc_counts(Grid((0.0, 0.0), 1.0, (4, 4)), 7.0, data_dir=tmp_path)
 
 
-def _atc_or_skip():
-    try:
-        atc_files([13, 14, 15])
-    except AtcDataMissing as exc:
-        pytest.skip(f"ATC data not available: {exc}")
-
-
-@pytest.mark.data
+@pytest.mark.data(*(f"atc_20121024/atc-1024-{h}_{p}.csv" for h in (13, 14, 15) for p in ("test", "train")))
 def test_atc_fremen_vs_mean_on_held_out_hour():
     """Fit on 13–15 h (complete), predict 15–16 h: FreMEn vs per-cell mean RMSE, measured, not asserted."""
-    _atc_or_skip()
     grid = atc_grid(cell=2.0)
     bin_s = 60.0
     t_fit, c_fit = atc_counts(grid, bin_s, hours=(13, 14))

@@ -12,7 +12,6 @@ from rho_bench.evaluation.real_olms import atc_hours, edinburgh_days, missing_at
 from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.tasks import execute, run_real_olm
 from rho_bench.report.tables import real_olm_tables
-from rho_bench.worlds import datasets
 
 
 def test_bad_input_is_named():
@@ -74,15 +73,8 @@ def test_real_crowds_table_from_stored_rows():
     assert "atc-1024-20_test.csv" in t.note
 
 
-def _need(sub: str, name: str) -> None:
-    p = datasets.data_dir() / sub / name
-    if not p.is_file():
-        pytest.skip(f"crowd data absent: {p} (set RHO_BENCH_DATA)")
-
-
+@pytest.mark.data(*(f"edinburgh_forum/tracks.{d}.txt" for d in ("24Aug", "01Jul", "01Aug")))
 def test_edinburgh_leave_one_day_out_on_the_data():
-    for d in ("24Aug", "01Jul", "01Aug"):
-        _need("edinburgh_forum", f"tracks.{d}.txt")
     res = edinburgh_days(olms=("fremen", "mean"))
     assert len(res.units) == 3 and not res.missing
     for unit, v in res.units.items():

@@ -115,14 +115,8 @@ def test_unknown_dataset_or_scene_exits_2(user_data, capsys, scenario, names):
         assert n in err
 
 
-def _need(sub: str, name: str) -> None:
-    p = datasets.data_dir() / sub / name
-    if not p.is_file():
-        pytest.skip(f"crowd data absent: {p} (set RHO_BENCH_DATA)")
-
-
+@pytest.mark.data("eth_ucy/biwi_hotel.txt")
 def test_biwi_hotel_cli(capsys):
-    _need("eth_ucy", "biwi_hotel.txt")
     scn = "recorded:eth_ucy/biwi_hotel"
     argv = ["memory-eval", "--scenario", scn, "--memories", "olm,pum,ppum", "--json"]
     assert main(argv) == 0

@@ -8,19 +8,13 @@ import pytest
 from rho_bench.worlds import datasets
 
 
-def _need(sub: str, name: str):
-    p = datasets.data_dir() / sub / name
-    if not p.is_file():
-        pytest.skip(f"crowd data absent: {p} (set RHO_BENCH_DATA)")
-
-
 def _check_table(df):
     assert list(df.columns) == ["t", "id", "x", "y", "vx", "vy"]
     assert np.all(np.isfinite(df[["t", "x", "y", "vx", "vy"]].to_numpy()))
 
 
+@pytest.mark.data("atc_20121024/atc-1024-9_test.csv")
 def test_atc_known_rows():
-    _need("atc_20121024", "atc-1024-9_test.csv")
     df = datasets.load_atc(9, "test")
     _check_table(df)
     assert len(df) == 2504  # README: rows per hour in _test
@@ -29,8 +23,8 @@ def test_atc_known_rows():
     assert 0.3 < float(np.median(sp)) < 2.0  # walking speeds from finite differences
 
 
+@pytest.mark.data("eth_ucy/biwi_eth.txt")
 def test_eth_known_rows_and_people():
-    _need("eth_ucy", "biwi_eth.txt")
     df = datasets.load_eth_ucy("biwi_eth")
     _check_table(df)
     assert len(df) == 5492 and df["id"].nunique() == 360
@@ -38,8 +32,8 @@ def test_eth_known_rows_and_people():
     assert np.isclose(np.min(dt), 0.4)  # 2.5 Hz
 
 
+@pytest.mark.data("edinburgh_forum/tracks.24Aug.txt")
 def test_edinburgh_known_points_and_tracks():
-    _need("edinburgh_forum", "tracks.24Aug.txt")
     df = datasets.load_edinburgh("24Aug")
     _check_table(df)
     assert len(df) == 76260 and df["id"].nunique() == 664

@@ -8,5 +8,6 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "plan": ("plan", "plan with RHO and/or the baselines on a random map or a scenario instance, and score"),
     "memory-eval": ("memory_eval", "average RMSE of OLM / PUM / PPUM against ground truth (Table I)"),
     "export-qps": ("export_qps", "write every QP met along RHO plans (.npz each + index.csv): a QP test set"),
+    "data": ("data", "fetch the recorded crowds (download or copy --from DIR, verified), or list them"),
     "list": ("list", "list back-ends, planners, memories, yardsticks, scenarios, experiments and tasks"),
 }

@@ -1,8 +1,11 @@
 """Loaders for the recorded crowds in the data folder, into the trajectory table ``t, id, x, y, vx, vy``.
 
-The folder is ``$RHO_BENCH_DATA`` if set, else ``<project root>/../shared/data/crowds`` (its
-README describes the files). Velocities come from finite differences per id
-(:func:`~rho_bench.worlds.trajectories.add_velocities`), not from any velocity column in a file.
+The folder is :func:`memory.data_folder.data_root`'s: ``$RHO_BENCH_DATA`` if set, else
+``<project root>/../shared/data/crowds`` if present, else the user's data folder
+``$XDG_DATA_HOME/rho-bench/crowds`` (``~/.local/share/rho-bench/crowds``), where
+``rho-bench data fetch`` puts the files (:mod:`rho_bench.worlds.data_manifest` lists them).
+Velocities come from finite differences per id (:func:`~rho_bench.worlds.trajectories.add_velocities`),
+not from any velocity column in a file.
 
 - ATC (``atc_20121024/atc-1024-H_{test,train}.csv``): ``t`` is Unix time (s), ``x, y`` in m.
 - ETH/UCY (``eth_ucy/*.txt``): ``t = frame × 0.04`` s (annotated frames step by 10 at 2.5 Hz,
@@ -31,6 +34,7 @@ import numpy as np
 import pandas as pd
 
 from memory import atc
+from memory.data_folder import data_root
 from rho_bench.worlds.trajectories import add_velocities
 
 __all__ = [
@@ -62,8 +66,8 @@ class DataMissing(FileNotFoundError, ValueError):
 
 
 def data_dir() -> Path:
-    """The crowd-data folder: ``$RHO_BENCH_DATA`` or ``<project root>/../shared/data/crowds``."""
-    return atc.data_root()
+    """The crowd-data folder (:func:`memory.data_folder.data_root`; see the module docstring)."""
+    return data_root()
 
 
 def _file(sub: str, name: str) -> Path:
@@ -71,8 +75,8 @@ def _file(sub: str, name: str) -> Path:
     p = base / sub / name
     if not p.is_file():
         raise DataMissing(
-            f"{name}: not found at {p}. Put the crowd data folder (with {sub}/{name}) at {base}, "
-            "or set RHO_BENCH_DATA to the folder that holds it (see its README.md)."
+            f"{name}: not found at {p}. Run `rho-bench data fetch {sub}` (it puts {sub}/ into {base}), "
+            "or set RHO_BENCH_DATA to a folder that holds it."
         )
     return p
 
@@ -301,7 +305,8 @@ def scene_path(dataset: str, scene: str) -> Path:
         found = [s for d, s in recorded_scenes() if d == dataset]
         raise DataMissing(
             f"recorded:{dataset}/{scene}: no file {p.name} in {folder}; put a file of the folder's "
-            f"format ({ds.format}) there, or set RHO_BENCH_DATA to a data folder holding {dataset}/{p.name}; "
+            f"format ({ds.format}) there (`rho-bench data fetch {dataset}` restores the recorded ones), "
+            f"or set RHO_BENCH_DATA to a data folder holding {dataset}/{p.name}; "
             f"scenes found in {dataset}/: {', '.join(found) or '(none)'}"
         )
     return p
