@@ -6,7 +6,7 @@ m(NC) = 1 − m(C). All functions are vectorised over numpy arrays (any broadcas
 that do not broadcast raise a ``ValueError`` naming the argument).
 
 - :func:`source_weight` — eq. 29: w_s = (e^{Σγ} + 1) / 2 from the mean position variance Σ (m²)
-  of the tracks and a scale γ < 0 (1/m²), so w_s ∈ (0.5, 1); w_f = 1 − w_s.
+  of the tracks and a scale γ < 0 (1/m²; the paper gives no value), so w_s ∈ (0.5, 1); w_f = 1 − w_s.
 - :func:`balance` — eq. 25–26: m̄ = w_s m_s + w_f m_f, m_s' = m_s, m_f' = 2 m̄ − m_f, clipped to [0, 1].
   ``rule="mean"`` (opt-in, not the printed eq. 26): m_f' = 2 m̄ − m_s, so that the balanced pair's
   plain average is m̄ — see :func:`balance` for why the printed rule is suspect.
@@ -16,7 +16,9 @@ that do not broadcast raise a ``ValueError`` naming the argument).
 
 Two basic probability assignments (BPA) turn a map into masses (see DESIGN.md):
 
-- ``normalized`` — the paper's eq. 19: m(C) = p̂, a Remark-1 normalised map (values ~ 1/cells);
+- ``normalized`` — the paper's eq. 19: m(C) = p̂, a Remark-1 normalised map (values ~ 1/cells; how
+  :class:`memory.PPUM` normalises each source, eq. 14 as printed or one shared normaliser, is its
+  ``normaliser``);
 - ``occupancy`` — m(C) = ρ / (ρ + ρ_c), ρ the expected people per m², ρ_c a crowding density
   (default 0.5 people/m²). :func:`occupancy_bpa` and :func:`occupancy_density` convert both ways.
 - ``peak`` — m(C) = c / c_peak (:func:`peak_bpa`), people per cell over a peak: the busiest cell
@@ -94,7 +96,9 @@ def source_weight(mean_variance: ArrayLike, gamma: float = -1.0) -> NDArray[np.f
     mean_variance : float or array_like
         Σ, the mean position variance of the tracks (m²), >= 0.
     gamma : float
-        Scale γ (1/m²), < 0. The larger |γ|, the faster the weight falls to 0.5 as Σ grows.
+        Scale γ (1/m²), < 0. The larger |γ|, the faster the weight falls to 0.5 as Σ grows. The
+        paper gives no value for γ; the default −1 /m² is *ours* (the unit rule: −1 in the unit of
+        Σ, adding no scale of ours; see :class:`memory.PPUM`).
 
     Returns
     -------

@@ -18,9 +18,10 @@ t s)``, which runs the tracker and the working memory internally (``observe_trac
 already-tracked people instead).
 
 How PPUM fuses (our reading of Algorithm 1, see DESIGN.md): each cell keeps its latest WM
-evidence — the WM's people in the cell, the sensor weight w_s = (e^{Σγ} + 1)/2 of that observation
-and its time — and is overwritten when the cell is seen again. ``estimate(t)`` fuses that evidence
-with the OLM's prediction *at t* by :func:`memory.fusion.combine`; never-seen cells return the OLM.
+evidence — the WM's people in the cell (and, for the printed ``normalized`` reading, its p̂_s), the
+sensor weight w_s = (e^{Σγ} + 1)/2 of that observation and its time — and is overwritten when the
+cell is seen again. ``estimate(t)`` fuses that evidence with the OLM's prediction *at t* by
+:func:`memory.fusion.combine`; never-seen cells return the OLM.
 
 Tracker warm-up (PUM and PPUM, :meth:`observe` only): a person becomes a confirmed track after
 ``birth_hits`` scans, so a cell that has been in view for fewer consecutive scans than that cannot
@@ -28,13 +29,32 @@ yet show anyone and is *not* evidence of an empty cell: its stored evidence is l
 it has been in view ``birth_hits`` scans in a row. (``observe_tracks`` takes the tracks as given
 and stores every cell in view at once.)
 
-``normalized`` mode, and what we do about its scale: both sources are put in Remark-1 units with a
-common normaliser N(t) = max(Σ OLM counts(t), Σ WM evidence counts) — the OLM's map is then exactly
-its p̂_f, and a person seen by the sensor weighs as much as a person predicted by the OLM (the
-paper divides the WM by its own n_p instead). Eq. 30 on masses ~ 1/cells returns about their
-product, orders of magnitude below the unfused cells, so the fused cells are rescaled to hold the
-mass of the weighted average m̄ = w_s m_s + w_f m_f (eq. 25) over them: eq. 30 decides the shape
-within the observed cells, eq. 25 how much of the map they hold.
+``normalized`` mode has two normalisers (``PPUM(normaliser=...)``):
+
+- ``"own"`` (the default, eq. 14 as printed): each source is normalised on its own over the whole
+  grid M (Remark 1). The OLM's map is m_f = p̂_f(t) = c_OLM(t) / Σ_M c_OLM(t); the WM's, at each scan,
+  is the equal-weight mixture (w_i = 1/n_p, eq. 12) rasterised on the grid and divided by its sum
+  over the grid, m_s = p̂_s = c_WM / Σ_M c_WM (:meth:`memory.WorkingMemory.probability`; the 1/n_p
+  cancels in the ratio). Eq. 25–26 balance and eq. 30 combines them cell by cell, and **nothing
+  follows**: no renormalisation, no rescaling. On masses ~ 1/cells eq. 30 returns about the product
+  of its inputs, so fused cells hold far less than unfused ones; that is the printed method.
+  Where the paper is silent we chose, by a written rule (ours, not the paper's; the rule: where the
+  text names a set or an operation, take it as written, else keep the sensor's evidence local):
+  *the WM's normaliser* — Remark 1 sums over M, the whole workspace, for both layers, so the WM's
+  sum runs over the whole grid (mass of the mixture that falls outside the view — also that of a
+  track the tracker still carries after its person left the view — counts in it), not over the
+  field of view (that other reading is not implemented); *which cells carry WM evidence* — the
+  cells in view at the scan (Algorithm 1 fuses "the overlaying area of m_s and m_f"), each keeping
+  the p̂_s of the last scan that stored it; *a cell never in view* holds the OLM's p̂_f(t) (there
+  is no WM evidence to fuse); *nobody tracked* (n_p = 0, eq. 14 reads 0/0) — p̂_s = 0 on the cells
+  in view.
+- ``"shared"`` (ours, the former default): both sources are put in Remark-1 units with one common
+  normaliser N(t) = max(Σ OLM counts(t), Σ WM evidence counts) — the OLM's map is then exactly its
+  p̂_f, and a person seen by the sensor weighs as much as a person predicted by the OLM (the paper
+  divides the WM by its own n_p instead). Because eq. 30 on masses ~ 1/cells returns about their
+  product, the fused cells are then rescaled to hold the mass of the weighted average
+  m̄ = w_s m_s + w_f m_f (eq. 25) over them: eq. 30 decides the shape within the observed cells,
+  eq. 25 how much of the map they hold. Neither the shared normaliser nor the rescale is in the paper.
 
 ``peak`` mode: both sources are divided by one common peak c_peak(t) = max(max_cells c_OLM(t),
 max_cells c_WM evidence) (people per cell), so masses span [0, 1] and a person seen weighs as much
@@ -79,7 +99,11 @@ __all__ = [
     "OfflineOnly",
     "PUM",
     "PPUM",
+    "NORMALISERS",
 ]
+
+#: PPUM's normalisers in ``normalized`` mode: ``own`` (eq. 14 as printed) and ``shared`` (ours).
+NORMALISERS: tuple[str, ...] = ("own", "shared")
 
 
 @runtime_checkable
@@ -460,9 +484,12 @@ class PPUM(_Observing):
     ----------
     olm : OfflineMemory
     gamma : float
-        γ of eq. 29 (1/m²), < 0. Default −1: Σ = 0.01 m² (10 cm tracks) gives w_s ≈ 0.995.
+        γ of eq. 29 (1/m²), < 0. The paper gives no value (nor a rule) for γ. Default −1 /m²,
+        *our* choice by the unit rule: γ = −1 in the unit Σ is measured in (m²), adding no scale of
+        ours, so that w_s = (e^{−Σ / 1 m²} + 1)/2 — the sensor's extra trust w_s − ½ falls by e at
+        Σ = 1 m² (a track known to about a metre); Kalman tracks (Σ ≈ 0.01 m²) get w_s ≈ 0.995.
     mode : {"normalized", "occupancy", "peak"}
-        BPA (see the module docstring). Default "normalized" (the paper).
+        BPA (see the module docstring). Default "normalized" (the paper's eq. 19).
     rho_c : float
         Crowding density for the occupancy BPA (people/m²), default 0.5.
     ageing_tau : float, optional
@@ -475,6 +502,17 @@ class PPUM(_Observing):
     balance_rule : {"paper", "mean"}
         Eq. 26 as printed (default) or the opt-in reading m_f' = 2 m̄ − m_s
         (see :func:`memory.fusion.balance`).
+    normaliser : {"own", "shared"}
+        ``normalized`` mode only. ``"own"`` (default): eq. 14 as printed, each source normalised on
+        its own, eq. 25–30 and nothing after. ``"shared"`` (ours): one normaliser for both sources
+        and the eq. 25 rescale of the fused cells (see the module docstring). The name gets
+        "-shared" appended.
+
+    Raises
+    ------
+    ValueError
+        A bad ``gamma``, ``mode``, ``rho_c``, ``ageing_tau``, ``balance_rule`` or ``normaliser``
+        (``"shared"`` outside ``normalized`` mode), named in the message.
     """
 
     base_name = "ppum"
@@ -489,8 +527,15 @@ class PPUM(_Observing):
         working_memory: WorkingMemory | None = None,
         name: str | None = None,
         balance_rule: str = "paper",
+        normaliser: str = "own",
     ) -> None:
         _check_mode(mode, rho_c)  # before ``mode`` goes into the default name
+        if not isinstance(normaliser, str) or normaliser not in NORMALISERS:
+            raise ValueError(f"normaliser: must be one of {NORMALISERS}, got {normaliser!r}")
+        if normaliser == "shared" and mode != "normalized":
+            raise ValueError(f"normaliser: 'shared' applies to mode 'normalized' only, got mode {mode!r}")
+        self.normaliser = normaliser
+        self._printed = mode == "normalized" and normaliser == "own"
         self.gamma = ck.scalar(gamma, "gamma", "1/m²", lt=0.0)
         self.balance_rule = check_rule(balance_rule, "balance_rule")
         self.ageing_tau = (
@@ -502,6 +547,7 @@ class PPUM(_Observing):
             name = (
                 "ppum"
                 + ("" if mode == "normalized" else "-" + mode)
+                + ("-shared" if normaliser == "shared" else "")
                 + ("-ageing" if ageing_tau else "")
                 + ("-mean-balance" if balance_rule == "mean" else "")
             )
@@ -509,6 +555,7 @@ class PPUM(_Observing):
 
     def _reset_extra(self) -> None:
         self.ev_w = np.full(self.grid.shape, 0.75)
+        self.ev_mass = np.zeros(self.grid.shape)  # p̂_s of eq. 14 per cell (the printed reading only)
         self._nz_buf = np.empty(self.grid.shape[0] * self.grid.shape[1], np.int64)
         self._refresh()
 
@@ -535,6 +582,8 @@ class PPUM(_Observing):
             self._nz_buf,
         )
         self._nz = self._nz_buf[:n].copy()
+        if self._printed:  # the cells the kernel just stored: in view for warm_up scans in a row
+            self._store_mass(self.wm.fov & (self.in_view >= warm_up))
         self.t = t
 
     def _store_numpy(self, t: float, warm_up: int) -> None:
@@ -544,6 +593,8 @@ class PPUM(_Observing):
         self.in_view += 1
         self.in_view *= v
         f = v & (self.in_view >= warm_up) if warm_up > 1 else v
+        if self._printed:
+            self._store_mass(f)
         if not f.all():
             self.seen |= f
             np.copyto(self.ev_counts, self.wm.counts, where=f)
@@ -561,6 +612,10 @@ class PPUM(_Observing):
             self._nz = np.flatnonzero(self.ev_counts.reshape(-1) > 0.0)
         self._update_unseen()
         self.t = t
+
+    def _store_mass(self, f: NDArray[np.bool_]) -> None:
+        """Store eq. 14's p̂_s = c_WM / Σ_M c_WM of this scan on the cells ``f`` (0 if nobody is tracked)."""
+        np.copyto(self.ev_mass, self.wm.probability(), where=f)
 
     def _update_unseen(self) -> None:
         # flat indices of the never-seen cells, recomputed only when the seen area grew
@@ -597,8 +652,10 @@ class PPUM(_Observing):
         if not s.any():
             return DensityMap(self.grid, self._bpa_from_counts(self.olm.counts(t)), t)
         nz = self._nz
-        ev = self.ev_counts.ravel()[nz]
         w = self.ev_w.ravel()[nz]
+        if self._printed:
+            return self._estimate_printed(t, s, nz, w)
+        ev = self.ev_counts.ravel()[nz]
         compiled = self.ageing_tau is None and self.mode in ("normalized", "occupancy")
         kern = _kernels.kernels() if compiled else None
         if kern is not None:
@@ -639,6 +696,27 @@ class PPUM(_Observing):
             age = np.maximum(t - np.where(s, self.ev_t.ravel(), t), 0.0)
             out = np.where(s, m_f + np.exp(-age / self.ageing_tau) * (fused - m_f), m_f)
         # a fresh array, finite and in [0, 1] by construction: no checks, no copy
+        return DensityMap._trusted(self.grid, out.reshape(self.grid.shape), t)
+
+    def _estimate_printed(self, t: float, s: NDArray[np.bool_], nz, w) -> DensityMap:
+        """:meth:`estimate` of the printed ``normalized`` reading: eq. 14 per source, eq. 25–30, no more.
+
+        m_f = c_OLM(t) / Σ_M c_OLM(t) everywhere (0 if the OLM predicts nobody); on the cells whose
+        stored p̂_s is > 0 the fused mass of eq. 26 + 30; exactly 0 on the other seen cells (eq. 30
+        with m_s = 0); m_f on never-seen cells. With ageing, seen cells relax to m_f.
+        """
+        c_f = self.olm.counts(t).ravel()
+        total = float(c_f.sum())
+        m_f = c_f / total if total > 0 else np.zeros_like(c_f)
+        fused_nz = _fuse(self.ev_mass.ravel()[nz], m_f[nz], w, self.balance_rule)
+        if self.ageing_tau is None:
+            out = m_f * self._unseen_f
+            out[nz] = fused_nz
+        else:
+            fused = np.zeros_like(m_f)
+            fused[nz] = fused_nz
+            age = np.maximum(t - np.where(s, self.ev_t.ravel(), t), 0.0)
+            out = np.where(s, m_f + np.exp(-age / self.ageing_tau) * (fused - m_f), m_f)
         return DensityMap._trusted(self.grid, out.reshape(self.grid.shape), t)
 
     def _estimate_cells(self, t: float, nz, ev, w) -> DensityMap:

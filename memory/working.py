@@ -3,7 +3,8 @@
 Each confirmed track contributes one Gaussian with the track's filtered position as mean and the
 position block of its Kalman covariance P as covariance (the paper's eq. 12). Each component
 carries one person, so the rasterised map (:attr:`WorkingMemory.counts`) is the expected number
-of people per cell; the paper's equal-weight mixture (w_i = 1/n_p) normalised per Remark 1 is
+of people per cell; the paper's equal-weight mixture (w_i = 1/n_p) normalised per Remark 1 over the
+whole grid (eq. 14, the normaliser :attr:`WorkingMemory.grid_total`) is
 :meth:`WorkingMemory.probability`. Cells outside the field-of-view mask carry no WM evidence and
 are 0.
 
@@ -20,7 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from memory import _checks as ck
-from memory.gmm import normalize, rasterize_gmm
+from memory.gmm import rasterize_gmm
 from memory.grid import Grid
 from memory.tracker import MultiTargetTracker, Tracks, check_detections
 
@@ -98,6 +99,10 @@ class WorkingMemory:
         Expected people per cell seen by the sensor (0 outside the field of view).
     fov : ndarray of bool, shape (ny, nx)
         The last field-of-view mask.
+    grid_total : float
+        Σ over the whole grid of the rasterised mixture *before* the field-of-view mask (people):
+        the normaliser Σ_{ij ∈ M} p(x_ij | λ) of Remark 1 (eq. 14) for the equal-weight mixture
+        (the weights 1/n_p cancel in the ratio). 0 without confirmed tracks.
     tracks : Tracks
         The last confirmed tracks.
     t : float or None
@@ -125,6 +130,7 @@ class WorkingMemory:
         """Forget the tracks and the map."""
         self.tracker.reset()
         self.counts = self.grid.zeros()
+        self.grid_total = 0.0
         self.fov = np.zeros(self.grid.shape, bool)
         self.tracks = Tracks.empty(float("nan"))
         self.t: float | None = None
@@ -172,11 +178,13 @@ class WorkingMemory:
             if self.person_sigma > 0:
                 cov = cov + (self.person_sigma**2) * np.eye(2)
             c = rasterize_gmm(self.grid, tracks.positions, cov, np.ones(len(tracks)), self.n_sigma)
+            total = float(c.sum())
             if not mask.all():  # a full view keeps every cell
                 c *= mask
         else:
             c = self.grid.zeros()
-        self.counts, self.fov, self.tracks, self.t = c, mask, tracks, t
+            total = 0.0
+        self.counts, self.grid_total, self.fov, self.tracks, self.t = c, total, mask, tracks, t
 
     @property
     def density(self) -> NDArray[np.float64]:
@@ -194,5 +202,13 @@ class WorkingMemory:
         return self.tracker.measurement_variance if mv is None else mv
 
     def probability(self) -> NDArray[np.float64]:
-        """The Remark-1 normalised WM map p̂_s (sums to 1; all zeros when nobody is seen)."""
-        return normalize(self.counts)
+        """The WM map p̂_s of eq. 14, shape (ny, nx): the equal-weight mixture normalised over the
+        whole grid M (Remark 1), then restricted to the field of view (0 outside it).
+
+        ``counts / grid_total``: sums to 1 when the whole mixture lies in view, less when part of it
+        falls outside the view (that part is no evidence but stays in Remark 1's normaliser; our
+        reading, see :mod:`memory.memories`). All zeros when nobody is tracked.
+        """
+        if self.grid_total <= 0.0:
+            return self.grid.zeros()
+        return self.counts / self.grid_total

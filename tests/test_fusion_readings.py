@@ -25,14 +25,15 @@ from memory import (
     source_weight,
 )
 from rho_bench.experiments.config import load_experiment
-from rho_bench.report.fusion import select_reading
+from rho_bench.report.fusion import CASE1_SCENARIOS, SELECTION_SCENARIOS, select_reading
 from rho_bench.worlds.memories import (
     CHOSEN_READING,
-    GAMMA_PRINTED,
     GAMMA_SIGMA,
+    GAMMA_UNIT,
     MEMORIES,
     PPUM_READINGS,
     PRINTED_READING,
+    SHARED_READING,
     PPUMReading,
     build_memories,
 )
@@ -115,8 +116,8 @@ def test_larger_gamma_moves_the_fused_map_towards_the_olm():
 
 def test_ageing_relaxes_the_peak_reading_to_the_olm():
     olm = flat_olm(0.2)
-    fresh = PPUMReading("peak", "paper", GAMMA_PRINTED, False).build(olm, wm)
-    aged = PPUMReading("peak", "paper", GAMMA_PRINTED, True).build(olm, wm)
+    fresh = PPUMReading("peak", "paper", GAMMA_UNIT, False).build(olm, wm)
+    aged = PPUMReading("peak", "paper", GAMMA_UNIT, True).build(olm, wm)
     fov = GRID.disc_mask([4.0, 4.0], 2.0)
     for m in (fresh, aged):
         m.observe([[4.5, 4.5]], fov, 0.0)
@@ -127,11 +128,19 @@ def test_ageing_relaxes_the_peak_reading_to_the_olm():
 
 def test_grid_is_registered_and_listed():
     names = [r.name for r in PPUM_READINGS]
-    assert len(names) == len(set(names)) == 24
+    assert len(names) == len(set(names)) == 32
     assert names[0] == PRINTED_READING.name == "ppum-norm-eq26-g1-fresh"
-    assert {r.gamma for r in PPUM_READINGS} == {GAMMA_PRINTED, GAMMA_SIGMA}
-    for n in names + ["ppum-chosen"]:
+    assert SHARED_READING.name == "ppum-shared-eq26-g1-fresh" and SHARED_READING in PPUM_READINGS
+    assert {r.bpa for r in PPUM_READINGS} == {"normalized", "shared", "occupancy", "peak"}
+    assert {r.gamma for r in PPUM_READINGS} == {GAMMA_UNIT, GAMMA_SIGMA}
+    for n in names + ["ppum-chosen", "ppum-shared"]:
         assert n in MEMORIES
+    # γ is ours in every description, never the paper's
+    for r in PPUM_READINGS:
+        d = MEMORIES.get(r.name).description
+        assert ("ours, unit rule" in d) != ("ours, median-Sigma rule" in d), d
+    assert "gamma ours" in MEMORIES.get(PRINTED_READING.name).description
+    assert "ours" in MEMORIES.get("ppum").description and "ours" in MEMORIES.get("ppum-shared").description
     assert CHOSEN_READING in PPUM_READINGS
     out = subprocess.run(
         [sys.executable, "-m", "rho_bench.cli", "list", "--json"], capture_output=True, text=True, check=True
@@ -140,17 +149,21 @@ def test_grid_is_registered_and_listed():
     assert set(names) <= set(listed) and "ppum-chosen" in listed
 
 
-def test_printed_reading_is_memory_ppum():
+def test_printed_reading_is_memory_ppum_and_the_shared_one_ppum_shared():
     rng = np.random.default_rng(3)
     frames = rng.poisson(0.3, (20, *GRID.shape)).astype(float)
     olm = OfflineMemory(GRID, FreMEn(order=0).fit(np.arange(20.0), frames))
-    mems = build_memories(olm, ["ppum", PRINTED_READING.name], person_sigma=0.5)
+    names = ["ppum", PRINTED_READING.name, "ppum-shared", SHARED_READING.name]
+    mems = build_memories(olm, names, person_sigma=0.5)
+    assert mems["ppum"].normaliser == "own" and mems[SHARED_READING.name].normaliser == "shared"
     fov = GRID.disc_mask([4.0, 4.0], 3.0)
     for t in range(4):
         for m in mems.values():
             m.observe([[4.2, 4.1], [5.5, 3.3]], fov, float(t))
-    a, b = (m.distribution(5.0).values for m in mems.values())
+    a, b, c, d = (m.distribution(5.0).values for m in mems.values())
     np.testing.assert_allclose(a, b, rtol=0, atol=0)
+    np.testing.assert_allclose(c, d, rtol=0, atol=0)
+    assert np.abs(a - c).max() > 1e-3  # two readings, two maps
 
 
 def _rows(scores: dict[str, float], seeds=(0, 1)) -> pd.DataFrame:
@@ -172,8 +185,8 @@ def _rows(scores: dict[str, float], seeds=(0, 1)) -> pd.DataFrame:
 def test_selection_rule_lowest_then_closest_to_printed():
     # three factors changed, lowest score, but within 1 % of a reading that changes only one: that wins
     far = PPUMReading("peak", "mean", GAMMA_SIGMA, False)
-    near = PPUMReading("normalized", "paper", GAMMA_PRINTED, True)
-    other = PPUMReading("occupancy", "paper", GAMMA_PRINTED, False)
+    near = PPUMReading("normalized", "paper", GAMMA_UNIT, True)
+    other = PPUMReading("occupancy", "paper", GAMMA_UNIT, False)
     df = _rows({far.name: 0.0100, near.name: 0.01005, other.name: 0.0090})
     chosen, scores = select_reading(df, readings=(far, near, other))
     assert chosen == other  # 10 % lower: not a tie, lowest wins
@@ -191,8 +204,12 @@ def test_selection_rule_lowest_then_closest_to_printed():
 def test_fusion_experiments_expand_to_their_seeds():
     ev = load_experiment("case1-fusion").expand()
     dev = load_experiment("case1-fusion-dev").expand()
-    assert sorted({s.seed for s in ev}) == list(range(10, 30)) and len(ev) == 80
+    assert sorted({s.seed for s in ev}) == list(range(10, 30)) and len(ev) == 120
     assert sorted({s.seed for s in dev}) == list(range(10)) and len(dev) == 40
+    assert {s.scenario for s in ev} == set(CASE1_SCENARIOS.values())
+    assert {s.scenario for s in dev} == set(SELECTION_SCENARIOS)  # the rule's four cells
+    for spec in (ev[0], dev[0]):
+        assert set(dict(spec.options)["memories"].split(",")[2:]) == {r.name for r in PPUM_READINGS}
     mems = dict(ev[0].options)["memories"].split(",")
     assert mems[:2] == ["olm", "pum"] and set(mems[2:]) == {r.name for r in PPUM_READINGS}
 
@@ -237,3 +254,22 @@ def test_table_i_renders_both_protocols_paired_differences_and_the_ordering():
     # robot: PPUM is 1e-3 worse than the OLM, so the ordering is reversed; paper: it holds
     assert "Anomaly 1 reversed, Anomaly 2 reversed" in s_robot
     assert "Anomaly 1 holds, Anomaly 2 holds" in s_paper
+
+
+def test_selection_runs_over_both_normalisers_and_ignores_the_symmetric_cells():
+    from rho_bench.report.fusion import reading_scores
+
+    assert SHARED_READING.differs_from(PRINTED_READING) == 1  # the normaliser is one factor
+    readings = (PRINTED_READING, SHARED_READING)
+    df = _rows({PRINTED_READING.name: 0.0100, SHARED_READING.name: 0.00995})
+    chosen, scores = select_reading(df, readings=readings)
+    assert chosen == PRINTED_READING  # within 1 %: the printed one wins the tie
+    assert scores[SHARED_READING.name] == pytest.approx(0.00995 + 0.5e-6)
+    chosen, _ = select_reading(_rows({PRINTED_READING.name: 0.0100, SHARED_READING.name: 0.0090}), readings)
+    assert chosen == SHARED_READING
+    # rows of the symmetric protocol (whatever their values) leave the scores alone
+    sym = df[df["scenario"].isin(["case1-anomaly1-paper", "case1-anomaly2-paper"])].copy()
+    sym["scenario"] = sym["scenario"] + "-symmetric"
+    sym[f"rmse_{SHARED_READING.name}"] = 1.0
+    both = pd.concat([df, sym], ignore_index=True)
+    pd.testing.assert_series_equal(reading_scores(both, readings), reading_scores(df, readings))

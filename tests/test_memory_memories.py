@@ -94,10 +94,13 @@ def test_unseen_cells_return_olm_and_evidence_is_replaced():
     assert ppum.estimate(2.0).values[cell] < 1e-6
 
 
-def test_normalized_mode_keeps_the_weighted_average_mass_in_seen_cells():
+def test_shared_normaliser_keeps_the_weighted_average_mass_in_seen_cells():
+    # ours, not the paper's: one normaliser for both sources, fused cells rescaled to eq. 25's mass
     rng = np.random.default_rng(4)
     olm = regular_olm(rng)
-    ppum = PPUM(olm, mode="normalized", working_memory=WorkingMemory(GRID, MultiTargetTracker(birth_hits=1)))
+    wm = WorkingMemory(GRID, MultiTargetTracker(birth_hits=1))
+    ppum = PPUM(olm, mode="normalized", normaliser="shared", working_memory=wm)
+    assert ppum.name == "ppum-shared"
     fov = GRID.disc_mask([6.0, 10.0], 4.0)
     pts = rng.normal([6.0, 10.0], 1.0, (10, 2))
     pts = pts[fov[tuple(GRID.world_to_index(pts).T)]]
@@ -292,12 +295,10 @@ def test_ppum_mean_balance_rule_matches_public_combine(mode):
         m_s = occupancy_bpa(ppum.ev_counts / GRID.cell_area, ppum.rho_c)
         m_f = occupancy_bpa(olm.density(3.0), ppum.rho_c)
         np.testing.assert_allclose(est, np.where(fov, combine(m_s, m_f, w, rule="mean"), m_f), rtol=1e-12)
-    else:
-        n_ref = max(olm.counts(3.0).sum(), ppum.ev_counts.sum())
-        m_s, m_f = ppum.ev_counts / n_ref, olm.counts(3.0) / n_ref
-        nz = ppum.ev_counts > 0
-        raw = combine(m_s[nz], m_f[nz], w, rule="mean")
-        np.testing.assert_allclose(est[nz] / est[nz].sum(), raw / raw.sum(), rtol=1e-9)
+    else:  # the printed normalisation (eq. 14 per source), eq. 26 read as "mean", eq. 30, nothing after
+        m_s = ppum.wm.counts / ppum.wm.grid_total
+        m_f = olm.counts(3.0) / olm.counts(3.0).sum()
+        np.testing.assert_allclose(est, np.where(fov, combine(m_s, m_f, w, rule="mean"), m_f), rtol=1e-12)
     assert np.abs(est - paper.estimate(3.0).values).max() > 0  # a different rule, a different map
     with pytest.raises(ValueError, match="rule"):
         PPUM(olm, balance_rule="murphy")

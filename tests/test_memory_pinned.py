@@ -43,11 +43,17 @@ def _memories(olm: OfflineMemory) -> dict[str, object]:
     def wm() -> WorkingMemory:
         return WorkingMemory(GRID, MultiTargetTracker(r=0.05, q=0.5, birth_hits=3, death_misses=3))
 
+    # "ppum" and "ppum-ageing-mean" are the keys of the reference file, written when memory "ppum"
+    # was the shared-normaliser reading: they pin that reading (normaliser="shared"), which keeps its
+    # numbers exactly; the printed reading (eq. 14 per source) is ``ppum-own`` below, checked against
+    # eq. 14 + 26 + 30 recomputed from its stored evidence.
     return {
-        "ppum": PPUM(olm, working_memory=wm()),
+        "ppum": PPUM(olm, normaliser="shared", working_memory=wm()),
         "ppum-occupancy": PPUM(olm, mode="occupancy", working_memory=wm()),
         "ppum-peak": PPUM(olm, mode="peak", working_memory=wm()),
-        "ppum-ageing-mean": PPUM(olm, ageing_tau=0.5, balance_rule="mean", working_memory=wm()),
+        "ppum-ageing-mean": PPUM(
+            olm, ageing_tau=0.5, balance_rule="mean", normaliser="shared", working_memory=wm()
+        ),
         "pum": PUM(olm, tau=1.0, working_memory=wm()),
     }
 

@@ -12,12 +12,15 @@ Examples::
     rho-bench memory-eval --scenario recorded:eth_ucy/biwi_hotel --json         # a recorded scene
     rho-bench memory-eval --scenario case1-anomaly1 --olm whyte                  # Warped Hypertime OLM
     rho-bench memory-eval --scenario case1-anomaly1-paper --seed 0               # the paper's feed
+    rho-bench memory-eval --scenario case1-anomaly1-paper-symmetric --seed 0     # our symmetric feed
 
 ``--olm`` picks the off-line memory's model (``rho-bench list``, ``olms``: ``fremen`` the default,
 ``whyte`` Warped Hypertime, ``mean`` the per-cell mean); every memory is built on it. The
-``case1-*-paper`` scenarios feed the memories the paper's way (Section IV-A: the anomalous
-pedestrians' positions plus white noise, over the whole window; ``evaluation.protocol = "paper"``),
-the ``case1-*`` ones through the robot's sensor (``"robot"``).
+``case1-*-paper`` scenarios feed the memories the paper's way (Section IV-A, as printed: PUM the
+anomalous pedestrians' exact positions, PPUM the same plus white noise, over the whole window;
+``evaluation.protocol = "paper"``), the ``case1-*-paper-symmetric`` ones our variant of it (both fed
+the noisy positions; ``"paper-symmetric"``), the ``case1-*`` ones through the robot's sensor
+(``"robot"``).
 
 A recorded scene ``recorded:<dataset>/<scene>`` is any scene file of a dataset folder of the data
 folder (``rho-bench list`` shows those found); its OLM is fitted on the first ``--fit-fraction``
@@ -157,7 +160,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"{'memory':<28}{'RMSE':>12}{'± 95% CI':>12}{'paper':>10}")
         for k, v in means.items():
             ci = _ci95(v)
-            paper = TABLE_I.get(k, {}).get(args.scenario.removesuffix("-paper"))
+            paper = TABLE_I.get(k, {}).get(args.scenario.removesuffix("-symmetric").removesuffix("-paper"))
             ps = f"{paper:.4f}" if paper is not None else "-"
             cis = "-" if math.isnan(ci) else f"{ci:.5f}"
             print(f"{k:<28}{v.mean():>12.5f}{cis:>12}{ps:>10}")

@@ -7,11 +7,16 @@ For one scenario and seed:
 2. from ``evaluation.observe_at`` for ``observe_for`` s the memories are fed, by the scenario's
    ``evaluation.protocol``: ``robot`` — the robot's sensor (the scenario's ``[sensor]``: field of
    view, occlusion, noise, misses, false positives) observes everyone
-   (:func:`~rho_bench.worlds.memories.feed_sensor`); ``paper`` — the paper's Section IV-A feed, the
-   positions of the anomalous pedestrians (those an attractor holds) plus white noise of
-   ``sensor.noise_sd`` m, the cells within 1.5 m of a detection in view
-   (:func:`~rho_bench.worlds.memories.feed_anomalous`). Each memory of the line-up observes the same
-   detections. The truth's kernel is used throughout: each working memory spreads a tracked person
+   (:func:`~rho_bench.worlds.memories.feed_sensor`), each memory of the line-up the same detections;
+   ``paper`` — the paper's Section IV-A feed, as printed: "For simplicity, we extract the
+   coordinates of anomalous pedestrians to represent sensor tracking results in the PUM model. In
+   the case of the PPUM model, which requires a GMM input, we manually introduce some white noise."
+   PUM observes the exact positions of the anomalous pedestrians (those an attractor holds), PPUM
+   (every reading) the same positions plus white noise of ``sensor.noise_sd`` m; each memory's
+   cells within 1.5 m of a position it is given are in view
+   (:func:`~rho_bench.worlds.memories.feed_anomalous`); ``paper-symmetric`` — ours: the same feed,
+   but every memory observes the noisy positions (what the ``paper`` protocol was before it followed
+   the text). The truth's kernel is used throughout: each working memory spreads a tracked person
    by it (``person_sigma = sigma``) and the OLM is fitted on counts smoothed by it
    (``fit_olm(sigma=sigma)``), so every map scored is the same smoothed quantity as the truth;
 3. at every ``step`` s of the ``window`` s after ``observe_at``, each memory's
@@ -42,6 +47,7 @@ from rho_bench.worlds.geometry import scenario_obstacles
 from rho_bench.worlds.memories import (
     DEFAULT_OLM,
     MEMORY_NAMES,
+    PAPER_PROTOCOLS,
     build_memories,
     feed_anomalous,
     feed_sensor,
@@ -127,8 +133,9 @@ def memory_errors(
         The OLM's model (:data:`~rho_bench.worlds.memories.OLMS`): ``fremen`` (default), ``whyte``,
         ``mean``.
     observed : list, optional
-        Protocol ``paper`` only: ``(t, detections (N, 2) m, person ids (N,))`` of every instant fed
-        is appended to it (what the memories observed).
+        Protocols ``paper`` and ``paper-symmetric`` only: one
+        :class:`~rho_bench.worlds.memories.AnomalousScan` per instant fed is appended to it (the
+        noisy and the exact positions, and the protocol).
 
     Raises
     ------
@@ -154,9 +161,16 @@ def memory_errors(
     maps_t = float(times[int(np.argmin(np.abs(times - ev.t_plan)))]) if len(times) else None
     maps: dict = {}
     feed = None
-    if ev.protocol == "paper":
-        noise = scn.sensor.noise_sd
-        feed = partial(_feed_paper, trajectories=df, grid=grid, rng=rng, noise_sd=noise, log=observed)
+    if ev.protocol in PAPER_PROTOCOLS:
+        feed = partial(
+            _feed_paper,
+            trajectories=df,
+            grid=grid,
+            rng=rng,
+            noise_sd=scn.sensor.noise_sd,
+            log=observed,
+            protocol=ev.protocol,
+        )
     errors = score_memories(
         mems, sensor, df, grid, truth, scans, times, rng, maps_at=maps_t, maps=maps, feed=feed
     )
@@ -164,9 +178,17 @@ def memory_errors(
 
 
 def _feed_paper(
-    mems, times: NDArray[np.float64], *, trajectories, grid, rng, noise_sd: float, log: list | None
+    mems,
+    times: NDArray[np.float64],
+    *,
+    trajectories,
+    grid,
+    rng,
+    noise_sd: float,
+    log: list | None,
+    protocol: str,
 ) -> None:
-    feed_anomalous(mems, trajectories, grid, times, rng, noise_sd, log=log)
+    feed_anomalous(mems, trajectories, grid, times, rng, noise_sd, log=log, protocol=protocol)
 
 
 def score_memories(

@@ -1,8 +1,10 @@
 """Case 1 with every reading of the fusion: Table I per protocol, the paper's ordering, the selection rule.
 
 Reads stored ``memory-eval`` rows (``rmse_<memory>`` columns, one row per scenario and seed) of the
-four Case 1 scenarios: ``case1-anomaly{1,2}`` (protocol ``robot``) and ``case1-anomaly{1,2}-paper``
-(protocol ``paper``).
+six Case 1 scenarios: ``case1-anomaly{1,2}`` (protocol ``robot``), ``case1-anomaly{1,2}-paper``
+(protocol ``paper``, the paper's feed: PUM the exact anomalous positions, PPUM noisy ones) and
+``case1-anomaly{1,2}-paper-symmetric`` (protocol ``paper-symmetric``, ours: both fed the noisy ones).
+The selection rule scores the four cells of :data:`SELECTION_SCENARIOS` (robot and paper).
 
 - :func:`table_i_fusion` — per experiment and protocol: each memory's mean average-RMSE ± 95 % CI
   over seeds, and the paired differences (same seed) against the OLM and PUM with their 95 % CIs;
@@ -23,10 +25,18 @@ import pandas as pd
 
 from rho_bench.report import paper
 from rho_bench.report.stats import mean_ci
-from rho_bench.worlds.memories import CHOSEN_READING, PPUM_READINGS, PRINTED_READING, PPUMReading
+from rho_bench.worlds.memories import (
+    CHOSEN_READING,
+    PPUM_READINGS,
+    PRINTED_READING,
+    SHARED_READING,
+    PPUMReading,
+)
 
 __all__ = [
     "CASE1_SCENARIOS",
+    "PROTOCOL_ORDER",
+    "SELECTION_SCENARIOS",
     "DEV_EXPERIMENTS",
     "TIE_TOLERANCE",
     "case1_cells",
@@ -44,11 +54,26 @@ CASE1_SCENARIOS: dict[tuple[str, str], str] = {
     ("robot", "Anomaly 2"): "case1-anomaly2",
     ("paper", "Anomaly 1"): "case1-anomaly1-paper",
     ("paper", "Anomaly 2"): "case1-anomaly2-paper",
+    ("paper-symmetric", "Anomaly 1"): "case1-anomaly1-paper-symmetric",
+    ("paper-symmetric", "Anomaly 2"): "case1-anomaly2-paper-symmetric",
 }
+#: The protocols in the order Table I shows them.
+PROTOCOL_ORDER: tuple[str, ...] = ("robot", "paper", "paper-symmetric")
+#: The four cells the selection rule of ``case1-fusion-dev.toml`` averages: {Anomaly 1, 2} × {robot,
+#: paper}. (PPUM is fed the same noisy positions under ``paper`` and ``paper-symmetric``, so a
+#: reading's score would not change with the symmetric cells; only PUM's does.)
+SELECTION_SCENARIOS: tuple[str, ...] = tuple(
+    CASE1_SCENARIOS[(p, a)] for p in ("robot", "paper") for a in ("Anomaly 1", "Anomaly 2")
+)
 #: Experiments run on development seeds: used to choose, never shown.
 DEV_EXPERIMENTS: frozenset[str] = frozenset({"case1-fusion-dev"})
 #: Readings within this share of the lowest score are tied (the selection rule).
 TIE_TOLERANCE = 0.01
+#: What each protocol feeds, for the table titles.
+_FEED_TEXT = {
+    "paper": " (the paper's feed: PUM the exact anomalous positions, PPUM noisy ones)",
+    "paper-symmetric": " (ours: PUM and PPUM both fed the noisy anomalous positions)",
+}
 #: RMSE values are shown in units of 1e-3.
 _SCALE = 1e3
 
@@ -94,7 +119,9 @@ def _memory_order(cols: Sequence[str]) -> list[str]:
 def _label(name: str) -> str:
     tags = []
     if name in ("ppum", PRINTED_READING.name):
-        tags.append("paper's printed reading")
+        tags.append("paper's printed reading (eq. 14 per source; γ ours)")
+    if name in ("ppum-shared", SHARED_READING.name):
+        tags.append("ours: shared normaliser + eq. 25 rescale (the former ppum)")
     if name in ("ppum-chosen", CHOSEN_READING.name):
         tags.append("chosen default")
     return ", ".join(tags)
@@ -158,7 +185,7 @@ def table_i_fusion(df: pd.DataFrame) -> list[tuple[str, pd.DataFrame, str]]:
     out = []
     for exp in sorted(set(runs["experiment"]) - DEV_EXPERIMENTS):
         re_ = runs[runs["experiment"] == exp]
-        for protocol in ("robot", "paper"):
+        for protocol in PROTOCOL_ORDER:
             rp = re_[re_["protocol"] == protocol]
             cols = [c for c in rp.columns if c.startswith("rmse_") and rp[c].notna().any()]
             if not len(rp) or not cols:
@@ -182,24 +209,26 @@ def table_i_fusion(df: pd.DataFrame) -> list[tuple[str, pd.DataFrame, str]]:
                 rows.append(row)
             seeds = sorted(int(s) for s in rp["seed"].dropna().unique())
             span = f"seeds {seeds[0]}–{seeds[-1]}" if seeds else "no seeds"
+            feed = _FEED_TEXT.get(protocol, "")
             title = (
-                f"Table I, {exp}, protocol {protocol}: average RMSE vs ground truth (×10⁻³), mean ± 95 % CI "
-                f"over {span}; paired differences (same seed) to the OLM and PUM, ×10⁻³ ± 95 % CI "
-                f"(negative = lower error)"
+                f"Table I, {exp}, protocol {protocol}{feed}: average RMSE vs ground truth (×10⁻³), "
+                f"mean ± 95 % CI over {span}; paired differences (same seed) to the OLM and PUM, "
+                f"×10⁻³ ± 95 % CI (negative = lower error)"
             )
             out.append((title, pd.DataFrame(rows), ordering_sentence(rp, protocol)))
     return out
 
 
 def reading_scores(df: pd.DataFrame, readings: Sequence[PPUMReading] = PPUM_READINGS) -> pd.Series:
-    """The selection rule's score of each reading: the mean over the four Case 1 cells of the
-    reading's mean average-RMSE over the rows' seeds (NaN if a cell lacks it). Index: reading names."""
+    """The selection rule's score of each reading: the mean over the four Case 1 cells of
+    :data:`SELECTION_SCENARIOS` of the reading's mean average-RMSE over the rows' seeds (NaN if a cell
+    lacks it). Index: reading names."""
     runs = case1_cells(df)
     out = {}
     for r in readings:
         col = f"rmse_{r.name}"
         cells = []
-        for scen in CASE1_SCENARIOS.values():
+        for scen in SELECTION_SCENARIOS:
             g = runs[runs["scenario"] == scen]
             v = pd.to_numeric(g[col], errors="coerce").dropna() if col in g else pd.Series(dtype=float)
             cells.append(float(v.mean()) if len(v) else math.nan)

@@ -3,8 +3,9 @@
 :func:`make_instance` simulates the evaluated run of a scenario (seed ``seed``; obstacle layout
 from the same seed), builds the chosen memory, lets it observe through the robot's sensor from
 ``evaluation.observe_at`` to ``min(observe_at + observe_for, t_plan)`` (a scenario with
-``evaluation.protocol = "paper"`` is fed the anomalous pedestrians instead,
-:func:`~rho_bench.worlds.memories.feed_anomalous`), and wraps everything in an
+``evaluation.protocol = "paper"`` or ``"paper-symmetric"`` is fed the anomalous pedestrians instead,
+:func:`~rho_bench.worlds.memories.feed_anomalous`: under ``paper`` a PUM gets their exact positions,
+any other memory noisy ones), and wraps everything in an
 :class:`Instance`. All planners of one instance share its ``world`` (the same memory estimate —
 the paper's Case 2: "all the planning algorithms utilized the same memory information").
 
@@ -37,6 +38,7 @@ from rho_bench.worlds.memories import (
     DEFAULT_OLM,
     MEMORIES,
     OLMS,
+    PAPER_PROTOCOLS,
     build_memories,
     feed_anomalous,
     feed_sensor,
@@ -254,8 +256,9 @@ def _observed_memory(
         scans = scan_times(sensor, ev.observe_at, t1)
         scans = scans[scans > feed.t_fed]
         if scans.size:
-            if ev.protocol == "paper":  # the paper's Case 1 feed: the anomalous pedestrians + white noise
-                feed_anomalous([feed.memory], df, grid, scans, feed.rng, scn.sensor.noise_sd)
+            if ev.protocol in PAPER_PROTOCOLS:  # the paper's Case 1 feed: the anomalous pedestrians
+                noise = scn.sensor.noise_sd
+                feed_anomalous([feed.memory], df, grid, scans, feed.rng, noise, protocol=ev.protocol)
             else:
                 feed_sensor([feed.memory], sensor, df, grid, scans, feed.rng)
             feed.t_fed = float(scans[-1])

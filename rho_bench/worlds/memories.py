@@ -10,16 +10,18 @@
   sample's people are spread by the ground truth's kernel (:func:`~rho_bench.worlds.truth.
   density_from_points`) before averaging, so the OLM predicts the same smoothed quantity the
   truth scores (Case 1 uses the truth's σ); the default 0 counts people per cell.
-- :func:`build_memories` — the line-up scored in Case 1: ``olm``, ``pum``, ``ppum`` (normalized
-  BPA, the paper), ``ppum-occupancy`` (occupancy BPA), ``ppum-ageing`` (evidence ageing);
+- :func:`build_memories` — the line-up scored in Case 1: ``olm``, ``pum``, ``ppum`` (eq. 14 + eq.
+  25–30 as printed), ``ppum-occupancy`` (occupancy BPA), ``ppum-ageing`` (evidence ageing);
   ``person_sigma`` (m) is the working memory's person extent
   (:class:`memory.WorkingMemory`; Case 1 uses the truth's σ, default 0).
 - :data:`PPUM_READINGS` — the fusion's readings as a grid (:class:`PPUMReading`, each a registered
-  memory ``ppum-<bpa>-<balance>-g<|γ|>-<ageing>``): BPA ``norm`` (eq. 19), ``occ`` (occupancy),
-  ``peak`` (peak-scaled); balance ``eq26`` (printed) or ``mean``; γ = −1 /m² (printed) or
-  :data:`GAMMA_SIGMA`; evidence ``fresh`` (no ageing) or ``aged`` (τ = :data:`AGEING_TAU`).
-  :data:`PRINTED_READING` is the paper's; :data:`CHOSEN_READING` the one the rule picked
-  (memory ``ppum-chosen``).
+  memory ``ppum-<bpa>-<balance>-g<|γ|>-<ageing>``): BPA ``norm`` (eq. 19 on eq. 14 as printed: each
+  source normalised on its own, nothing after eq. 30), ``shared`` (ours: eq. 19 on one shared
+  normaliser, the fused cells rescaled to eq. 25's mass), ``occ`` (occupancy), ``peak``
+  (peak-scaled); balance ``eq26`` (printed) or ``mean``; γ = :data:`GAMMA_UNIT` (−1 /m², ours: the
+  unit rule) or :data:`GAMMA_SIGMA` (−100 /m², ours: the median-Σ rule) — the paper gives no γ;
+  evidence ``fresh`` (no ageing) or ``aged`` (τ = :data:`AGEING_TAU`). :data:`PRINTED_READING` is
+  the paper's (with γ ours); :data:`CHOSEN_READING` the one the rule picked (memory ``ppum-chosen``).
 - :data:`OLMS` — the OLM registry (name → :class:`OLMKind`, entry-point group ``rho_bench.olms``):
   ``fremen`` (FreMEn, the default), ``whyte`` (:class:`memory.WarpedHypertime`, Vintr et al. 2019),
   ``mean`` (the per-cell mean, FreMEn of order 0). :func:`make_olm_model` makes an unfitted model.
@@ -28,11 +30,13 @@
 - :func:`feed_sensor` — scans at given instants (:func:`scan_times`: ``sensor.rate`` Hz): the true
   positions at the scan time (nearest sample) go through :meth:`Sensor.detect`; detections outside
   the grid are dropped; every memory gets ``observe(detections, fov_mask, t)`` (protocol ``robot``).
-- :func:`feed_anomalous` — the paper's Case 1 tracking result (protocol ``paper``): at each instant
-  the true positions of the people an attractor holds (:func:`~rho_bench.worlds.crowd_sim.
-  attracted_at`) plus white Gaussian noise; the memories' field of view is the cells whose centre
-  lies within :data:`PAPER_FOV_RADIUS` of a detection (only the anomaly's cells are updated, never
-  a claim that a cell without anomalous people is empty).
+- :func:`feed_anomalous` — the paper's Case 1 tracking result (protocols ``paper`` and
+  ``paper-symmetric``, :data:`PAPER_PROTOCOLS`): at each instant the true positions of the people an
+  attractor holds (:func:`~rho_bench.worlds.crowd_sim.attracted_at`). Protocol ``paper`` (as
+  printed): PUM gets them exact, every other memory with white Gaussian noise; ``paper-symmetric``
+  (ours): every memory gets the noisy ones. A memory's field of view is the cells whose centre lies
+  within :data:`PAPER_FOV_RADIUS` of one of the positions it is given (only the anomaly's cells are
+  updated, never a claim that a cell without anomalous people is empty).
 """
 
 from __future__ import annotations
@@ -75,12 +79,17 @@ __all__ = [
     "PPUMReading",
     "PPUM_READINGS",
     "PRINTED_READING",
+    "SHARED_READING",
     "CHOSEN_READING",
-    "GAMMA_PRINTED",
+    "GAMMA_UNIT",
     "GAMMA_SIGMA",
     "make_olm_model",
     "feed_anomalous",
+    "anomalous_positions",
     "anomalous_detections",
+    "exact_fed",
+    "PAPER_PROTOCOLS",
+    "AnomalousScan",
     "training_seed",
     "fit_olm",
     "build_memories",
@@ -104,12 +113,19 @@ WHYTE_SEED = 0
 DEFAULT_OLM = "fremen"
 #: Paper protocol: a cell is "observed" if its centre lies within this distance (m) of a detection.
 PAPER_FOV_RADIUS = 1.5
+#: The Case 1 protocols fed by :func:`feed_anomalous`: the paper's (PUM exact, PPUM noisy) and our
+#: symmetric variant (everyone noisy).
+PAPER_PROTOCOLS = ("paper", "paper-symmetric")
 #: PUM decay time constant (s) and PPUM ageing time constant (s).
 PUM_TAU = 20.0
 AGEING_TAU = 30.0
-#: γ of eq. 29 as printed (1/m²): with Σ ≈ 0.01 m² it gives w_s ≈ 0.995 whatever Σ is.
-GAMMA_PRINTED = -1.0
-#: γ at which Σ moves w_s (1/m²). Rule, fixed before any RMSE was seen: e^{γ Σ_med} = e^{−1}, Σ_med
+#: γ of eq. 29 (1/m²) by *our* unit rule — the paper gives no value and no rule for γ: γ = −1 in the
+#: unit Σ is measured in (m²), a value that adds no scale of ours; w_s = (e^{−Σ / 1 m²} + 1)/2, so the
+#: sensor's extra trust w_s − ½ falls by e at Σ = 1 m². With Kalman tracks (Σ ≈ 0.01 m²) it gives
+#: w_s ≈ 0.995 whatever Σ is.
+GAMMA_UNIT = -1.0
+#: γ at which Σ moves w_s (1/m²), by *our* median-Σ rule (the paper gives no γ), fixed before any
+#: RMSE was seen: e^{γ Σ_med} = e^{−1}, Σ_med
 #: the median Σ (the tracks' mean position variance) over every sensor step of development seeds
 #: 0–9 in the four Case 1 scenarios, rounded to one significant figure. Measured: robot protocol
 #: 0.010 m² (5–95 %: 0.0089–0.023), paper protocol 0.0090 m² (0.0089–0.047) → γ = −100 /m², so
@@ -363,7 +379,16 @@ _register(
     lambda olm, wm: PUM(olm, tau=PUM_TAU, mode="occupancy", working_memory=wm()),
     "PUM, occupancy BPA",
 )
-_register("ppum", lambda olm, wm: PPUM(olm, working_memory=wm()), "PPUM as printed (normalized BPA)")
+_register(
+    "ppum",
+    lambda olm, wm: PPUM(olm, working_memory=wm()),
+    "PPUM as printed: eq. 14 per source, eq. 25-30, nothing after (gamma -1 /m², ours: unit rule)",
+)
+_register(
+    "ppum-shared",
+    lambda olm, wm: PPUM(olm, normaliser="shared", working_memory=wm()),
+    "PPUM, one shared normaliser + eq. 25 rescale (ours; memory ppum before eq. 14 was made literal)",
+)
 _register(
     "ppum-occupancy",
     lambda olm, wm: PPUM(olm, mode="occupancy", working_memory=wm()),
@@ -397,12 +422,16 @@ class PPUMReading:
 
     Attributes
     ----------
-    bpa : {"normalized", "occupancy", "peak"}
-        The basic probability assignment.
+    bpa : {"normalized", "shared", "occupancy", "peak"}
+        The basic probability assignment: ``normalized`` — eq. 19 on eq. 14 as printed (each source
+        normalised on its own; eq. 25–30 and nothing after); ``shared`` — ours, eq. 19 on one shared
+        normaliser with the fused cells rescaled to eq. 25's mass (``PPUM(normaliser="shared")``, the
+        reading memory ``ppum`` had before); ``occupancy``; ``peak``.
     balance : {"paper", "mean"}
         Eq. 26 as printed, or the mean reading m_f' = 2 m̄ − m_s.
     gamma : float
-        γ of eq. 29 (1/m²), < 0.
+        γ of eq. 29 (1/m²), < 0; the paper gives none, both grid values are ours
+        (:data:`GAMMA_UNIT`, :data:`GAMMA_SIGMA`).
     ageing : bool
         Whether stale evidence relaxes to the OLM (τ = :data:`AGEING_TAU` s).
     """
@@ -415,7 +444,7 @@ class PPUMReading:
     @property
     def name(self) -> str:
         """``ppum-<bpa>-<balance>-g<|γ|>-<fresh|aged>``; the printed one is ``ppum-norm-eq26-g1-fresh``."""
-        bpa = {"normalized": "norm", "occupancy": "occ", "peak": "peak"}[self.bpa]
+        bpa = {"normalized": "norm", "shared": "shared", "occupancy": "occ", "peak": "peak"}[self.bpa]
         bal = {"paper": "eq26", "mean": "mean"}[self.balance]
         return f"ppum-{bpa}-{bal}-g{abs(self.gamma):g}-{'aged' if self.ageing else 'fresh'}"
 
@@ -435,7 +464,8 @@ class PPUMReading:
         return PPUM(
             olm,
             gamma=self.gamma,
-            mode=self.bpa,
+            mode="normalized" if self.bpa == "shared" else self.bpa,
+            normaliser="shared" if self.bpa == "shared" else "own",
             balance_rule=self.balance,
             ageing_tau=AGEING_TAU if self.ageing else None,
             working_memory=wm(),
@@ -443,29 +473,44 @@ class PPUMReading:
         )
 
 
-#: The paper's reading: eq. 19 masses, eq. 26 as printed, γ = −1 /m², no ageing (memory ``ppum``).
-PRINTED_READING = PPUMReading("normalized", "paper", GAMMA_PRINTED, False)
+#: The paper's reading (memory ``ppum``): eq. 19 masses of eq. 14 as printed (each source normalised on
+#: its own), eq. 25–26 as printed, eq. 30, nothing after, no ageing; γ = :data:`GAMMA_UNIT`, which is
+#: *ours* (the paper gives no γ).
+PRINTED_READING = PPUMReading("normalized", "paper", GAMMA_UNIT, False)
 
-#: Every reading of the grid (3 BPA × 2 balance rules × 2 γ × ageing on/off), printed one first.
+#: Ours: the printed reading with the former ``normalized`` fusion — one shared normaliser and the
+#: eq. 25 rescale (``ppum-shared-eq26-g1-fresh``, the same numbers as memory ``ppum-shared``).
+SHARED_READING = PPUMReading("shared", "paper", GAMMA_UNIT, False)
+
+#: Every reading of the grid (4 BPA × 2 balance rules × 2 γ × ageing on/off), printed one first.
 PPUM_READINGS: tuple[PPUMReading, ...] = (PRINTED_READING,) + tuple(
     r
     for r in (
         PPUMReading(bpa, bal, g, age)
-        for bpa in ("normalized", "occupancy", "peak")
+        for bpa in ("normalized", "shared", "occupancy", "peak")
         for bal in ("paper", "mean")
-        for g in (GAMMA_PRINTED, GAMMA_SIGMA)
+        for g in (GAMMA_UNIT, GAMMA_SIGMA)
         for age in (False, True)
     )
     if r != PRINTED_READING
 )
 
+_BPA_TEXT = {
+    "normalized": "normalized (eq. 14 per source, nothing after eq. 30)",
+    "shared": "normalized on one shared normaliser + eq. 25 rescale (ours)",
+    "occupancy": "occupancy (ours)",
+    "peak": "peak-scaled (ours)",
+}
+_GAMMA_TEXT = {GAMMA_UNIT: "ours, unit rule", GAMMA_SIGMA: "ours, median-Sigma rule"}
+
 for _r in PPUM_READINGS:
     _register(
         _r.name,
         _r.build,
-        f"PPUM reading: BPA {_r.bpa}, eq. 26 {_r.balance}, gamma {_r.gamma:g} /m², "
+        f"PPUM reading: BPA {_BPA_TEXT[_r.bpa]}, eq. 26 {_r.balance}, "
+        f"gamma {_r.gamma:g} /m² ({_GAMMA_TEXT[_r.gamma]}), "
         f"{'evidence ageing' if _r.ageing else 'no ageing'}"
-        + (" (the paper's printed reading)" if _r == PRINTED_READING else ""),
+        + (" (the paper's printed reading; gamma ours)" if _r == PRINTED_READING else ""),
     )
 
 #: The default reading, chosen on development seeds 0–9 by the rule written in
@@ -474,9 +519,12 @@ for _r in PPUM_READINGS:
 #: of the lowest, the fewest factors changed from the printed reading, then the lower score
 #: (``rho_bench.report.fusion.select_reading`` on ``rho-bench run case1-fusion-dev``). Scores (×10⁻³):
 #: ppum-peak-eq26-g1-aged 6.351, ppum-peak-eq26-g100-aged 6.379, ppum-peak-mean-g1-aged 6.409 (the
-#: three within 1 %; the first changes 2 factors, the others 3), next ppum-norm-mean-g100-aged 6.500;
-#: the printed reading 8.166; for comparison OLM 7.207, PUM 6.183 (PUM beat every reading).
-CHOSEN_READING = PPUMReading("peak", "paper", GAMMA_PRINTED, True)
+#: three within 1 %; the first changes 2 factors, the others 3), next ppum-shared-mean-g100-aged 6.500;
+#: the then-printed reading (now ppum-shared-eq26-g1-fresh) 8.166; for comparison OLM 7.207, PUM 6.183
+#: (PUM beat every reading). That sweep predates the literal eq. 14 readings (``norm``) and the paper's
+#: Case 1 feed (PUM fed the exact positions; PPUM's numbers do not depend on it, PUM's do): it is to be
+#: re-run; until then this stays the default.
+CHOSEN_READING = PPUMReading("peak", "paper", GAMMA_UNIT, True)
 _register("ppum-chosen", CHOSEN_READING.build, "PPUM, the reading chosen on development seeds")
 
 
@@ -542,10 +590,45 @@ def feed_sensor(
     return int(times.size)
 
 
+def anomalous_positions(trajectories: pd.DataFrame, t: float) -> tuple[np.ndarray, np.ndarray]:
+    """The true positions at ``t`` (s, nearest sample) of the people an attractor holds.
+
+    Returns
+    -------
+    positions : ndarray, shape (N, 2)
+        Exact positions (m), in the table's row order.
+    ids : ndarray, shape (N,)
+        The person id of each position.
+    """
+    held = attracted_at(trajectories, float(t))
+    times = np.unique(trajectories["t"].to_numpy(dtype=float))
+    if held.size == 0 or times.size == 0:
+        return np.zeros((0, 2)), np.zeros(0, dtype=np.int64)
+    k = int(np.clip(np.searchsorted(times, t), 0, times.size - 1))
+    if k > 0 and abs(times[k - 1] - t) <= abs(times[k] - t):
+        k -= 1
+    rows = trajectories[trajectories["t"].to_numpy() == times[k]]
+    rows = rows[np.isin(rows["id"].to_numpy(), held)]
+    return rows[["x", "y"]].to_numpy(dtype=float), rows["id"].to_numpy(dtype=np.int64)
+
+
+def _check_noise(noise_sd: float) -> float:
+    if not (np.isfinite(noise_sd) and noise_sd >= 0):
+        raise ValueError(f"noise_sd: must be a finite length >= 0 m, got {noise_sd}")
+    return float(noise_sd)
+
+
+def _with_noise(pts: np.ndarray, noise_sd: float, rng: np.random.Generator) -> np.ndarray:
+    """``pts`` plus N(0, noise_sd²) per coordinate (no draw for no points or no noise)."""
+    if noise_sd > 0 and pts.shape[0]:
+        return pts + rng.normal(0.0, noise_sd, pts.shape)
+    return pts
+
+
 def anomalous_detections(
     trajectories: pd.DataFrame, t: float, noise_sd: float, rng: np.random.Generator
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The paper's tracking result at ``t`` (s): the people an attractor holds, with white noise.
+    """The paper's noisy tracking result at ``t`` (s): the people an attractor holds, with white noise.
 
     Parameters
     ----------
@@ -560,25 +643,48 @@ def anomalous_detections(
     Returns
     -------
     detections : ndarray, shape (N, 2)
-        Noisy positions (m).
+        Noisy positions (m): :func:`anomalous_positions` plus the noise.
     ids : ndarray, shape (N,)
         The person id of each detection.
     """
-    if not (np.isfinite(noise_sd) and noise_sd >= 0):
-        raise ValueError(f"noise_sd: must be a finite length >= 0 m, got {noise_sd}")
-    held = attracted_at(trajectories, float(t))
-    times = np.unique(trajectories["t"].to_numpy(dtype=float))
-    if held.size == 0 or times.size == 0:
-        return np.zeros((0, 2)), np.zeros(0, dtype=np.int64)
-    k = int(np.clip(np.searchsorted(times, t), 0, times.size - 1))
-    if k > 0 and abs(times[k - 1] - t) <= abs(times[k] - t):
-        k -= 1
-    rows = trajectories[trajectories["t"].to_numpy() == times[k]]
-    rows = rows[np.isin(rows["id"].to_numpy(), held)]
-    pts = rows[["x", "y"]].to_numpy(dtype=float)
-    if noise_sd > 0 and pts.shape[0]:
-        pts = pts + rng.normal(0.0, noise_sd, pts.shape)
-    return pts, rows["id"].to_numpy(dtype=np.int64)
+    noise_sd = _check_noise(noise_sd)
+    pts, ids = anomalous_positions(trajectories, t)
+    return _with_noise(pts, noise_sd, rng), ids
+
+
+def exact_fed(memory: object) -> bool:
+    """Whether protocol ``paper`` feeds ``memory`` the exact anomalous coordinates: a :class:`memory.PUM`
+    (any BPA). Every other memory (PPUM in any reading, the OLM) gets the noisy ones."""
+    return isinstance(memory, PUM)
+
+
+@dataclass(frozen=True)
+class AnomalousScan:
+    """What the paper protocol's feed gave the memories at one instant (the ``log`` of
+    :func:`feed_anomalous`).
+
+    Attributes
+    ----------
+    t : float
+        Time (s).
+    detections : ndarray, shape (N, 2)
+        The noisy positions inside the grid (m): what PPUM (and, under ``paper-symmetric``, PUM) observed.
+    ids : ndarray, shape (N,)
+        Person id of each detection.
+    exact : ndarray, shape (M, 2)
+        The exact positions inside the grid (m): what PUM observed under ``paper``.
+    exact_ids : ndarray, shape (M,)
+        Person id of each exact position.
+    protocol : str
+        ``paper`` or ``paper-symmetric``.
+    """
+
+    t: float
+    detections: np.ndarray
+    ids: np.ndarray
+    exact: np.ndarray
+    exact_ids: np.ndarray
+    protocol: str
 
 
 def feed_anomalous(
@@ -590,28 +696,76 @@ def feed_anomalous(
     noise_sd: float,
     fov_radius: float = PAPER_FOV_RADIUS,
     log: list | None = None,
+    protocol: str = "paper",
 ) -> int:
     """The paper protocol's feed: at each of ``times`` (s) every memory observes the anomalous people.
 
-    Detections are :func:`anomalous_detections` (inside the grid); the field of view is the cells
-    whose centre lies within ``fov_radius`` (m) of a detection (no detection: nothing in view, the
-    memories keep what they had). The same detections go to every memory. With a list ``log``,
-    ``(t, detections, ids)`` of every instant is appended to it. Returns the number of instants.
+    Section IV-A: "For simplicity, we extract the coordinates of anomalous pedestrians to represent
+    sensor tracking results in the PUM model. In the case of the PPUM model, which requires a GMM
+    input, we manually introduce some white noise."
+
+    Parameters
+    ----------
+    memories : iterable
+        Memories with ``observe(detections (N, 2) m, fov (ny, nx) bool, t s)``.
+    trajectories : DataFrame
+        The evaluated run (with ``attrs["attracted"]``).
+    grid : Grid
+    times : sequence of float
+        Instants (s), increasing.
+    rng : numpy.random.Generator
+        Draws the noise: one N(0, noise_sd²) pair per anomalous person per instant, whichever
+        protocol (so PPUM sees the same detections under both).
+    noise_sd : float
+        White noise (m) per coordinate, >= 0.
+    fov_radius : float
+        A memory's field of view is the cells whose centre lies within this distance (m) of one of
+        the positions it is given; none given: nothing in view (the memory keeps what it had).
+    log : list, optional
+        One :class:`AnomalousScan` per instant is appended to it.
+    protocol : {"paper", "paper-symmetric"}
+        ``paper`` (as printed): memories for which :func:`exact_fed` holds (PUM) observe the exact
+        positions, the rest the noisy ones. ``paper-symmetric`` (ours): every memory observes the
+        same noisy positions.
+
+    Returns
+    -------
+    int
+        The number of instants.
+
+    Raises
+    ------
+    ValueError
+        A bad ``noise_sd``, ``fov_radius`` or ``protocol``, named in the message.
     """
+    noise_sd = _check_noise(noise_sd)
     if not (np.isfinite(fov_radius) and fov_radius > 0):
         raise ValueError(f"fov_radius: must be a finite length > 0 m, got {fov_radius}")
+    if protocol not in PAPER_PROTOCOLS:
+        raise ValueError(f"protocol: must be one of {', '.join(PAPER_PROTOCOLS)}, got {protocol!r}")
     mems = list(memories)
+    exact_of = [protocol == "paper" and exact_fed(m) for m in mems]
     xc, yc = np.meshgrid(grid.x_centers, grid.y_centers)
+
+    def inside(pts: np.ndarray, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        keep = grid.contains(pts) if pts.shape[0] else np.zeros(0, bool)
+        pts, ids = pts[keep], ids[keep]
+        fov = np.zeros(grid.shape, bool)
+        for x, y in pts:
+            fov |= (xc - x) ** 2 + (yc - y) ** 2 <= fov_radius**2
+        return pts, ids, fov
+
     times = np.asarray(times, dtype=float).reshape(-1)
     for t in times:
-        det, ids = anomalous_detections(trajectories, float(t), noise_sd, rng)
-        inside = grid.contains(det) if det.shape[0] else np.zeros(0, bool)
-        det, ids = det[inside], ids[inside]
-        fov = np.zeros(grid.shape, bool)
-        for x, y in det:
-            fov |= (xc - x) ** 2 + (yc - y) ** 2 <= fov_radius**2
+        pos, ids = anomalous_positions(trajectories, float(t))
+        det, det_ids, det_fov = inside(_with_noise(pos, noise_sd, rng), ids)
+        ex, ex_ids, ex_fov = inside(pos, ids)
         if log is not None:
-            log.append((float(t), det.copy(), ids.copy()))
-        for m in mems:
-            m.observe(det, fov, float(t))
+            scan = AnomalousScan(float(t), det.copy(), det_ids.copy(), ex.copy(), ex_ids.copy(), protocol)
+            log.append(scan)
+        for m, exact in zip(mems, exact_of, strict=True):
+            if exact:
+                m.observe(ex, ex_fov, float(t))
+            else:
+                m.observe(det, det_fov, float(t))
     return int(times.size)

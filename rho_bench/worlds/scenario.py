@@ -50,8 +50,9 @@ __all__ = [
     "parse_scenario",
 ]
 
-#: Case 1 observation protocols (``evaluation.protocol``): the robot's sensor, or the paper's feed.
-PROTOCOLS: tuple[str, ...] = ("robot", "paper")
+#: Case 1 observation protocols (``evaluation.protocol``): the robot's sensor, the paper's feed (PUM
+#: the exact anomalous coordinates, PPUM noisy ones), or our symmetric variant of it (both noisy).
+PROTOCOLS: tuple[str, ...] = ("robot", "paper", "paper-symmetric")
 
 #: Longest simulated time a scenario may ask for (s): two hours (the city of Case 3.2 is one).
 MAX_DURATION_S: float = 7_200.0
@@ -495,9 +496,10 @@ class Evaluation:
     ``protocol``: what the memories are fed (Case 1), one of :data:`PROTOCOLS`: ``"robot"`` (the
     default) — the scenario's ``[sensor]`` (field of view, occlusion, noise, misses, false positives)
     observes everyone; ``"paper"`` — the paper's Section IV-A: the tracking result is the positions of
-    the anomalous pedestrians (those an attractor holds) plus white noise of ``sensor.noise_sd``
-    (see :func:`rho_bench.worlds.memories.feed_anomalous`), at ``sensor.rate`` Hz over the same
-    ``[observe_at, observe_at + observe_for]``.
+    the anomalous pedestrians (those an attractor holds), exact for PUM and with white noise of
+    ``sensor.noise_sd`` for PPUM (see :func:`rho_bench.worlds.memories.feed_anomalous`), at
+    ``sensor.rate`` Hz over the same ``[observe_at, observe_at + observe_for]``;
+    ``"paper-symmetric"`` — ours: the same, but every memory gets the noisy positions.
     """
 
     observe_at: float = 0.0
