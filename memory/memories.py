@@ -530,7 +530,10 @@ class PPUM(_Observing):
         normaliser: str = "own",
     ) -> None:
         _check_mode(mode, rho_c)  # before ``mode`` goes into the default name
-        if not isinstance(normaliser, str) or normaliser not in NORMALISERS:
+        if not isinstance(normaliser, str):
+            got = ck.describe(normaliser)
+            raise ck.ArgumentTypeError(f"normaliser: must be one of {NORMALISERS}, got {got}")
+        if normaliser not in NORMALISERS:
             raise ValueError(f"normaliser: must be one of {NORMALISERS}, got {normaliser!r}")
         if normaliser == "shared" and mode != "normalized":
             raise ValueError(f"normaliser: 'shared' applies to mode 'normalized' only, got mode {mode!r}")

@@ -273,3 +273,36 @@ def test_selection_runs_over_both_normalisers_and_ignores_the_symmetric_cells():
     sym[f"rmse_{SHARED_READING.name}"] = 1.0
     both = pd.concat([df, sym], ignore_index=True)
     pd.testing.assert_series_equal(reading_scores(both, readings), reading_scores(df, readings))
+
+
+def test_table_i_shows_the_paper_feed_and_the_symmetric_variant_in_that_order():
+    from rho_bench.report.fusion import table_i_fusion
+
+    rows = []
+    for scen in CASE1_SCENARIOS.values():
+        for seed in range(10, 13):
+            rows.append(
+                {
+                    "experiment": "case1-fusion",
+                    "task": "memory-eval",
+                    "scenario": scen,
+                    "seed": seed,
+                    "status": "ok",
+                    "rmse_olm": 0.010 + 1e-4 * seed,
+                    "rmse_pum": 0.009 + (1e-4 if scen.endswith("-symmetric") else 0.0),
+                    f"rmse_{PRINTED_READING.name}": 0.008,
+                    f"rmse_{SHARED_READING.name}": 0.0085,
+                }
+            )
+    out = table_i_fusion(pd.DataFrame(rows))
+    titles = [t for t, _, _ in out]
+    protocols = [t.split("protocol ")[1].split(" ")[0].rstrip(":") for t in titles]
+    assert protocols == ["robot", "paper", "paper-symmetric"]
+    assert "PUM the exact anomalous positions, PPUM noisy ones" in titles[1]
+    assert "ours: PUM and PPUM both fed the noisy" in titles[2]
+    frame = out[2][1]
+    note = dict(zip(frame["memory"], frame["note"], strict=True))
+    assert note[PRINTED_READING.name].startswith("paper's printed")
+    assert note[SHARED_READING.name].startswith("ours: shared normaliser")
+    pum = frame.loc[frame["memory"] == "pum", "Anomaly 1: RMSE"].item()
+    assert pum.startswith("9.100")  # the symmetric rows, not the paper feed's 9.000

@@ -336,6 +336,7 @@ TARGETS = [
             working_memory=None,
             name=None,
             balance_rule="paper",
+            normaliser="own",
         ),
         (),
     ),

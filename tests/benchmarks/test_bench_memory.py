@@ -78,9 +78,10 @@ def test_bench_wm_update_and_ppum_fusion(benchmark, olm, mode):
     assert est.values.shape == GRID.shape
     assert 0.0 <= est.values.min() and est.values.max() <= 1.0
     assert ppum.wm.counts.sum() == pytest.approx(N_PED, rel=1e-3)
-    # the fused map differs from the OLM's where people are
+    # the fused map differs from the OLM's where people are (relative to the map's scale: the printed
+    # normalized reading holds masses ~ 1/cells)
     base = PPUM(olm, mode=mode).estimate(est.t).values
-    assert np.abs(est.values - base).max() > 1e-3
+    assert np.abs(est.values - base).max() > 0.1 * base.max()
 
 
 def _tracks_for_raster():
