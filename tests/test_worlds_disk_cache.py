@@ -287,3 +287,14 @@ def test_no_pickle_in_entries(cache: Path) -> None:
     (path,) = _entries(cache)
     with np.load(path, allow_pickle=False) as z:  # loads without pickle
         assert "__meta__" in z.files and all(z[k].dtype != object for k in z.files)
+
+
+def test_code_version_ignores_comments_and_docstrings_but_not_code():
+    from rho_bench.worlds.disk_cache import code_text
+
+    src = 'def f(x):\n    """Doc."""\n    return x + 1  # one\n'
+    words = '# a comment\ndef f(x):\n    """Other words, more of them."""\n\n    return x + 1\n'
+    code = 'def f(x):\n    """Doc."""\n    return x + 2\n'
+    assert code_text(src) == code_text(words)
+    assert code_text(src) != code_text(code)
+    assert code_text("def (") == "def ("  # unparseable: as it is

@@ -10,9 +10,11 @@ key, which is made of
   scenario came from does not matter and a changed number does),
 - the run's arguments (seed(s), duration, anomaly flag, layout seed; for an OLM the grid, the
   number of training runs, σ, the OLM kind (``fremen``, ``whyte``, ``mean``) and its settings),
-- a **code version**: a SHA-256 of the source of the modules that produce the object (see
+- a **code version**: a SHA-256 of the code of the modules that produce the object (see
   :data:`SIM_MODULES`, :data:`OLM_MODULES`) and of the versions of the libraries they call
-  (:data:`LIBRARIES`), plus :data:`FORMAT`. Editing any of them misses every older entry.
+  (:data:`LIBRARIES`), plus :data:`FORMAT`. A module's code is its syntax tree without comments
+  and docstrings (``ast.dump`` of the parsed source, docstrings removed; the Python version is in
+  the key): editing any statement misses every older entry, editing only words does not.
 
 Safety: an entry that fails to load, whose key differs or whose checksum does not match is
 rebuilt and overwritten (a warning is logged), never an error. Writes go to a temporary file in
@@ -27,6 +29,7 @@ Location: ``$RHO_BENCH_CACHE`` if set, else ``$XDG_CACHE_HOME/rho-bench``, else
 
 from __future__ import annotations
 
+import ast
 import contextlib
 import dataclasses
 import hashlib
@@ -39,6 +42,7 @@ import logging
 import os
 import sys
 import tempfile
+import textwrap
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from functools import lru_cache
 from pathlib import Path
@@ -146,12 +150,32 @@ def scenario_digest(scenario: Scenario) -> str:
     return hashlib.sha256(_canonical(d).encode()).hexdigest()
 
 
+def code_text(source: str | bytes) -> str:
+    """The code of a module's source without comments and docstrings (``ast.dump``): what can change
+    a number. A source that does not parse is returned as it is."""
+    try:
+        tree = ast.parse(source)
+    except (SyntaxError, ValueError):
+        return source.decode(errors="replace") if isinstance(source, bytes) else source
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if (
+            isinstance(node, ast.Module | ast.ClassDef | ast.FunctionDef | ast.AsyncFunctionDef)
+            and body
+            and isinstance(body[0], ast.Expr)
+            and isinstance(body[0].value, ast.Constant)
+            and isinstance(body[0].value.value, str)
+        ):
+            node.body = body[1:] or [ast.Pass()]
+    return ast.dump(tree, annotate_fields=False, include_attributes=False)
+
+
 def _module_source(name: str) -> bytes:
     spec = importlib.util.find_spec(name)
     if spec is None or spec.origin is None:
         return f"<missing {name}>".encode()
     try:
-        return Path(spec.origin).read_bytes()
+        return code_text(Path(spec.origin).read_bytes()).encode()
     except OSError:
         return f"<unreadable {name}>".encode()
 
@@ -178,7 +202,9 @@ def _code_version(modules: tuple[str, ...], sources: tuple[str, ...]) -> str:
 def code_version(modules: Sequence[str], functions: Sequence[Callable[..., Any]] = ()) -> str:
     """SHA-256 (hex) of the source of ``modules`` and ``functions``, :data:`LIBRARIES` versions,
     the Python version and :data:`FORMAT` (computed once per process)."""
-    return _code_version(tuple(modules), tuple(inspect.getsource(f) for f in functions))
+    return _code_version(
+        tuple(modules), tuple(code_text(textwrap.dedent(inspect.getsource(f))) for f in functions)
+    )
 
 
 def entry_path(kind: str, key: Mapping[str, Any], directory: Path | None = None) -> Path | None:
