@@ -125,6 +125,11 @@ class SubSolution:
         The part of ``check_time_s`` (s) spent in :func:`finish`'s final check.
     solver_calls : int
         Number of solver calls (QPs, NLP solves, convex solves) behind ``solver_time_s``.
+    refused_updates : int
+        Solver calls whose warm-start data update the solver refused (OSQP's
+        ``osqp_update_data_vec`` returning an error, :mod:`solvers.osqp_updates`). Each is a failed
+        call, counted in ``solver_calls``: its answer, to the stale data the solver kept, is
+        discarded and the same model solved again cold; ``message`` names the refusal.
     """
 
     x: NDArray[np.float64]
@@ -142,6 +147,7 @@ class SubSolution:
     check_time_s: float = 0.0
     final_check_time_s: float = 0.0
     solver_calls: int = 0
+    refused_updates: int = 0
 
     def __post_init__(self) -> None:
         if self.status not in SUB_STATUSES:
@@ -178,16 +184,24 @@ class SolveClock:
         Wall time of in-loop exact checks (s).
     calls : int
         Solver calls timed.
+    refused : list of str
+        One line per solver call whose data update the solver refused (see
+        :attr:`SubSolution.refused_updates`), added by the family with :meth:`add_refusal`.
     """
 
-    __slots__ = ("solver_s", "own_s", "check_s", "calls", "_t")
+    __slots__ = ("solver_s", "own_s", "check_s", "calls", "refused", "_t")
 
     def __init__(self) -> None:
         self.solver_s = 0.0
         self.own_s = float("nan")
         self.check_s = 0.0
         self.calls = 0
+        self.refused: list[str] = []
         self._t = 0.0
+
+    def add_refusal(self, what: str) -> None:
+        """Record a solver call whose data update was refused (``what`` says how)."""
+        self.refused.append(what)
 
     def add_own(self, seconds: float) -> None:
         """Add a self-reported solver time (s); NaN or negative values are ignored."""
@@ -289,6 +303,13 @@ def finish(
     if not np.isfinite(xa).all() and status in SUCCESS_STATUSES:
         status = "solver_error"
         message = message or "solver returned no finite point"
+    refused = clock.refused if clock is not None else []
+    if refused:
+        note = (
+            f"{len(refused)} solver call(s) refused the warm-start data update ({refused[0]}); "
+            "their stale answers were discarded and the models solved again cold"
+        )
+        message = f"{message}; {note}" if message else note
     return SubSolution(
         x=xa,
         waypoints=subproblem.waypoints(xa, params),
@@ -305,6 +326,7 @@ def finish(
         check_time_s=(clock.check_s if clock is not None else 0.0) + final_check,
         final_check_time_s=final_check,
         solver_calls=clock.calls if clock is not None else 0,
+        refused_updates=len(refused),
     )
 
 

@@ -65,6 +65,7 @@ import numpy as np
 
 from solvers.base import BackendBase, silence_highs_banner
 from solvers.cvxpy_loop import ConvexResult, ScpCompiledBase, ScpOptions
+from solvers.osqp_updates import watch
 
 __all__ = [
     "ScpOptions",
@@ -184,7 +185,10 @@ class CvxpyCompiled(ScpCompiledBase):
         prob, kw = self.model.problem, dict(self.solver_kwargs)
         data, chain, inverse = prob.get_problem_data(self.solver, ignore_dpp=False, solver_opts=kw)
         t0 = time.perf_counter()
-        raw = chain.solve_via_data(prob, data, self.warm, False, kw)
+        if self.solver == "OSQP":
+            raw = self._osqp_call(prob, data, chain, kw)
+        else:
+            raw = chain.solve_via_data(prob, data, self.warm, False, kw)
         wall = time.perf_counter() - t0
         sol = chain.invert(raw, inverse)
         own = sol.attr.get("solve_time")
@@ -195,6 +199,30 @@ class CvxpyCompiled(ScpCompiledBase):
             return ConvexResult(None, sol.status, float("nan"), own)
         W = np.asarray(W, dtype=float).reshape(self.n - 1, 2)
         return ConvexResult(W, sol.status, mdl.objective_value(W, float(np.squeeze(sigma))), own)
+
+    def _osqp_call(self, prob: cp.Problem, data: dict, chain: object, kw: dict) -> object:
+        """OSQP's call on ``data``, never answering stale data (:mod:`solvers.osqp_updates`).
+
+        CVXPY warm-starts from the cached ``osqp.OSQP`` object by updating its data; a
+        :class:`~solvers.osqp_updates.RefusalWatch` records whether OSQP refused that update. A
+        refused call is recorded on the solve clock (a failed solver call, its answer discarded)
+        and the model is solved again cold, from a fresh set-up on ``data``. An ``osqp.OSQP`` of
+        an unknown layout, which cannot be watched, is never warm-updated.
+        """
+        cache = prob._solver_cache  # CVXPY's per-solver cache: (osqp.OSQP, data, results)
+        entry = cache.get(self.solver)
+        w = watch(entry[0]) if entry is not None else None
+        if entry is not None and w is None:
+            cache.pop(self.solver, None)
+        raw = chain.solve_via_data(prob, data, self.warm, False, kw)
+        refused = w.take() if w is not None else []
+        if refused:
+            clock = self._clock
+            clock.add_refusal(f"OSQP {refused[0]}")
+            clock.calls += 1  # the refused call; the cold one is the call the loop times
+            cache.pop(self.solver, None)
+            raw = chain.solve_via_data(prob, data, self.warm, False, dict(self.solver_kwargs))
+        return raw
 
 
 class CvxpyBackend(BackendBase):
