@@ -16,6 +16,7 @@ import json
 
 import solvers
 from rho_bench.commands import COMMANDS
+from rho_bench.commands.json_stdout import stdout_to_stderr
 from rho_bench.evaluation.yardsticks import YARDSTICKS
 from rho_bench.experiments.config import builtin_experiments
 from rho_bench.experiments.tasks import TASKS
@@ -74,7 +75,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def main(args: argparse.Namespace) -> int:
     """Print the registries (text or JSON)."""
     if args.json:
-        print(json.dumps(collect()))
+        with stdout_to_stderr():  # loading the back-ends may print from C (banners)
+            listing = collect()
+        print(json.dumps(listing))
         return 0
     for key, entries in describe().items():
         print(f"{key}:")

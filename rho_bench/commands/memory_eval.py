@@ -37,6 +37,7 @@ from scipy import stats
 
 from rho_bench.commands import COMMANDS
 from rho_bench.commands.arguments import add_cache_arguments, nonneg_int
+from rho_bench.commands.json_stdout import stdout_to_stderr
 from rho_bench.experiments.config import MAX_SEED, MAX_SEEDS, validate_specs
 from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.tasks import execute
@@ -144,8 +145,11 @@ def run(args: argparse.Namespace) -> int:
         )
         for seed in range(args.seed, args.seed + args.seeds)
     ]
-    validate_specs(specs)
-    rows = [execute(spec, catch=False) for spec in specs]
+    with stdout_to_stderr(args.json):  # the JSON alone on stdout, whatever C code prints meanwhile
+        validate_specs(specs)
+        rows = [execute(spec, catch=False) for spec in specs]
+        if args.plot:
+            _plot(rows, names, args.plot, args.scenario)
     means = {k: np.array([float(r[f"rmse_{k}"]) for r in rows]) for k in names}
     if args.json:
         print(json.dumps({k: float(v.mean()) for k, v in means.items()}))
@@ -161,8 +165,6 @@ def run(args: argparse.Namespace) -> int:
             ps = f"{paper:.4f}" if paper is not None else "-"
             cis = "-" if math.isnan(ci) else f"{ci:.5f}"
             print(f"{k:<28}{v.mean():>12.5f}{cis:>12}{ps:>10}")
-    if args.plot:
-        _plot(rows, names, args.plot, args.scenario)
     return 0
 
 

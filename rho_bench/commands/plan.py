@@ -9,7 +9,11 @@ the path was checked against.
 Without ``--scenario`` the planners run on the built-in random 20 m × 20 m map of ``--seed`` (task
 ``random-map``; a static crowd field, no closed loop); with one (``--scenario case2 --crowd 100``)
 on that scenario's instance (task ``plan``). Each planner plans on ``--memory`` if given, else on its
-own (RHO + PPUM, CG1 + OLM, CG2 + PUM; A* reads no crowd).
+own (RHO + PPUM, CG1 + OLM, CG2 + PUM; A* reads no crowd). ``--backend`` may name several back-ends
+(comma-separated): each planner that takes one runs once per back-end.
+
+With ``--json`` stdout holds the JSON alone: whatever the solvers print while planning (from C too)
+goes to stderr (:func:`rho_bench.commands.json_stdout.stdout_to_stderr`).
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ from typing import Any
 
 from rho_bench.commands import COMMANDS
 from rho_bench.commands.arguments import add_cache_arguments, nonneg_int
+from rho_bench.commands.json_stdout import stdout_to_stderr
 from rho_bench.evaluation.yardsticks import DEFAULT_YARDSTICK, YARDSTICKS
 from rho_bench.experiments.config import (
     MAX_CROWD,
@@ -38,7 +43,7 @@ from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.tasks import execute
 from rho_bench.planners.registry import PLANNERS, parse_planners
 from rho_bench.planners.result import PROFILE_EXTRA, PROFILE_PARTS
-from rho_bench.planners.rho import RHOConfig
+from rho_bench.planners.rho import MAX_ITERATIONS, RHOConfig
 from rho_bench.worlds.catalog import scenario_kind
 
 __all__ = ["register", "main", "build_specs", "plan_rows"]
@@ -56,7 +61,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         ),
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    p.add_argument("--backend", default="qp-daqp", help="RHO's solver back-end")
+    p.add_argument(
+        "--backend",
+        default="qp-daqp",
+        help="RHO's solver back-end; comma-separate for several (each RHO planner runs on each)",
+    )
     p.add_argument("--seed", type=nonneg_int, default=0, help="seed of the map / scenario test")
     p.add_argument("--json", action="store_true", help="print JSON (an object; a list for several planners)")
     p.add_argument("--plot", metavar="FILE", default=None, help="also draw the map and paths to FILE (PNG)")
@@ -96,6 +105,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--no-closed-loop", action="store_true", help="skip the ORCA closed-loop check")
     p.add_argument(
+        "--max-iterations",
+        type=nonneg_int,
+        default=None,
+        metavar="N",
+        help="RHO's cap on receding-horizon iterations (default 400); a plan that hits it ends "
+        "max_iterations",
+    )
+    p.add_argument(
         "--profile",
         action="store_true",
         help="also print where each plan's time went: model building, solver, exact checks, the rest",
@@ -119,6 +136,7 @@ def build_specs(args: argparse.Namespace) -> list[RunSpec]:
     if args.na is not None and args.na > MAX_N_A:
         raise ValueError(f"--na: must be in [0, {MAX_N_A}] anomaly events, got {args.na}")
     planners = parse_planners(args.planner)
+    backends = _parse_backends(args.backend)
     if args.scenario is None:
         for name in ("crowd", "na", "memory", "t_plan", "duration"):
             if getattr(args, name) is not None:
@@ -139,24 +157,43 @@ def build_specs(args: argparse.Namespace) -> list[RunSpec]:
         options["duration"] = float(args.duration)
     if args.t_plan is not None and not (math.isfinite(args.t_plan) and 0 <= args.t_plan <= MAX_T_PLAN_S):
         raise ValueError(f"--t-plan: must be in [0, {MAX_T_PLAN_S:g}] s, got {args.t_plan}")
-    specs = [
-        RunSpec(
-            experiment="plan",
-            task=task,
-            scenario=scenario,
-            crowd=args.crowd,
-            n_a=args.na,
-            t_plan_s=args.t_plan,
-            memory=args.memory,
-            planner=name,
-            backend=args.backend if PLANNERS.get(name).takes_backend else None,
-            seed=int(args.seed),
-            options=tuple(sorted(options.items())),
-        )
-        for name in planners
-    ]
+    cap = getattr(args, "max_iterations", None)
+    if cap is not None:
+        if not any(PLANNERS.get(name).takes_backend for name in planners):
+            rho = ", ".join(n for n in PLANNERS.names() if PLANNERS.get(n).takes_backend)
+            raise ValueError(f"--max-iterations: applies to the RHO planners only ({rho})")
+        if not 1 <= cap <= MAX_ITERATIONS:
+            raise ValueError(f"--max-iterations: must be in [1, {MAX_ITERATIONS}], got {cap}")
+    specs = []
+    for name in planners:
+        takes = PLANNERS.get(name).takes_backend
+        opts = {**options, "max_iterations": cap} if takes and cap is not None else options
+        for backend in backends if takes else [None]:
+            specs.append(
+                RunSpec(
+                    experiment="plan",
+                    task=task,
+                    scenario=scenario,
+                    crowd=args.crowd,
+                    n_a=args.na,
+                    t_plan_s=args.t_plan,
+                    memory=args.memory,
+                    planner=name,
+                    backend=backend,
+                    seed=int(args.seed),
+                    options=tuple(sorted(opts.items())),
+                )
+            )
     validate_specs(specs)
     return specs
+
+
+def _parse_backends(text: str) -> list[str]:
+    """``--backend``: one name or several, comma-separated, each once (order kept)."""
+    names = [b.strip() for b in str(text).split(",")]
+    if not all(names):
+        raise ValueError(f"--backend: expected back-end names separated by commas, got {text!r}")
+    return list(dict.fromkeys(names))
 
 
 def plan_rows(specs: list[RunSpec]) -> list[dict[str, Any]]:
@@ -234,36 +271,39 @@ def main(args: argparse.Namespace) -> int:
     """Plan, print (text or JSON), optionally plot; exit code 0 if every planner reached the goal."""
     if args.plot and not Path(args.plot).resolve().parent.is_dir():
         raise ValueError(f"--plot: folder {str(Path(args.plot).parent)!r} does not exist")
-    specs = build_specs(args)
-    rows = plan_rows(specs)
-    outs = []
-    for row in rows:
-        o = plan_json(row)
-        if row["planner"] == "rho":
-            o["d_s"] = RHOConfig().d_s
-        outs.append(o)
     if args.scenario:
         crowd = f", crowd {args.crowd}" if args.crowd is not None else ""
         crowd += f", N_a {args.na}" if args.na is not None else ""
         title = f"{args.scenario}{crowd}, seed {args.seed}, yardstick {args.yardstick}"
     else:
         title = f"random map, seed {args.seed}, yardstick {args.yardstick}"
+    with stdout_to_stderr(args.json):  # the JSON alone on stdout, whatever the solvers print
+        specs = build_specs(args)
+        rows = plan_rows(specs)
+        outs = []
+        for row in rows:
+            o = plan_json(row)
+            if row["planner"] == "rho":
+                o["d_s"] = RHOConfig().d_s
+            outs.append(o)
+        if not args.json:
+            _print_table(outs, title)
+            if args.profile:
+                _print_profile(outs)
+        if args.plot:
+            snap = rows[0].get(SNAPSHOT_KEY)
+            paths = {
+                (f"{o['label']} ({o['travel_time_s']:.1f} s)" if o.get("travel_time_s") else o["label"]): (
+                    o["path"]
+                )
+                for o in outs
+            }
+            # deferred: matplotlib (and the report package) cost ~0.6 s of every plan call without --plot
+            from rho_bench.report.plots import plot_paths
+
+            plot_paths(args.plot, snap, paths, title=title)
+            if not args.json:
+                print(f"plot     {args.plot}")
     if args.json:
         print(json.dumps(outs[0] if len(outs) == 1 else outs))
-    else:
-        _print_table(outs, title)
-        if args.profile:
-            _print_profile(outs)
-    if args.plot:
-        snap = rows[0].get(SNAPSHOT_KEY)
-        paths = {
-            f"{o['label']} ({o['travel_time_s']:.1f} s)" if o.get("travel_time_s") else o["label"]: o["path"]
-            for o in outs
-        }
-        # deferred: matplotlib (and the report package) cost ~0.6 s of every plan call without --plot
-        from rho_bench.report.plots import plot_paths
-
-        plot_paths(args.plot, snap, paths, title=title)
-        if not args.json:
-            print(f"plot     {args.plot}")
     return 0 if all(o["status"] == "reached" for o in outs) else 1
