@@ -86,6 +86,32 @@ def test_list_text(capsys):
     assert "  qp-daqp" in capsys.readouterr().out
 
 
+def test_plan_json_is_the_json_alone_for_every_backend():
+    """Every registered back-end through ``plan --json`` in one child process (fd-level output is
+    invisible to capsys): stdout must parse as the JSON list, one row per back-end, whatever the
+    solvers printed from C. Seed 8's first sub-problem makes OSQP (1.1.3, through CVXPY) refuse a
+    warm-start update and print ``ERROR in osqp_update_data_vec`` to fd 1; one iteration per plan
+    keeps it cheap (about 15 s here, the compiled back-ends loaded from the disk cache)."""
+    import subprocess
+    import sys
+
+    names = solvers.available()
+    argv = ["plan", "--seed", "8", "--max-iterations", "1", "--json", "--backend", ",".join(names)]
+    code = "import sys; from rho_bench.cli import main; sys.exit(main(sys.argv[1:]))"
+    proc = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 1, proc.stderr[-2000:]  # every plan stops at the cap: "max_iterations"
+    rows = json.loads(proc.stdout)
+    assert [r["label"] for r in rows] == [f"rho/{n}" for n in names]
+    assert all(r["status"] == "max_iterations" and r["iterations"] == 1 for r in rows), rows
+    if "cvxpy-osqp" in names and "osqp_update_data_vec" in proc.stderr:
+        assert "osqp_update_data_vec" not in proc.stdout  # where it went: stderr
+
+
+def test_list_json_is_the_json_alone(capfd):
+    assert main(["list", "--json"]) == 0
+    assert json.loads(capfd.readouterr().out)["backends"] == solvers.available()
+
+
 @pytest.mark.parametrize("name", [b for b in solvers.available() if b.startswith("qp-")])
 def test_plan_json_is_clean_json_for_every_qp_backend(name, capfd):
     # capfd sees C-level output too (HiGHS prints a banner on its first use unless silenced)
@@ -111,3 +137,47 @@ def test_help_imports_no_command_and_no_solver():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == ""
+
+
+def test_plan_runs_each_rho_planner_on_each_backend_named(capsys):
+    argv = ["plan", "--seed", "0", "--planner", "rho,astar", "--backend", "qp-daqp,qp-quadprog,qp-daqp"]
+    assert main([*argv, "--max-iterations", "2", "--json"]) == 1  # the RHO plans stop at the cap
+    rows = json.loads(capsys.readouterr().out)
+    assert [r["label"] for r in rows] == ["rho/qp-daqp", "rho/qp-quadprog", "astar"]
+    assert [r["status"] for r in rows] == ["max_iterations", "max_iterations", "reached"]
+    assert len(rows[0]["path"]) == len(rows[1]["path"]) == 3  # the start and 2 waypoints
+
+
+@pytest.mark.parametrize(
+    ("argv", "names"),
+    [
+        (["--backend", "qp-daqp,"], "--backend"),
+        (["--planner", "astar", "--max-iterations", "3"], "--max-iterations"),
+        (["--max-iterations", "0"], "--max-iterations"),
+    ],
+)
+def test_plan_backend_list_and_cap_are_checked(argv, names, capsys):
+    assert main(["plan", *argv]) == 2
+    err = capsys.readouterr().err
+    assert names in err and "Traceback" not in err
+
+
+def test_stdout_to_stderr_moves_c_and_python_output_off_stdout(capfd):
+    import ctypes
+    import os
+
+    from rho_bench.commands.json_stdout import stdout_to_stderr
+
+    try:
+        libc = ctypes.CDLL(None)
+    except OSError:
+        pytest.skip("no C library to print from")
+    with stdout_to_stderr():
+        os.write(1, b"written to fd 1\n")
+        libc.printf(b"printed by C, left in its stdio buffer\n")  # no flush: the context flushes it
+        print("printed by Python")
+    print('{"json": 1}')
+    out, err = capfd.readouterr()
+    assert out == '{"json": 1}\n'
+    for text in ("written to fd 1", "printed by C", "printed by Python"):
+        assert text in err

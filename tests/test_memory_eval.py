@@ -36,7 +36,7 @@ def test_rmse_shapes():
         rmse(np.zeros((2, 2)), np.zeros((3, 2)))
 
 
-def test_cli_json(short_case1, tmp_path, capsys):
+def test_cli_json(short_case1, tmp_path, capfd):
     p = tmp_path / "short.toml"
     import tomllib  # noqa: F401  (the file is written from the built-in text)
     from importlib import resources
@@ -63,7 +63,7 @@ def test_cli_json(short_case1, tmp_path, capsys):
         )
         == 0
     )
-    out = json.loads(capsys.readouterr().out)
+    out = json.loads(capfd.readouterr().out)
     assert set(out) == {"olm", "ppum"} and all(v > 0 for v in out.values())
     assert fig.stat().st_size > 1000
     assert main(["memory-eval", "--scenario", str(p), "--memories", "oracle"]) == 2
