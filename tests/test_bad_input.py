@@ -23,6 +23,7 @@ from rho_bench.cli import build_parser, main
 from rho_bench.commands.plan import build_specs
 from rho_bench.experiments.config import parse_experiment, validate_specs
 from rho_bench.planners import RHOConfig, cg1, run_planner
+from rho_bench.planners.registry import PLANNERS
 from rho_bench.worlds import World
 from rho_bench.worlds.random_map import random_world
 from rho_bench.worlds.scenario import load_scenario, parse_scenario
@@ -298,3 +299,61 @@ def test_grid_planner_on_generated_endpoints(x, y, beta):
         assert str(exc).split(":")[0] in {"start", "beta", "world"} or "start" in str(exc), exc
         return
     assert r.status in ("reached", "no_path", "infeasible")
+
+
+#: A point of each kind off the built-in 20 m map, and how the refusal names it.
+_OFF_MAP = {"start": (-0.5, 1.0), "goal": (25.0, 19.0)}
+
+
+def _forced_off_the_map(which: str) -> World:
+    """A checked snapshot of the random map whose ``which`` is then forced off the map (only
+    ``object.__setattr__`` gets past the snapshot's own guards)."""
+    w = random_world(0)
+    bad = World(w.obstacles, w.density, w.start, w.goal, w.d_safe, w.t, w.bounds)
+    object.__setattr__(bad, which, np.array(_OFF_MAP[which]))
+    return bad
+
+
+def _refusal(which: str) -> str:
+    x, y = _OFF_MAP[which]
+    return rf"^{which}: \({x:.3f}, {y:.3f}\) m lies outside the map bounds x in \[0, 20\] m, y in \[0, 20\] m$"
+
+
+@pytest.mark.parametrize("which", ["start", "goal"])
+def test_a_snapshot_off_the_map_is_refused_and_cannot_be_moved_there(which):
+    """The fuzz of issue 19: a goal off the map reached RHO (a sub-problem's *start* was then refused).
+    A new snapshot refuses it; a checked one cannot be moved: start and goal are read-only copies."""
+    w = random_world(0)
+    points = {"start": w.start, "goal": w.goal}
+    with pytest.raises(ValueError, match=_refusal(which)):
+        World(w.obstacles, w.density, **{**points, which: _OFF_MAP[which]}, d_safe=w.d_safe)
+    given = np.array(points[which])
+    snap = World(w.obstacles, w.density, **{**points, which: given}, d_safe=w.d_safe)
+    given[:] = _OFF_MAP[which]  # the caller's array changes: the snapshot does not
+    assert getattr(snap, which).tolist() == points[which].tolist()
+    with pytest.raises(ValueError, match="read-only"):
+        getattr(snap, which)[0] = _OFF_MAP[which][0]
+
+
+@pytest.mark.parametrize("which", ["start", "goal"])
+@pytest.mark.parametrize("planner", PLANNERS.names())
+def test_every_planner_refuses_a_start_or_goal_off_the_map_before_any_work(planner, which, monkeypatch):
+    """Called directly (``PLANNERS[name].plan``, as ``RHOPlanner(...).plan`` was in the fuzz) and
+    through :func:`run_planner`, every planner names the point, its coordinates and the bounds
+    before any work: no back-end compiled, no guide route searched, no grid rasterised."""
+    import rho_bench.planners.grid_search as grid_search
+    import rho_bench.planners.rho as rho
+
+    def work(*args, **kwargs):
+        raise AssertionError("the planner started working on a world it must refuse")
+
+    monkeypatch.setattr(rho.RHOPlanner, "compiled", work)
+    monkeypatch.setattr(rho, "guide_route", work)
+    monkeypatch.setattr(grid_search, "build_grid_problem", work)
+    bad = _forced_off_the_map(which)
+    kind = PLANNERS.get(planner)
+    options = {"backend": "casadi-ipopt"} if kind.takes_backend else {}
+    with pytest.raises(ValueError, match=_refusal(which)):
+        kind.plan(bad, **options)
+    with pytest.raises(ValueError, match=_refusal(which)):
+        run_planner(planner, bad, "casadi-ipopt")

@@ -318,6 +318,9 @@ def plan_on_grid(
         failed — a bug guard; the inflation rule makes it unreachable in exact arithmetic).
         ``build_time_s`` is the rasterisation, ``plan_time_s`` everything (build included).
     """
+    if not isinstance(world, World):
+        raise ValueError(f"world: expected a rho_bench.worlds.World, got {type(world).__name__}")
+    world.check()  # a start or goal outside the map, or inside an obstacle: refused before any work
     t0 = time.perf_counter()
     problem = build_grid_problem(world, cell=cell, beta=beta, density_scale=density_scale)
     t_build = time.perf_counter() - t0
@@ -329,7 +332,7 @@ def plan_on_grid(
         return PlanResult(
             planner=planner,
             status=status,
-            path=path,
+            path=np.array(path, dtype=float),  # a writable copy (world.start is read-only)
             plan_time_s=time.perf_counter() - t0,
             backend=None,
             build_time_s=t_build,

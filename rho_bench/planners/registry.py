@@ -113,6 +113,9 @@ def run_planner(name: str, world: World, backend: str | None = None, **options: 
         On an unknown planner, or an option the planner does not take.
     """
     kind = PLANNERS.get(name)
+    if not isinstance(world, World):
+        raise ValueError(f"world: expected a rho_bench.worlds.World, got {type(world).__name__}")
+    world.check()  # every planner, a plug-in's too, refuses a start or goal off the map before any work
     if kind.takes_backend and backend is not None:
         options["backend"] = backend
     try:

@@ -202,11 +202,13 @@ class RHOPlanner:
         Raises
         ------
         ValueError
-            Bad input: a world whose density holds NaN, or (from the config) bad bounds.
+            Bad input, before any work: a start or goal outside the map bounds or inside an
+            obstacle (:meth:`World.check`), a world whose density holds NaN, or bad bounds.
         """
         cfg = self.config
         if not isinstance(world, World):
             raise ValueError(f"world: expected a rho_bench.worlds.World, got {type(world).__name__}")
+        world.check()
         dens = world.density
         if not np.isfinite(dens.values).all():
             raise ValueError("density: the world's density holds NaN or infinity")
