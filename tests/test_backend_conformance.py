@@ -4,17 +4,20 @@ A new back-end, built-in or from the ``rho_bench.backends`` entry-point group, i
 checks by being registered: honest statuses on seeded sub-problems (a success claim passes the
 exact 1e-6 m check; cost and violation are the formulation's), the cost within 1 % of the best
 back-end on convex-like cases, determinism of one compiled object, ``ValueError`` for bad input,
-``solver_error`` for a solver that raises, strict frozen options, and start == goal solved.
+``solver_error`` for a solver that raises, no silent success when the solver reports an error
+(e.g. refused data), strict frozen options, and start == goal solved.
 """
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
+import re
 from dataclasses import replace
 
 import numpy as np
 import pytest
-from test_solvers_cases import STRUGGLING, make_case, subproblem
+from test_solvers_cases import STRUGGLING, make_case, plan_case, subproblem
 
 import solvers
 from formulations import Params
@@ -113,6 +116,37 @@ def test_same_question_same_answer(name):
     c.solve(other, first.x)
     w2 = c.solve(p, first.x)
     np.testing.assert_array_equal(w2.x, w1.x)
+
+
+def _c_output(capfd) -> str:
+    """What was written to fd 1 and 2 since the last call (C's stdio buffers flushed first)."""
+    try:
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):
+        pass
+    out, err = capfd.readouterr()
+    return out + err
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_a_solver_that_reports_an_error_is_never_a_silent_success(name, capfd):
+    """A solver that prints an error while solving has failed at something: OSQP prints ``ERROR in
+    osqp_update_data_vec`` when it refuses a warm-start update and keeps the old data, and the solve
+    after it answers a question nobody asked. Whatever a solver says on its output (C included),
+    the sub-solution must record it (``refused_updates``, or a failure status) and say why, and a
+    success must be exactly feasible for the parameters given. RHO's first sub-problem on random
+    map 8 is where OSQP 1.1.3 refuses one through CVXPY."""
+    c = compiled(name)
+    _c_output(capfd)
+    for key, p in ((("plan", 8), plan_case(8)), (("general", 1), CASES[("general", 1)])):
+        sol = c.solve(p)
+        said = re.findall(r"^.*\berror\b.*$", _c_output(capfd), re.IGNORECASE | re.MULTILINE)
+        if said:
+            assert sol.refused_updates > 0 or not sol.success, (key, said, sol.status)
+            assert sol.message, (key, said)
+        if sol.success:
+            assert SP.is_feasible(sol.x, p, tol=1e-6), (key, sol.status, sol.violation)
+        assert sol.refused_updates >= 0 and sol.solver_calls >= sol.refused_updates
 
 
 @pytest.mark.parametrize("name", BACKENDS)

@@ -316,7 +316,8 @@ def _forced_off_the_map(which: str) -> World:
 
 def _refusal(which: str) -> str:
     x, y = _OFF_MAP[which]
-    return rf"^{which}: \({x:.3f}, {y:.3f}\) m lies outside the map bounds x in \[0, 20\] m, y in \[0, 20\] m$"
+    bounds = r"x in \[0, 20\] m, y in \[0, 20\] m"
+    return rf"^{which}: \({x:.3f}, {y:.3f}\) m lies outside the map bounds {bounds}$"
 
 
 @pytest.mark.parametrize("which", ["start", "goal"])

@@ -61,6 +61,33 @@ def make_case(seed: int, convex: bool) -> Params:
     )
 
 
+def plan_case(seed: int) -> Params:
+    """RHO's first sub-problem on the random map of ``seed``, posed as the planner poses it (the
+    default :class:`~rho_bench.planners.rho.RHOConfig`, α over the map's peak density, the map bounds).
+
+    Seed 8's is the one on which OSQP (1.1.3, through CVXPY) refuses a warm-start data update
+    (:mod:`solvers.osqp_updates`).
+    """
+    from rho_bench.planners.rho import RHOConfig
+
+    cfg, w = RHOConfig(), random_world(seed=seed)
+    assert w.density.grid == GRID and w.obstacles.circles.shape == (M, 3) and cfg.n == N
+    return Params(
+        start=np.array(w.start),
+        goal=np.array(w.goal),
+        d_e2g=float(np.linalg.norm(w.goal - w.start)),
+        alpha=cfg.alpha / float(w.density.values.max()),
+        d_I=cfg.d_I,
+        d_l=cfg.d_l,
+        d_r=cfg.d_r,
+        d_safe=w.d_safe,
+        circles=w.obstacles.circles,
+        density=w.density,
+        n=cfg.n,
+        bounds=np.asarray(w.bounds, dtype=float),
+    )
+
+
 #: 24 cases: even seeds convex-like, odd seeds anywhere.
 CASES = [(seed, seed % 2 == 0) for seed in range(24)]
 
