@@ -1,4 +1,5 @@
-"""Argument helpers shared by the sub-commands: the disk-cache flags, a non-negative integer type.
+"""Argument helpers shared by the sub-commands: the disk-cache flags, a non-negative integer type,
+``KEY=VALUE`` run options.
 
 The disk-cache flags are shared by ``plan``, ``run`` and ``memory-eval``.
 
@@ -10,8 +11,9 @@ command (:func:`rho_bench.worlds.disk_cache.settings`): they become the environm
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
-__all__ = ["add_cache_arguments", "nonneg_int"]
+__all__ = ["add_cache_arguments", "nonneg_int", "parse_option"]
 
 
 def add_cache_arguments(p: argparse.ArgumentParser) -> None:
@@ -35,3 +37,34 @@ def nonneg_int(text: str) -> int:
     if v < 0:
         raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
     return v
+
+
+def parse_option(text: str, flag: str = "--option") -> tuple[str, Any]:
+    """``KEY=VALUE`` as ``(key, value)``: the value as a JSON scalar of a run spec's options.
+
+    ``true``/``false`` become bools, an integer literal an int, any other float literal a float
+    (``nan`` and ``inf`` too: the option's owner judges them, e.g. "alpha: must be finite"), anything
+    else the string itself.
+
+    Raises
+    ------
+    ValueError
+        ``flag: expected KEY=VALUE ...`` when there is no ``=`` or the key is not an identifier.
+    """
+    key, eq, raw = str(text).partition("=")
+    key = key.strip()
+    if not eq or not key.isidentifier():
+        raise ValueError(f"{flag}: expected KEY=VALUE with KEY a name (e.g. init_samples=8), got {text!r}")
+    raw = raw.strip()
+    value: Any
+    if raw.lower() in ("true", "false"):
+        value = raw.lower() == "true"
+    else:
+        try:
+            value = int(raw)
+        except ValueError:
+            try:
+                value = float(raw)
+            except ValueError:
+                value = raw
+    return key, value

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from rho_bench.commands import COMMANDS
-from rho_bench.commands.arguments import add_cache_arguments, nonneg_int
+from rho_bench.commands.arguments import add_cache_arguments, nonneg_int, parse_option
 from rho_bench.evaluation.yardsticks import DEFAULT_YARDSTICK, YARDSTICKS
 from rho_bench.experiments.config import (
     MAX_CROWD,
@@ -96,12 +96,24 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--no-closed-loop", action="store_true", help="skip the ORCA closed-loop check")
     p.add_argument(
+        "--option",
+        action="append",
+        default=None,
+        metavar="KEY=VALUE",
+        help="a run option, as `options = {...}` of an experiment block, given to every --planner "
+        "(e.g. init_samples=8 or alpha=1 for rho); repeat for several",
+    )
+    p.add_argument(
         "--profile",
         action="store_true",
         help="also print where each plan's time went: model building, solver, exact checks, the rest",
     )
     add_cache_arguments(p)
     p.set_defaults(func=main)
+
+
+#: Run options the command sets from its own flags (``--option`` may not set them).
+_OWN_FLAGS = {"yardstick": "--yardstick", "closed_loop": "--no-closed-loop", "duration": "--duration"}
 
 
 def build_specs(args: argparse.Namespace) -> list[RunSpec]:
@@ -139,6 +151,11 @@ def build_specs(args: argparse.Namespace) -> list[RunSpec]:
         options["duration"] = float(args.duration)
     if args.t_plan is not None and not (math.isfinite(args.t_plan) and 0 <= args.t_plan <= MAX_T_PLAN_S):
         raise ValueError(f"--t-plan: must be in [0, {MAX_T_PLAN_S:g}] s, got {args.t_plan}")
+    for text in getattr(args, "option", None) or ():
+        key, value = parse_option(text)
+        if key in _OWN_FLAGS:
+            raise ValueError(f"--option: {key!r} has its own flag, {_OWN_FLAGS[key]}")
+        options[key] = value
     specs = [
         RunSpec(
             experiment="plan",
@@ -239,7 +256,7 @@ def main(args: argparse.Namespace) -> int:
     outs = []
     for row in rows:
         o = plan_json(row)
-        if row["planner"] == "rho":
+        if row["planner"] in ("rho", "rho-warm"):
             o["d_s"] = RHOConfig().d_s
         outs.append(o)
     if args.scenario:

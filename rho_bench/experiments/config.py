@@ -35,8 +35,8 @@ from typing import Any
 import solvers
 from rho_bench.evaluation.yardsticks import YARDSTICKS
 from rho_bench.experiments.spec import RunSpec
-from rho_bench.experiments.tasks import TASKS
-from rho_bench.planners.registry import PLANNERS
+from rho_bench.experiments.tasks import RESERVED_OPTIONS, TASKS
+from rho_bench.planners.registry import PLANNERS, check_planner_options
 from rho_bench.worlds.catalog import SCENARIOS, scenario_kind
 from rho_bench.worlds.memories import MEMORIES, OLMS
 from rho_bench.worlds.scenario import MAX_DURATION_S as SCENARIO_MAX_DURATION_S
@@ -181,7 +181,8 @@ class Experiment:
 def validate_specs(specs: list[RunSpec]) -> None:
     """Check every run's names against the registries and this machine, before anything runs.
 
-    Tasks, planners, memories, scenarios and yardsticks must be registered; back-ends in
+    Tasks, planners, memories, scenarios and yardsticks must be registered; a planner's options must
+    pass its own check (RHO: every :class:`~rho_bench.planners.rho.RHOConfig` field); back-ends in
     ``solvers.available()``; ``random-map`` runs use ``"random"``, ``plan`` runs a simulated
     scenario, ``memory-eval`` runs a simulated scenario, ``"real-atc"`` or ``recorded:<dataset>/<scene>``
     (a scene file of the data folder, checked to exist).
@@ -220,6 +221,8 @@ def validate_specs(specs: list[RunSpec]) -> None:
             raise ValueError(f"planner: run {s.key} needs one of {', '.join(PLANNERS.names())}")
         if task.plans and s.planner is not None:
             PLANNERS.get(s.planner)
+            opts = {k: v for k, v in s.options_dict().items() if k not in RESERVED_OPTIONS}
+            check_planner_options(s.planner, opts)  # e.g. "rho_init: ..." before anything runs
         y = s.options_dict().get("yardstick")
         if y is not None:
             YARDSTICKS.get(str(y))

@@ -40,6 +40,10 @@ TIMING_COLUMNS: tuple[str, ...] = (
 def plan_columns(result: PlanResult) -> dict[str, Any]:
     """The planner's columns: status, timings (s), iterations, length (m), the path as JSON.
 
+    RHO rows also say how the sub-problems were started (``rho_init``, ``init_samples`` K, 0 for the
+    warm start) and what it cost (``subproblem_solves``: back-end solves over the plan); None for grid
+    planners.
+
     The path is stored as JSON ``[[x, y], ...]`` (m, 9 decimals, so the exact clearance check passes
     on the stored path too) for reports to draw and users to check. ``profile_<part>_s`` (s) is the
     plan's time split (:attr:`PlanResult.profile`; NaN where the planner keeps none).
@@ -56,6 +60,9 @@ def plan_columns(result: PlanResult) -> dict[str, Any]:
         "solve_time_s": float(result.solve_time_s),
         "iterations": int(result.n_iterations),
         "inner_iterations": int(result.inner_iterations),
+        "rho_init": result.rho_init or None,
+        "init_samples": int(result.init_samples) if result.rho_init else None,
+        "subproblem_solves": int(result.subproblem_solves) if result.rho_init else None,
         "path_length_m": float(result.length_m),
         "path": json.dumps([[round(float(x), 9), round(float(y), 9)] for x, y in result.path]),
         **prof,

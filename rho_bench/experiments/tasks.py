@@ -36,6 +36,11 @@ Options a spec may carry (``options = {...}`` in an experiment block), all other
   ``fit_hours`` ("13,14"), ``eval_hour`` (15), ``minutes`` (20.0); for ``recorded:<dataset>/<scene>``
   ``fit_fraction`` (0.6), ``minutes`` (default: the whole evaluated part), ``fremen_order`` (2).
 
+The spec's ``seed`` is also the planner's seed (``run_planner(..., seed=spec.seed)``): it seeds the
+random initial sub-paths of ``rho`` (``rho_init="random"``), so a run is deterministic; the world of a
+seed is built from that seed too, and the planner mixes a stream tag into it
+(``rho_bench.planners.rho.SEED_STREAM``) so its draws are not the world's.
+
 Per-process caches keep the last few instances, so the runs of one instance (every planner and
 back-end on one seed) that land on the same worker build it once (see :func:`affinity_key`).
 """
@@ -264,7 +269,7 @@ def run_plan(spec: RunSpec) -> dict[str, Any]:
     planner = _planner_of(spec)
     task_opts, planner_opts = _options(spec)
     inst, t_inst = instance_for(spec)
-    result = run_planner(planner, inst.world, spec.backend, **planner_opts)
+    result = run_planner(planner, inst.world, spec.backend, seed=int(spec.seed), **planner_opts)
     t_eval = time.perf_counter()
     scoring = scoring_for_instance(inst, str(task_opts.get("yardstick", DEFAULT_YARDSTICK)))
     out = plan_columns(result)
@@ -305,7 +310,7 @@ def run_random_map(spec: RunSpec) -> dict[str, Any]:
     planner = _planner_of(spec)
     task_opts, planner_opts = _options(spec)
     world = random_world(int(spec.seed))
-    result = run_planner(planner, world, spec.backend, **planner_opts)
+    result = run_planner(planner, world, spec.backend, seed=int(spec.seed), **planner_opts)
     scoring = scoring_for_static(world, str(task_opts.get("yardstick", DEFAULT_YARDSTICK)))
     out = plan_columns(result)
     out.update(score_plan(result, world, scoring, closed_loop=False))

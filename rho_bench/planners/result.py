@@ -63,8 +63,9 @@ class IterationRecord:
     solver_calls : int
         Solver calls (QPs, NLP or convex solves) in this iteration.
     setup_time_s : float
-        Planner-side set-up of the sub-problem (s): building its parameters, their validation and the
-        call into the back-end, outside ``solve_time_s`` and the checks.
+        Planner-side set-up of the sub-problem (s): building its parameters, their validation, the
+        random initial sub-paths (``rho_init="random"``) and the calls into the back-end, outside
+        ``solve_time_s`` and the checks.
     shift_time_s : float
         Building the next warm start (s): the shifted sub-path.
     fallback : str
@@ -72,6 +73,16 @@ class IterationRecord:
         :class:`~rho_bench.planners.rho.RHOConfig` (``fallback``) used instead: ``"cold"`` (a second
         solve from the initial guess), ``"tail"`` (the warm start, exactly feasible) or ``"guess"``
         (the formulation's feasible initial guess).
+    candidates : int
+        Starts solved for this sub-problem (RHO): 1 with ``rho_init="warm"``; with ``"random"`` the
+        random initial sub-paths drawn plus the warm start. 0 for grid searches.
+    solves : int
+        Back-end solves (``Compiled.solve`` calls) of this sub-problem: the candidates plus the
+        safeguard's retry, if any; the times and counts above sum over all of them. 0 for grid
+        searches.
+    chosen : int
+        Which candidate's solution was used: 0 the warm start, ``i ≥ 1`` the i-th random start, -1
+        none (the safeguard's, :attr:`fallback`, or the plan ended).
     """
 
     solve_time_s: float
@@ -86,6 +97,9 @@ class IterationRecord:
     setup_time_s: float = 0.0
     shift_time_s: float = 0.0
     fallback: str = ""
+    candidates: int = 0
+    solves: int = 0
+    chosen: int = -1
 
 
 #: Keys of :attr:`PlanResult.profile` (s) whose sum is ``plan_time_s``, in print order.
@@ -102,7 +116,7 @@ class PlanResult:
     Attributes
     ----------
     planner : str
-        ``"rho"``, ``"astar"``, ``"cg1"``, ``"cg2"``, ...
+        ``"rho"``, ``"rho-warm"``, ``"rho-guided"``, ``"astar"``, ``"cg1"``, ``"cg2"``, ...
     backend : str or None
         The solver back-end name for RHO (``"qp-daqp"``, ...), None for grid planners.
     backend_form : str
@@ -125,6 +139,11 @@ class PlanResult:
         :data:`PROFILE_PARTS` (model building in the back-end layer, solver calls, exact checks,
         sub-problem set-up, warm-start shift, the rest of the loop) sum to ``plan_time_s``; the keys of
         :data:`PROFILE_EXTRA` are outside that sum (``solver_own`` NaN when the solver reports no time).
+    rho_init : str
+        RHO: how each sub-problem was started (``"random"``, ``"warm"``; ``RHOConfig.rho_init``);
+        empty for grid planners.
+    init_samples : int
+        RHO: random initial sub-paths per sub-problem (K; 0 with ``"warm"`` and for grid planners).
     """
 
     planner: str
@@ -137,6 +156,8 @@ class PlanResult:
     iterations: list[IterationRecord] = field(default_factory=list)
     message: str = ""
     profile: dict[str, float] = field(default_factory=dict)
+    rho_init: str = ""
+    init_samples: int = 0
 
     def __post_init__(self) -> None:
         if self.status not in STATUSES:
@@ -165,6 +186,12 @@ class PlanResult:
     def n_iterations(self) -> int:
         """Number of receding-horizon iterations (or searches)."""
         return len(self.iterations)
+
+    @property
+    def subproblem_solves(self) -> int:
+        """Back-end solves over the whole plan (RHO; the cost of the initialisation in solves), 0 for
+        grid planners."""
+        return int(sum(r.solves for r in self.iterations))
 
     @property
     def inner_iterations(self) -> int:

@@ -1,17 +1,57 @@
 """The receding-horizon planner (paper Algorithm 2) over any solver back-end.
 
-Each iteration solves one sub-problem (:mod:`formulations.subproblem`) from the current position,
-keeps its second waypoint ``wp_2`` as the next point of the path, and warm-starts the next
-sub-problem from the shifted sub-path. It stops when the sub-path's end is within ``d_s`` of the goal
-(the rest of the sub-path and the goal are appended), when the iteration cap is hit, when the
-end-to-goal distance stops improving (``stalled``), or when a sub-problem fails (``infeasible`` /
-``solver_error``). The path is ``reached`` only if :func:`formulations.is_path_clear` passes on the
+Each iteration solves one sub-problem (:mod:`formulations.subproblem`, eq. 31–37) from the current
+position ``wp_1``, keeps its second waypoint ``wp_2`` as the next point of the path, and moves on. It
+stops when the sub-path's end is within ``d_s`` of the goal (the rest of the sub-path and the goal
+are appended). The path is ``reached`` only if :func:`formulations.is_path_clear` passes on the
 whole path against the world's real obstacles (circles and wall segments).
 
-Walls are given to the sub-problem as chains of circles (``Obstacles.walls_as_circles``). The density
-is scaled by its maximum (``density_scale="max"``, the default) so that α means the same for every
-memory; the scaling is folded into α (``α / max``), which is exactly equivalent and saves refitting
-the spline.
+**Initialisation** (``RHOConfig.rho_init``):
+
+- ``"random"`` — *as printed*: Algorithm 2 "creates a series of random waypoints" for every
+  sub-problem. Here each sub-problem is solved from ``init_samples`` = K random initial sub-paths
+  (:mod:`rho_bench.planners.random_starts`; the sampling rule — a straight sub-path at a uniformly
+  random heading, a random length within the clear reach and the step / length bounds — is *ours*:
+  the paper says only "random waypoints") **plus the warm start of ``"warm"`` as one more
+  candidate** (*ours*: it makes a plan never worse, sub-problem by sub-problem, than the warm
+  start's). Every candidate is solved by the back-end; the lowest eq. 31 cost among the candidates
+  whose solution passes the formulation's exact check wins (ties: the warm start, then draw order).
+  The samples come from one :class:`numpy.random.Generator` per plan, seeded by the run's seed
+  (``plan(world, seed)``), so the same world and seed give the same path. The random candidates are
+  solved first and the warm start last, so the solver state a back-end carries between solves
+  (multipliers) comes from the warm start when it wins again. Registered as ``rho``.
+- ``"warm"`` — *ours*: one solve per sub-problem, warm-started from the shifted previous sub-path
+  (:meth:`RHOPlanner._shift`); the formulation's initial guess (straight towards the goal,
+  deflected around obstacles) on the first iteration, near the goal (the bounds shrink, eq. 33–34,
+  and the shifted path no longer fits) and on restarts. A local continuation: faster, but it stays
+  in the straight-line basin in front of a crowd patch larger than the horizon. The default of
+  :class:`RHOConfig` (library callers keep today's numbers); registered as ``rho-warm``.
+
+**As printed**: the sub-problem (eq. 31 cost with ``p(d_e2g) = α d_e2g``, Remark 3; eq. 33–34 step
+and length bounds with their near-goal shrink; eq. 36 waypoint clearance; eq. 37 as the exact
+segment–disc clearance, an exact equivalent of the law-of-cosines threshold), ``d_e2g`` of the
+previous sub-path as a parameter, the commit of ``wp_2``, the stop rule ``‖wp_n − goal‖ ≤ d_s``, and
+(with ``"random"``) the random initial waypoints.
+
+**Our additions** (the paper does not say; each is a field of :class:`RHOConfig` or stated here):
+
+- the iteration cap (``max_iterations``) and the stall rule (``stall_window``, ``stall_tol``): the
+  loop must end, with an honest status (``stalled``, ``max_iterations``, ``infeasible``,
+  ``solver_error``);
+- restarts (``restart_after``): a warm start stuck without progress is replaced by the initial guess;
+- the fallback of a failed sub-problem (``fallback``): a cold retry, then a known feasible tail;
+- the bounds box: every free waypoint stays inside the map ``World.bounds`` (``Params.bounds``);
+- the final exact check of the whole path (and of the map bounds) before ``reached``;
+- walls as chains of circles (``wall_spacing``, ``wall_radius``), and only the reachable circles per
+  sub-problem on large maps (``max_circles``: the same solution set);
+- the density scaled to its map maximum (``density_scale="max"``) so that α means the same for every
+  memory; the scaling is folded into α (``α / max``), which is exactly equivalent and saves refitting
+  the spline;
+- the back-ends' SQP design (:mod:`solvers`): the ``qp-*`` family projects the density Hessian
+  ``β ∇²P`` onto PSD per waypoint, ``casadi-sqp`` eigen-clips the Lagrangian Hessian to positive
+  definite (``casadi-ipopt`` keeps the exact Hessian), which removes the lateral push on a crowd
+  patch's centreline; the paper names CasADi and no method;
+- the guide route (``guide="route"``, ``rho-guided``): sub-problems aim at a carrot on a grid route.
 """
 
 from __future__ import annotations
@@ -27,6 +67,7 @@ from formulations.obstacles import is_path_clear, outside_bounds, path_clearance
 from formulations.subproblem import Params, Shape, SubProblem
 from rho_bench.planners.cg1 import DEFAULT_BETA as CG1_BETA
 from rho_bench.planners.guide import guide_route
+from rho_bench.planners.random_starts import random_subpaths
 from rho_bench.planners.result import IterationRecord, PlanResult, profile_from_iterations
 from rho_bench.worlds.snapshot import World
 from solvers.base import Backend, Compiled, SubSolution
@@ -38,6 +79,17 @@ __all__ = ["RHOConfig", "RHOPlanner", "plan_rho"]
 MAX_ITERATIONS: int = 100_000
 #: What a sub-problem aims at: the goal (the paper) or a carrot on a guide route.
 GUIDES: tuple[str, ...] = ("none", "route")
+#: How each sub-problem is started (:class:`RHOConfig` ``rho_init``, the module docstring).
+RHO_INITS: dict[str, str] = {
+    "random": "Algorithm 2 as printed: K random initial sub-paths plus the warm start, best exactly "
+    "feasible eq. 31 cost wins",
+    "warm": "ours: the shifted previous sub-path (the initial guess on the first iteration and restarts)",
+}
+#: Largest ``init_samples`` :class:`RHOConfig` accepts (each sample is one more solve per sub-problem).
+MAX_INIT_SAMPLES: int = 256
+#: Mixed with the run seed into the plan's generator, so its stream differs from the world's own
+#: ``default_rng(seed)`` (e.g. ``random_world``'s).
+SEED_STREAM: int = 0x52484F  # "RHO"
 
 
 @dataclass(frozen=True)
@@ -93,6 +145,13 @@ class RHOConfig:
         receding-horizon fallback to a known feasible tail. The iteration records say which
         (``IterationRecord.fallback``); the plan fails only when none is feasible. False: the first
         failed sub-problem ends the plan.
+    rho_init : str
+        How each sub-problem is started: ``"warm"`` (ours, the default here; ``rho-warm``) or
+        ``"random"`` (Algorithm 2 as printed; ``rho``): :data:`RHO_INITS`, the module docstring.
+    init_samples : int
+        K ≥ 1, the random initial sub-paths per sub-problem with ``rho_init="random"`` (each is one
+        more solve; the warm start is solved besides). Unused with ``"warm"``. 4 is provisional, to be
+        chosen by the development-seed rule.
     max_circles : int
         A world with more obstacle circles than this (walls included) gives each sub-problem only
         the circles a sub-path can touch (centre within ``length_max + r + d_safe`` of ``wp_1``),
@@ -119,6 +178,8 @@ class RHOConfig:
     guide_lookahead: float = 5.0
     fallback: bool = True
     max_circles: int = 64
+    rho_init: str = "warm"
+    init_samples: int = 4
 
     def __post_init__(self) -> None:
         if isinstance(self.n, bool) or int(self.n) != self.n or self.n < 2:
@@ -146,6 +207,11 @@ class RHOConfig:
         v = self.max_circles
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             raise ValueError(f"max_circles: must be an integer >= 1, got {v!r}")
+        if not isinstance(self.rho_init, str) or self.rho_init not in RHO_INITS:
+            raise ValueError(f"rho_init: must be one of {', '.join(RHO_INITS)}, got {self.rho_init!r}")
+        k = self.init_samples
+        if isinstance(k, bool) or not isinstance(k, int | np.integer) or not 1 <= k <= MAX_INIT_SAMPLES:
+            raise ValueError(f"init_samples: must be an integer in [1, {MAX_INIT_SAMPLES}], got {k!r}")
 
     @classmethod
     def from_dict(cls, d: dict) -> RHOConfig:
@@ -196,17 +262,27 @@ class RHOPlanner:
         return c, time.perf_counter() - t0
 
     # ------------------------------------------------------------------------------------------
-    def plan(self, world: World) -> PlanResult:
+    def plan(self, world: World, seed: int = 0) -> PlanResult:
         """Plan a path in ``world``.
+
+        Parameters
+        ----------
+        world : World
+        seed : int
+            Seed (≥ 0) of the random initial sub-paths (``rho_init="random"``; the run's seed): the
+            same world and seed give the same path. Unused with ``"warm"``.
 
         Raises
         ------
         ValueError
-            Bad input: a world whose density holds NaN, or (from the config) bad bounds.
+            Bad input: a world whose density holds NaN, a bad seed, or (from the config) bad bounds.
         """
         cfg = self.config
         if not isinstance(world, World):
             raise ValueError(f"world: expected a rho_bench.worlds.World, got {type(world).__name__}")
+        if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+            raise ValueError(f"seed: must be an integer >= 0, got {seed!r}")
+        rng = np.random.default_rng([SEED_STREAM, int(seed)]) if cfg.rho_init == "random" else None
         dens = world.density
         if not np.isfinite(dens.values).all():
             raise ValueError("density: the world's density holds NaN or infinity")
@@ -281,17 +357,26 @@ class RHOPlanner:
                 n=cfg.n,
                 bounds=bounds,
             )
+            starts = [] if rng is None else random_subpaths(compiled.subproblem, params, cfg.init_samples, rng)
             try:
-                sol: SubSolution = compiled.solve(params, warm)
+                # the random candidates first, the warm start last (the module docstring)
+                sols = [compiled.solve(params, x) for x in starts]
+                sols.append(compiled.solve(params, warm))
             except ValueError:
                 raise
             except Exception as exc:  # a back-end that raises is a solver error, never a crash
                 status, message = "solver_error", f"{self.name} raised {type(exc).__name__}: {exc}"
                 break
-            sols = [sol]
-            W, usable, fallback = sol.waypoints, _usable(sol), ""
-            if not usable and cfg.fallback:
-                W, usable, fallback = self._fallback(compiled, params, warm, sols)
+            chosen = _best_candidate([sols[-1], *sols[:-1]])
+            n_cand = len(sols)
+            if chosen >= 0:
+                win = sols[-1] if chosen == 0 else sols[chosen - 1]
+                W, usable, fallback = win.waypoints, True, ""
+            else:
+                W, usable, fallback = sols[-1].waypoints, False, ""
+                if cfg.fallback:
+                    W, usable, fallback = self._fallback(compiled, params, warm, sols)
+                win = sols[-1]
             t_back = time.perf_counter()
             end_dist = float(np.linalg.norm(W[-1] - goal)) if np.isfinite(W).all() else float("nan")
             inner = sum(s.solve_time_s + s.final_check_time_s for s in sols)  # the rest is set-up
@@ -300,7 +385,7 @@ class RHOPlanner:
                 sum(s.solve_time_s for s in sols),
                 sum(s.iterations for s in sols),
                 end_dist,
-                sols[-1].status,
+                win.status,
                 model_time_s=sum(s.model_time_s for s in sols),
                 solver_time_s=sum(s.solver_time_s for s in sols),
                 solver_own_time_s=sum(own) if own else float("nan"),
@@ -308,6 +393,9 @@ class RHOPlanner:
                 solver_calls=sum(s.solver_calls for s in sols),
                 setup_time_s=max(t_back - t_setup - inner, 0.0),
                 fallback=fallback,
+                candidates=n_cand,
+                solves=len(sols),
+                chosen=chosen,
             )
             sol = sols[-1]
             records.append(rec)
@@ -371,7 +459,7 @@ class RHOPlanner:
             message = f"exact check failed: the path leaves the map bounds {tuple(bounds)} by {out:.6f} m"
         path_check = time.perf_counter() - t_check
         return PlanResult(
-            planner="rho" if route is None else "rho-guided",
+            planner="rho-guided" if route is not None else ("rho" if rng is not None else "rho-warm"),
             status=status,
             path=P,
             plan_time_s=plan_time,
@@ -381,6 +469,8 @@ class RHOPlanner:
             iterations=records,
             message=message,
             profile=profile_from_iterations(records, plan_time, path_check),
+            rho_init=cfg.rho_init,
+            init_samples=cfg.init_samples if rng is not None else 0,
         )
 
     def _fallback(
@@ -434,6 +524,16 @@ def _usable(sol: SubSolution) -> bool:
     return bool(sol.feasible and np.isfinite(sol.waypoints).all() and sol.status in ("optimal", "feasible"))
 
 
+def _best_candidate(sols: list[SubSolution]) -> int:
+    """Index of the usable (:func:`_usable`) solution of lowest eq. 31 cost, the first on a tie; -1 if
+    none is usable. ``sols[0]`` is the warm start's, ``sols[i]`` the i-th random start's."""
+    best, at = np.inf, -1
+    for i, s in enumerate(sols):
+        if _usable(s) and np.isfinite(s.cost) and s.cost < best:
+            best, at = float(s.cost), i
+    return at
+
+
 def _circles_in_reach(circles: NDArray, R: NDArray, centre: NDArray, reach: float) -> NDArray:
     """The circles ``(k, 3)`` a sub-path of length ≤ ``reach`` (m) from ``centre`` can touch
     (centre distance ≤ ``reach + R_j`` + 1 cm), padded to a power of two ≥ 16 with inactive circles
@@ -457,7 +557,12 @@ def _dedupe(P: NDArray) -> NDArray:
 
 
 def plan_rho(
-    world: World, backend: str | Backend = "qp-daqp", config: RHOConfig | None = None, **backend_options
+    world: World,
+    backend: str | Backend = "qp-daqp",
+    config: RHOConfig | None = None,
+    seed: int = 0,
+    **backend_options,
 ) -> PlanResult:
-    """Plan once with a fresh :class:`RHOPlanner` (compile time goes to ``build_time_s``)."""
-    return RHOPlanner(backend, config, **backend_options).plan(world)
+    """Plan once with a fresh :class:`RHOPlanner` (compile time goes to ``build_time_s``); ``seed`` as in
+    :meth:`RHOPlanner.plan`."""
+    return RHOPlanner(backend, config, **backend_options).plan(world, seed)
