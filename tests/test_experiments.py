@@ -130,7 +130,8 @@ def test_list_has_the_harness_sections(capsys):
     assert main(["list", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert "quick" in data["experiments"] and "case2" in data["scenarios"]
-    assert data["planners"] == ["rho", "rho-guided", "astar", "cg1", "cg2"] and "ppum" in data["memories"]
+    assert data["planners"] == ["rho", "rho-warm", "rho-guided", "astar", "cg1", "cg2"]
+    assert "ppum" in data["memories"]
     assert data["backends"]
 
 

@@ -73,13 +73,13 @@ def test_reloaded_problems_resolve_to_the_stored_x(exported):
 
 def test_recording_changes_no_number():
     world = random_world(4)
-    plain = run_planner("rho", world, "qp-daqp")
+    plain = run_planner("rho-warm", world, "qp-daqp")
     records: list[QPRecord] = []
     with recording(records.append):
-        recorded = run_planner("rho", world, "qp-daqp")
+        recorded = run_planner("rho-warm", world, "qp-daqp")
     assert records and all(r.solver == "daqp" for r in records)
     assert recorded.status == plain.status and np.array_equal(recorded.path, plain.path)
-    again = run_planner("rho", world, "qp-daqp")  # the recorder is gone after the block
+    again = run_planner("rho-warm", world, "qp-daqp")  # the recorder is gone after the block
     assert np.array_equal(again.path, plain.path)
     with pytest.raises(TypeError, match="recorder"):
         with recording(None):  # type: ignore[arg-type]

@@ -1,8 +1,10 @@
 """A QP test set from RHO: every QP the sequential-QP back-end meets along plans on the random maps.
 
-:func:`export_qps` plans RHO (``run_planner("rho", random_world(seed), backend)``, the ``random-map``
+:func:`export_qps` plans RHO (``run_planner("rho-warm", random_world(seed), backend)``, the ``random-map``
 task's planner call) for seeds ``0..plans-1`` under :func:`solvers.qp_sqp.recording` and writes each
-QP the back-end handed to its solver, with that solver's answer as the reference.
+QP the back-end handed to its solver, with that solver's answer as the reference. The warm-start form
+(one solve per sub-problem, so a record's outer iteration 1 starts the next sub-problem) keeps the set
+what it was before ``rho`` took Algorithm 2's random starts.
 
 Format (read by ``qpsolvers.Problem.load`` and by :func:`load_problem`)
 ------------------------------------------------------------------------
@@ -228,7 +230,7 @@ def export_qps(
     for seed in range(int(plans)):
         records: list[QPRecord] = []
         with recording(records.append):
-            result = run_planner("rho", random_world(seed), backend)
+            result = run_planner("rho-warm", random_world(seed), backend)
         sub = -1
         for rec in records:
             if rec.iteration == 1:

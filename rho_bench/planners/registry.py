@@ -157,7 +157,8 @@ PLANNERS.add(
 PLANNERS.add(
     "rho-guided",
     PlannerKind(
-        "rho-guided", _plan_rho_guided, "ppum", True, "RHO aiming along a guide route (ours, not the paper's)",
+        "rho-guided", _plan_rho_guided, "ppum", True,
+        "RHO aiming along a guide route (ours, not the paper's)",
         takes_seed=True, check_options=_check_rho(_guided_options),
     ),
 )  # fmt: skip
@@ -201,8 +202,6 @@ def run_planner(
         On an unknown planner, or an option the planner does not take.
     """
     kind = PLANNERS.get(name)
-    if "seed" in options:
-        raise ValueError("options: 'seed' is the run's seed (seed = ...), not a planner option")
     if kind.takes_backend and backend is not None:
         options["backend"] = backend
     if kind.takes_seed and seed is not None:

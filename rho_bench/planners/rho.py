@@ -357,7 +357,9 @@ class RHOPlanner:
                 n=cfg.n,
                 bounds=bounds,
             )
-            starts = [] if rng is None else random_subpaths(compiled.subproblem, params, cfg.init_samples, rng)
+            starts = (
+                [] if rng is None else random_subpaths(compiled.subproblem, params, cfg.init_samples, rng)
+            )
             try:
                 # the random candidates first, the warm start last (the module docstring)
                 sols = [compiled.solve(params, x) for x in starts]
@@ -367,8 +369,13 @@ class RHOPlanner:
             except Exception as exc:  # a back-end that raises is a solver error, never a crash
                 status, message = "solver_error", f"{self.name} raised {type(exc).__name__}: {exc}"
                 break
-            chosen = _best_candidate([sols[-1], *sols[:-1]])
+            t_rank = time.perf_counter()
             n_cand = len(sols)
+            if n_cand == 1:  # the warm start alone: the back-end's verdict, as it always was
+                chosen = 0 if _usable(sols[0]) else -1
+            else:
+                chosen = _best_candidate([sols[-1], *sols[:-1]], compiled.subproblem, params)
+            t_rank = time.perf_counter() - t_rank
             if chosen >= 0:
                 win = sols[-1] if chosen == 0 else sols[chosen - 1]
                 W, usable, fallback = win.waypoints, True, ""
@@ -389,9 +396,9 @@ class RHOPlanner:
                 model_time_s=sum(s.model_time_s for s in sols),
                 solver_time_s=sum(s.solver_time_s for s in sols),
                 solver_own_time_s=sum(own) if own else float("nan"),
-                check_time_s=sum(s.check_time_s for s in sols),
+                check_time_s=sum(s.check_time_s for s in sols) + (t_rank if n_cand > 1 else 0.0),
                 solver_calls=sum(s.solver_calls for s in sols),
-                setup_time_s=max(t_back - t_setup - inner, 0.0),
+                setup_time_s=max(t_back - t_setup - inner - (t_rank if n_cand > 1 else 0.0), 0.0),
                 fallback=fallback,
                 candidates=n_cand,
                 solves=len(sols),
@@ -524,13 +531,22 @@ def _usable(sol: SubSolution) -> bool:
     return bool(sol.feasible and np.isfinite(sol.waypoints).all() and sol.status in ("optimal", "feasible"))
 
 
-def _best_candidate(sols: list[SubSolution]) -> int:
-    """Index of the usable (:func:`_usable`) solution of lowest eq. 31 cost, the first on a tie; -1 if
-    none is usable. ``sols[0]`` is the warm start's, ``sols[i]`` the i-th random start's."""
+def _best_candidate(sols: list[SubSolution], sp: SubProblem, params: Params) -> int:
+    """Index of the candidate solution of lowest eq. 31 cost among those the formulation finds exactly
+    feasible, the first on a tie; -1 if there is none. ``sols[0]`` is the warm start's, ``sols[i]`` the
+    i-th random start's.
+
+    Each solution is judged again by :meth:`formulations.SubProblem.evaluate` at its waypoints (cost
+    and exact violation ≤ 1e-6 m), besides the back-end's own verdict (:func:`_usable`): a back-end's
+    reported cost is not trusted to rank candidates.
+    """
     best, at = np.inf, -1
     for i, s in enumerate(sols):
-        if _usable(s) and np.isfinite(s.cost) and s.cost < best:
-            best, at = float(s.cost), i
+        if not _usable(s):
+            continue
+        cost, violation = sp.evaluate(np.asarray(s.waypoints, dtype=float)[1:].reshape(-1), params)
+        if violation <= 1e-6 and np.isfinite(cost) and cost < best:
+            best, at = float(cost), i
     return at
 
 

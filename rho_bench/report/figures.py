@@ -185,6 +185,8 @@ def path_example(
 
 #: The frameworks' labels in a Case 2 store (each planner on its own memory).
 _FRAMEWORK_BASELINES = ("astar", "cg1+olm", "cg2+pum")
+#: The RHO forms whose paths Fig. 11 may draw.
+RHO_PLANNERS = ("rho", "rho-warm", "rho-guided")
 
 
 def case2_example(
@@ -192,9 +194,9 @@ def case2_example(
 ) -> Path | None:
     """Fig. 11: one Case 2 instance (lowest seed with every framework) with at most five paths.
 
-    A*, CG1+OLM, CG2+PUM and the best and the worst RHO label (paper form or guided, by travel time on
-    this instance), over the truth at planning time and beside it the truth at arrival (stored map
-    layers ``truth`` and ``arrival``). Legend outside the axes.
+    A*, CG1+OLM, CG2+PUM and the best and the worst RHO label (paper form, warm start or guided, by
+    travel time on this instance), over the truth at planning time and beside it the truth at arrival
+    (stored map layers ``truth`` and ``arrival``). Legend outside the axes.
     """
     runs = plan_runs(df)
     if not len(runs):
@@ -202,12 +204,12 @@ def case2_example(
     runs = runs[(runs["scenario"] == "case2") & runs["path"].notna() & (runs["crowd"] == crowd)]
     if "yardstick" in runs:
         runs = runs[runs["yardstick"].fillna("weidmann") == yardstick]
-    rho = runs["planner"].isin(("rho", "rho-guided")) & ~runs["label"].str.contains("+", regex=False)
+    rho = runs["planner"].isin(RHO_PLANNERS) & ~runs["label"].str.contains("+", regex=False)
     runs = runs[rho | runs["label"].isin(_FRAMEWORK_BASELINES)]
     ok = runs[runs["status"] == "reached"]
     for seed in sorted(ok["seed"].unique()):
         g = ok[ok["seed"] == seed]
-        r = g[g["planner"].isin(("rho", "rho-guided"))].sort_values("travel_time_s")
+        r = g[g["planner"].isin(RHO_PLANNERS)].sort_values("travel_time_s")
         if not len(r) or not set(_FRAMEWORK_BASELINES) <= set(g["label"]):
             continue
         pick = [g[g["label"] == b].iloc[0] for b in _FRAMEWORK_BASELINES] + [r.iloc[0]]

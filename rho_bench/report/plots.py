@@ -30,6 +30,7 @@ PLANNER_STYLES: dict[str, tuple[str, str, float]] = {
     "cg1": ("tab:green", "-.", 1.8),
     "cg2": ("tab:purple", ":", 2.2),
     "rho-guided": ("tab:blue", "-", 2.0),
+    "rho-warm": ("tab:orange", "-", 2.0),
 }
 #: Colour-bar label per snapshot layer.
 LAYER_LABELS: dict[str, str] = {

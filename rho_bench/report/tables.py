@@ -40,7 +40,7 @@ __all__ = [
 
 #: Tasks whose rows are plans.
 PLAN_TASKS = ("plan", "random-map", "benchmark")
-_PLANNER_ORDER = {"cg1": 0, "cg2": 1, "astar": 2, "rho": 3, "rho-guided": 4}
+_PLANNER_ORDER = {"cg1": 0, "cg2": 1, "astar": 2, "rho": 3, "rho-warm": 4, "rho-guided": 5}
 _MEMORY_ORDER = {"olm": 0, "pum": 1, "ppum": 2}
 
 
@@ -68,7 +68,7 @@ def _label_key(label: str) -> tuple[int, str]:
 
 
 #: The memory a planner's label leaves unsaid (its own in the planner registry, or none).
-_OWN_MEMORY = {"rho": "ppum", "rho-guided": "ppum", "astar": "truth"}
+_OWN_MEMORY = {"rho": "ppum", "rho-warm": "ppum", "rho-guided": "ppum", "astar": "truth"}
 
 
 def plan_runs(df: pd.DataFrame) -> pd.DataFrame:
