@@ -1,8 +1,10 @@
 """``rho-bench export-qps``: files and index agree, problems reload and re-solve to the stored x, the
-recording hook changes no number, bad input ends with one line and exit code 2."""
+qpbenchmark module is what qpbenchmark looks for, the recording hook changes no number, bad input ends
+with one line and exit code 2 (qpbenchmark itself runs the set in test_qp_export_qpbenchmark.py)."""
 
 from __future__ import annotations
 
+import ast
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +13,7 @@ import qpsolvers
 
 from rho_bench.cli import main
 from rho_bench.experiments.qp_export import INDEX_COLUMNS, export_qps, load_problem, read_index
+from rho_bench.experiments.qpbenchmark_set import TEST_SET_CLASS, TEST_SET_MODULE, write_module
 from rho_bench.planners.registry import run_planner
 from rho_bench.worlds.random_map import random_world
 from solvers.qp_sqp import SOLVER_DEFAULTS, QPRecord, recording
@@ -33,13 +36,16 @@ def test_files_and_index_agree(exported):
     assert {r["name"] for r in rows} == {p.stem for p in exported.glob("*.npz")}
     assert len(rows) > 20 and {r["seed"] for r in rows} == {0, 1}
     assert (exported / "README.txt").read_text().count("allow_pickle=False") >= 1
+    assert (exported / TEST_SET_MODULE).read_text().count(f"class {TEST_SET_CLASS}(TestSet)") == 1
     for r in rows:
         with np.load(exported / f"{r['name']}.npz", allow_pickle=False) as d:  # no pickle anywhere
             assert set(d.files) == KEYS
             n = d["q"].shape[0]
-            shape = (n, d["G"].shape[0], d["A"].shape[0])
-            assert (r["n"], r["m_ineq"], r["m_eq"]) == shape == (n, d["h"].size, 0)
-            assert d["P"].shape == (n, n) and d["A"].shape == (0, n) and d["b"].shape == (0,)
+            assert (r["n"], r["m_ineq"], r["m_eq"]) == (n, d["G"].shape[0], 0) == (n, d["h"].size, 0)
+            assert d["P"].shape == (n, n) and r["m_ineq"] > 0
+            for absent in ("A", "b"):  # no equality rows: stored as None, which no-pickle loading refuses
+                with pytest.raises(ValueError, match="allow_pickle"):
+                    d[absent]
             assert d["lb"].shape == d["ub"].shape == (n,)
             assert (int(d["seed"]), int(d["subproblem"]), int(d["iteration"])) == (
                 r["seed"], r["subproblem"], r["iteration"]
@@ -65,10 +71,26 @@ def test_reloaded_problems_resolve_to_the_stored_x(exported):
         case = load_problem(exported / f"{r['name']}.npz")
         sol = qpsolvers.solve_problem(case.problem, solver="daqp", **SOLVER_DEFAULTS["daqp"])
         assert sol.found and np.abs(sol.x - case.x).max() <= 1e-9, r["name"]
-        # qpsolvers' own loader reads the same file (empty A, b as (0, n), (0,) arrays)
+        assert case.problem.A is None and case.problem.b is None
+        # qpsolvers' own loader reads the same file, the absent equality block as None
         p = qpsolvers.Problem.load(str(exported / f"{r['name']}.npz"))
+        assert p.A is None and p.b is None and p.G.shape == case.problem.G.shape
         sol2 = qpsolvers.solve_problem(p, solver="daqp", **SOLVER_DEFAULTS["daqp"])
         assert np.abs(sol2.x - case.x).max() <= 1e-9
+        # its residuals, which qpbenchmark records, are defined (no max over an empty block)
+        assert sol2.primal_residual() <= 1e-9 and np.isfinite(sol2.dual_residual())
+
+
+def test_the_module_names_the_class_qpbenchmark_looks_for(tmp_path):
+    path = write_module(tmp_path, 3, 1, "qp-daqp")
+    assert path.name == TEST_SET_MODULE
+    tree = ast.parse(path.read_text())
+    classes = [n.name for n in tree.body if isinstance(n, ast.ClassDef)]
+    # qpbenchmark.benchmark.load_test_set: the class is the file stem, title-cased, without "_"
+    assert classes == [path.stem.title().replace("_", "")] == [TEST_SET_CLASS]
+    imported = {a.name.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+    imported |= {n.module.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
+    assert imported == {"csv", "os", "typing", "qpsolvers", "qpbenchmark"}  # usable without rho-bench
 
 
 def test_recording_changes_no_number():

@@ -1,4 +1,4 @@
-"""``rho-bench export-qps``: write the QPs RHO meets along its plans as a qpbenchmark-style test set.
+"""``rho-bench export-qps``: write the QPs RHO meets along its plans as a qpbenchmark test set.
 
 The work is :func:`rho_bench.experiments.qp_export.export_qps` (its docstring gives the file
 format); this module parses and checks the arguments and reports progress on stderr.
@@ -23,10 +23,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help=COMMANDS["export-qps"][1],
         description=(
             "Plan RHO with a sequential-QP back-end on the built-in random maps (seeds 0..N-1) and write "
-            "every QP its solver was given: OUT/<name>.npz (P, q, G, h, A, b, lb, ub; reference x, obj, "
-            "status; numpy.savez, no pickle; qpsolvers.Problem.load reads it), OUT/index.csv (name, n, "
-            "m_ineq, m_eq, seed, subproblem, iteration, solver, status, ref_objective) and "
-            "OUT/README.txt (the format). Earlier rho-s*.npz files in OUT are replaced."
+            "every QP its solver was given: OUT/<name>.npz (P, q, G, h, A, b, lb, ub, A and b None as "
+            "qpsolvers writes None; reference x, obj, status; numpy.savez, read without pickle; "
+            "qpsolvers.Problem.load reads it), OUT/index.csv (name, n, m_ineq, m_eq, seed, subproblem, "
+            "iteration, solver, status, ref_objective), OUT/README.txt (the format) and OUT/rho_qps.py, "
+            "a qpbenchmark test set: `qpbenchmark OUT/rho_qps.py --results-path OUT/r.csv run`. "
+            "Earlier rho-s*.npz files in OUT are replaced."
         ),
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )

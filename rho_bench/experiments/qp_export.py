@@ -6,8 +6,7 @@ QP the back-end handed to its solver, with that solver's answer as the reference
 
 Format (read by ``qpsolvers.Problem.load`` and by :func:`load_problem`)
 ------------------------------------------------------------------------
-One ``<name>.npz`` per QP, written with ``numpy.savez`` (no object arrays: ``np.load(...,
-allow_pickle=False)`` reads it). The problem is
+One ``<name>.npz`` per QP, written with ``numpy.savez``. The problem is
 
     minimise ½ xᵀ P x + qᵀ x   subject to   G x ≤ h,   A x = b,   lb ≤ x ≤ ub
 
@@ -16,8 +15,8 @@ key         shape / dtype meaning
 =========== ============= ================================================================
 P           (n, n) f8     dense, symmetric positive definite Hessian
 q           (n,) f8       linear cost
-G, h        (m, n), (m,)  inequality rows (``m_ineq = m``)
-A, b        (0, n), (0,)  equality rows: none in this family (empty arrays, not absent)
+G, h        (m, n), (m,)  inequality rows (``m_ineq = m > 0``)
+A, b        ``None``      equality rows: none in this family (``m_eq = 0``)
 lb, ub      (n,) f8       variable bounds (all finite)
 x           (n,) f8       reference solution (the recording solver's), empty if it found none
 obj         () f8         ½ xᵀPx + qᵀx at ``x`` (NaN if none)
@@ -29,6 +28,14 @@ subproblem  () i8         sub-problem (receding-horizon step) within the plan, f
 iteration   () i8         outer SQP iteration within the sub-problem, from 1
 scale       () f8         unit of the variables (m): the waypoint step is ``scale · x[:2k]``
 =========== ============= ================================================================
+
+The absent block is stored as ``qpsolvers.Problem.save`` stores None: a 0-d object array, which
+``np.load(..., allow_pickle=False)`` refuses to read (``ValueError``) and ``qpsolvers.Problem.load``
+therefore returns as None. Read the files with ``allow_pickle=False`` (no reader needs pickle):
+every other entry is a plain array. ``rho_qps.py`` beside the files is a qpbenchmark test set over
+them (:mod:`rho_bench.experiments.qpbenchmark_set`)::
+
+    qpbenchmark DIR/rho_qps.py --results-path DIR/results.csv run --author NAME
 
 Variables: ``x = [Δ_2, ..., Δ_n, (t_1..t_k,) σ] / scale`` (see :class:`solvers.qp_sqp.QPRecord`).
 Names are ``rho-s{seed:04d}-p{subproblem:03d}-i{iteration:02d}``. ``index.csv`` lists one row per
@@ -50,11 +57,13 @@ from numpy.typing import NDArray
 
 import solvers
 from rho_bench.experiments.config import MAX_SEED
+from rho_bench.experiments.qpbenchmark_set import write_module
 from rho_bench.planners.registry import run_planner
 from rho_bench.worlds.random_map import random_world
 from solvers.qp_sqp import QPRecord, recording
 
 __all__ = [
+    "ABSENT",
     "INDEX_COLUMNS",
     "INDEX_FILE",
     "MAX_PLANS",
@@ -74,6 +83,8 @@ INDEX_FILE = "index.csv"
 #: Largest number of plans one export may run (seeds 0..MAX_PLANS-1).
 MAX_PLANS = min(1000, MAX_SEED + 1)
 _PREFIX = "rho-s"
+#: How the absent equality block is stored: what ``qpsolvers.Problem.save`` writes for None.
+ABSENT = np.array(None, dtype=object)
 
 
 @dataclass
@@ -112,7 +123,7 @@ class QPCase:
     ----------
     name : str
     problem : qpsolvers.Problem
-        ``A``/``b`` are None (the file's empty arrays).
+        ``A``, ``b`` are None (absent).
     x : ndarray, shape (n,) or None
         Reference solution, None if the reference solver found none.
     obj : float
@@ -170,8 +181,8 @@ def _arrays(rec: QPRecord, seed: int, subproblem: int) -> dict[str, NDArray]:
         "q": q,
         "G": np.asarray(pb.G, dtype=float).reshape(-1, n),
         "h": np.asarray(pb.h, dtype=float).reshape(-1),
-        "A": np.zeros((0, n)),
-        "b": np.zeros(0),
+        "A": ABSENT,
+        "b": ABSENT,
         "lb": np.asarray(pb.lb, dtype=float),
         "ub": np.asarray(pb.ub, dtype=float),
         "x": x,
@@ -191,7 +202,8 @@ def export_qps(
     backend: str = "qp-daqp",
     on_plan: Callable[[int, int, str], None] | None = None,
 ) -> ExportSummary:
-    """Plan RHO on random maps ``0..plans-1`` and write every QP it met to ``out`` (module docstring).
+    """Plan RHO on random maps ``0..plans-1`` and write every QP it met to ``out`` (module docstring),
+    with ``index.csv``, ``README.txt`` and the qpbenchmark test-set module ``rho_qps.py``.
 
     Files of an earlier export in ``out`` (``rho-s*.npz``) are removed first, so the folder and
     ``index.csv`` agree.
@@ -263,6 +275,7 @@ def export_qps(
         writer.writerows(rows)
     tmp.replace(root / INDEX_FILE)
     (root / "README.txt").write_text(_readme(summary), encoding="utf-8")
+    write_module(root, summary.problems, summary.plans, summary.backend)
     return summary
 
 
@@ -289,11 +302,16 @@ def read_index(folder: str | Path) -> list[dict[str, Any]]:
 
 
 def load_problem(path: str | Path) -> QPCase:
-    """Read one exported ``.npz`` (``allow_pickle=False``) into a :class:`QPCase`."""
+    """Read one exported ``.npz`` (``allow_pickle=False``; absent blocks are None) into a :class:`QPCase`."""
     path = Path(path)
+    a: dict[str, Any] = {}
     with np.load(path, allow_pickle=False) as d:
-        a = {k: d[k] for k in d.files}
-    problem = qpsolvers.Problem(a["P"], a["q"], a["G"], a["h"], None, None, a["lb"], a["ub"])
+        for k in d.files:
+            try:
+                a[k] = d[k]
+            except ValueError:  # an absent block (ABSENT), as qpsolvers.Problem.load reads it
+                a[k] = None
+    problem = qpsolvers.Problem(a["P"], a["q"], a["G"], a["h"], a["A"], a["b"], a["lb"], a["ub"])
     x = a["x"] if a["x"].size else None
     meta = {k: int(a[k]) for k in ("seed", "subproblem", "iteration")}
     meta["scale"] = float(a["scale"])
