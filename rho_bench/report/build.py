@@ -13,6 +13,13 @@ import pandas as pd
 
 from rho_bench.experiments.store import read_results
 from rho_bench.report import figures as F
+from rho_bench.report.constraints import (
+    CONSTRAINTS_FILE,
+    ReportVersions,
+    constraints_text,
+    header_lines,
+    report_versions,
+)
 from rho_bench.report.maps import map_scores
 from rho_bench.report.tables import (
     Table,
@@ -63,7 +70,9 @@ def _meta(results: Path | None) -> list[dict[str, Any]]:
     return out
 
 
-def _header(df: pd.DataFrame, command: str, meta: list[dict[str, Any]], now: _dt.datetime) -> list[str]:
+def _header(
+    df: pd.DataFrame, command: str, meta: list[dict[str, Any]], now: _dt.datetime, rv: ReportVersions
+) -> list[str]:
     lines = ["# rho-bench report", ""]
     lines.append(f"- Generated: {now.strftime('%Y-%m-%d %H:%M UTC')}")
     lines.append(f"- Report command: `{command}`")
@@ -87,6 +96,7 @@ def _header(df: pd.DataFrame, command: str, meta: list[dict[str, Any]], now: _dt
         lines.append(
             "- Versions: " + ", ".join(f"{k} {'/'.join(sorted(v))}" for k, v in sorted(vers.items()))
         )
+    lines += header_lines(rv)
     lines.append("")
     return lines
 
@@ -109,7 +119,8 @@ def write_report(
     now: _dt.datetime | None = None,
     figures: bool = True,
 ) -> Path:
-    """Write ``out/report.md``, its PNG figures and ``out/results.csv``; returns the Markdown path.
+    """Write ``out/report.md``, its PNG figures, ``out/results.csv`` and ``out/constraints.txt``
+    (the library versions, :mod:`rho_bench.report.constraints`); returns the Markdown path.
 
     Parameters
     ----------
@@ -138,7 +149,8 @@ def write_report(
     command = command or "rho-bench " + " ".join(sys.argv[1:])
     meta = _meta(src if src is not None and src.is_dir() else None)
 
-    lines = _header(df, command, meta, now)
+    rv = report_versions(df)
+    lines = _header(df, command, meta, now, rv)
     lines += ["## Runs", ""] + _tables(run_overview(df), "No runs in these results.")
     lines += ["## Solver comparison", ""] + _tables(solver_summary(df), "No plan runs in these results.")
     lines += ["## Paper Table I: Case 1 memory error", ""] + _tables(
@@ -174,6 +186,7 @@ def write_report(
     path = out / "report.md"
     path.write_text("\n".join(lines).rstrip() + "\n", encoding="utf-8")
     df.drop(columns=[c for c in ("path",) if c in df.columns]).to_csv(out / "results.csv", index=False)
+    (out / CONSTRAINTS_FILE).write_text(constraints_text(rv), encoding="utf-8")
     return path
 
 
