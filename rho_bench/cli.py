@@ -54,12 +54,17 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
-    # deferred: importing the worlds floor (numpy, pandas, ...) is the command's cost, not --help's
-    from rho_bench.worlds.disk_cache import settings as cache_settings  # noqa: PLC0415
-
     try:
+        # deferred: importing the worlds floor (numpy, pandas, ...) is the command's cost, not --help's
+        from rho_bench.worlds.disk_cache import settings as cache_settings  # noqa: PLC0415
+
         with cache_settings(getattr(args, "cache_dir", None), getattr(args, "no_cache", False)):
             return int(args.func(args) or 0)
+    except ModuleNotFoundError as exc:  # the environment: a library not installed (the message says which)
+        if args.debug:
+            raise
+        print(f"rho-bench {args.command}: error: {exc}", file=sys.stderr)
+        return 2
     except (ValueError, TypeError) as exc:  # bad input: one clear line, no traceback
         if args.debug:
             raise

@@ -7,6 +7,7 @@ one ``MEMORIES.add`` line in :mod:`rho_bench.worlds.memories` (or an entry point
 nothing above it (planners, evaluation, experiments, report, commands).
 """
 
+import rho_bench.worlds._check_jupedsim  # noqa: F401  (first: a missing simulator is one clear line)
 from rho_bench.worlds.catalog import SCENARIOS, ScenarioKind, scenario_kind
 from rho_bench.worlds.crowd_sim import ActiveInterval, attractor_schedule, simulate
 from rho_bench.worlds.datasets import data_dir, load_atc, load_atc_hours, load_edinburgh, load_eth_ucy
