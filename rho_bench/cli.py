@@ -49,7 +49,13 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit code."""
     words = sys.argv[1:] if argv is None else list(argv)
     command = _command_of(words)
-    parser = build_parser(only=command) if command is not None else build_parser(only="")
+    try:  # a command's parser imports its floors
+        parser = build_parser(only=command) if command is not None else build_parser(only="")
+    except ModuleNotFoundError as exc:  # the environment: a library not installed (the message says which)
+        if "--debug" in words:
+            raise
+        print(f"rho-bench {command}: error: {exc}", file=sys.stderr)
+        return 2
     args = parser.parse_args(words)
     if not getattr(args, "func", None):
         parser.print_help()
