@@ -135,3 +135,18 @@ def _project_requires() -> list[str]:
 def test_the_dev_extra_is_pinned_too():
     pins = report_versions(_frame()).pins
     assert pins["pytest"] == metadata.version("pytest")
+
+
+def test_below_a_package_installed_in_another_version_pip_chooses():
+    """cvxpy recorded in another version than installed: what the installed cvxpy needs (sparsediffpy,
+    whose range changed between cvxpy 1.9.3 and 1.9.4) is left unpinned, or pip could not resolve."""
+    cvxpy = metadata.version("cvxpy")
+    needs = {Requirement(r).name for r in metadata.requires("cvxpy") or [] if Requirement(r).marker is None}
+    rv = report_versions(_frame({"cvxpy": "0.0.1", "numpy": NUMPY}))
+    assert rv.pins["cvxpy"] == "0.0.1" and rv.pins["numpy"] == NUMPY  # recorded: pinned, even below cvxpy
+    assert "scipy" in needs and "scipy" in rv.unpinned and "scipy" not in rv.pins
+    assert "numpy" not in rv.unpinned and "matplotlib" in rv.pins  # not below cvxpy: pinned as installed
+    assert f"Left to pip: {', '.join(rv.unpinned)}" in constraints_text(rv)
+    assert any(line.startswith("- Not pinned in `constraints.txt`") for line in header_lines(rv))
+    same = report_versions(_frame({"cvxpy": cvxpy}))
+    assert same.unpinned == () and same.pins["scipy"] == metadata.version("scipy")

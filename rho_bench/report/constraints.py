@@ -13,6 +13,10 @@ distribution is pinned:
   requirements with all extras, followed through each installed distribution's own requirements,
   markers evaluated here). The rows do not record these, so the installed version is the best
   evidence there is; it is exact when the report is written in the environment that ran the sweeps.
+  Except below a recorded package that is installed here in another version: the unrecorded
+  distributions it needs (and theirs, down to recorded ones) are left to pip, as their installed
+  versions are what the *installed* version wanted (cvxpy 1.9.4 needs sparsediffpy 0.10, the
+  recorded 1.9.3 needs < 0.7); the file and the header name them.
 
 The project itself is not pinned. :func:`version_differences` compares the pins with what is
 installed; the report's header lists the differences.
@@ -37,6 +41,7 @@ __all__ = [
     "ReportVersions",
     "constraints_text",
     "dependency_closure",
+    "dependency_graph",
     "header_lines",
     "project_requirements",
     "recorded_versions",
@@ -62,11 +67,15 @@ class ReportVersions:
         The names pinned as the rows recorded them (the others as installed).
     mixed : dict
         Name -> {version: rows} for packages the rows recorded in more than one version.
+    unpinned : tuple of str
+        Installed dependencies left to pip: they sit below a recorded package that is installed here
+        in another version, so their installed versions need not fit the recorded one.
     """
 
     pins: dict[str, str]
     recorded: frozenset[str] = frozenset()
     mixed: dict[str, dict[str, int]] = field(default_factory=dict)
+    unpinned: tuple[str, ...] = ()
 
 
 def recorded_versions(df: pd.DataFrame) -> tuple[dict[str, str], dict[str, dict[str, int]]]:
@@ -133,49 +142,75 @@ def project_requirements() -> list[str]:
     return out
 
 
-def dependency_closure(requirements: Iterable[str]) -> dict[str, str]:
-    """Installed distributions that ``requirements`` need, transitively: canonical name -> version.
+def dependency_graph(requirements: Iterable[str]) -> tuple[dict[str, str], dict[str, set[str]]]:
+    """Installed distributions that ``requirements`` need, transitively, and who needs whom.
 
     Each requirement's extras are followed; markers are evaluated for this interpreter. A
     requirement that is not installed (or not valid) is skipped, and so are its dependencies.
+
+    Returns
+    -------
+    (versions, children)
+        ``versions``: canonical name -> installed version (:data:`PROJECT` left out);
+        ``children``: canonical name -> the installed distributions it requires.
     """
     found: dict[str, str] = {}
+    children: dict[str, set[str]] = {}
     extras_seen: dict[str, set[str]] = {}
-    stack: list[tuple[str, frozenset[str]]] = []
+    stack: list[tuple[str | None, str, frozenset[str]]] = []
     for raw in requirements:
         try:
             req = Requirement(raw)
         except InvalidRequirement:
             continue
         if _applies(req, ()):
-            stack.append((req.name, frozenset(req.extras)))
+            stack.append((None, req.name, frozenset(req.extras)))
     while stack:
-        name, extras = stack.pop()
-        key = canonicalize_name(name)
-        seen = extras_seen.get(key)
-        if seen is not None and extras <= seen:
-            continue
+        parent, name, extras = stack.pop()
         dist = _installed(name)
         if dist is None:
             continue
+        key = canonicalize_name(dist.metadata["Name"])
+        if parent is not None:
+            children.setdefault(parent, set()).add(key)
+        seen = extras_seen.get(key)
+        if seen is not None and extras <= seen:
+            continue
         extras_seen[key] = (seen or set()) | set(extras)
-        found[canonicalize_name(dist.metadata["Name"])] = dist.version
+        found[key] = dist.version
         for raw in dist.requires or []:
             try:
                 req = Requirement(raw)
             except InvalidRequirement:
                 continue
             if _applies(req, extras_seen[key]):
-                stack.append((req.name, frozenset(req.extras)))
+                stack.append((key, req.name, frozenset(req.extras)))
     found.pop(PROJECT, None)
-    return found
+    return found, children
+
+
+def dependency_closure(requirements: Iterable[str]) -> dict[str, str]:
+    """The ``versions`` of :func:`dependency_graph`: canonical name -> installed version."""
+    return dependency_graph(requirements)[0]
 
 
 def report_versions(df: pd.DataFrame) -> ReportVersions:
-    """The pins for a report of ``df`` (module docstring: recorded versions win, else installed)."""
+    """The pins for a report of ``df`` (module docstring: recorded versions win, else installed;
+    nothing pinned below a package installed in another version than the rows recorded)."""
     recorded, mixed = recorded_versions(df)
-    pins = {**dependency_closure(project_requirements()), **recorded}
-    return ReportVersions(dict(sorted(pins.items())), frozenset(recorded), mixed)
+    installed, children = dependency_graph(project_requirements())
+    # below a recorded package installed here in another version, the installed versions are those
+    # its *installed* version wanted (cvxpy 1.9.4 wants sparsediffpy 0.10, the recorded 1.9.3 < 0.7)
+    stack = [n for n, v in recorded.items() if installed.get(n) != v]
+    below: set[str] = set()
+    while stack:  # down through unrecorded distributions (a recorded one is pinned, and so is its own)
+        for child in children.get(stack.pop(), ()):
+            if child not in below and child not in recorded:
+                below.add(child)
+                stack.append(child)
+    unpinned = tuple(sorted(n for n in below if n in installed))
+    pins = {**{n: v for n, v in installed.items() if n not in unpinned}, **recorded}
+    return ReportVersions(dict(sorted(pins.items())), frozenset(recorded), mixed, unpinned)
 
 
 def version_differences(rv: ReportVersions) -> list[tuple[str, str, str | None]]:
@@ -195,11 +230,16 @@ def constraints_text(rv: ReportVersions) -> str:
         "# pip constraints: the library versions of the report beside this file (rho-bench report).",
         "#   pip install -c constraints.txt -e '.[dev]'",
         f"# {len(rv.recorded)} pinned as the result rows recorded them, "
-        f"{len(rv.pins) - len(rv.recorded)} as installed where the report was written.",
+        f"{len(rv.pins) - len(rv.recorded)} as installed where this file was written.",
     ]
     for name, per in rv.mixed.items():
         rows = ", ".join(f"{v}: {n} rows" for v, n in per.items())
         head.append(f"# {name}: the rows recorded several versions ({rows}); the most common is pinned.")
+    if rv.unpinned:
+        head.append(
+            f"# Left to pip: {', '.join(rv.unpinned)} (needed by a package installed there in another "
+            "version than the rows recorded)."
+        )
     return "\n".join(head + [f"{name}=={version}" for name, version in rv.pins.items()]) + "\n"
 
 
@@ -219,6 +259,11 @@ def header_lines(rv: ReportVersions, file_name: str = CONSTRAINTS_FILE) -> list[
         lines.append(f"- Installed versions differ from the report's: {items}")
     else:
         lines.append("- Installed versions: the same as the report's")
+    if rv.unpinned:
+        lines.append(
+            f"- Not pinned in `{file_name}` (needed by a package installed here in another version than "
+            f"the report's, so pip chooses them): {', '.join(rv.unpinned)}"
+        )
     for name, per in rv.mixed.items():
         rows = ", ".join(f"{v} in {n} rows" for v, n in per.items())
         lines.append(
