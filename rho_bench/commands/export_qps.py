@@ -27,7 +27,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "qpsolvers writes None; reference x, obj, status; numpy.savez, read without pickle; "
             "qpsolvers.Problem.load reads it), OUT/index.csv (name, n, m_ineq, m_eq, seed, subproblem, "
             "iteration, solver, status, ref_objective), OUT/README.txt (the format) and OUT/rho_qps.py, "
-            "a qpbenchmark test set: `qpbenchmark OUT/rho_qps.py --results-path OUT/r.csv run`. "
+            "a qpbenchmark test set: `qpbenchmark OUT/rho_qps.py --results-path OUT/r.csv run --author NAME` "
+            "(without --author qpbenchmark asks for the name its report gives). "
             "Earlier rho-s*.npz files in OUT are replaced."
         ),
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,

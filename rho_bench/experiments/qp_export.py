@@ -37,6 +37,8 @@ them (:mod:`rho_bench.experiments.qpbenchmark_set`)::
 
     qpbenchmark DIR/rho_qps.py --results-path DIR/results.csv run --author NAME
 
+(without ``--author`` qpbenchmark asks, after the run, for the name its report gives).
+
 Variables: ``x = [Δ_2, ..., Δ_n, (t_1..t_k,) σ] / scale`` (see :class:`solvers.qp_sqp.QPRecord`).
 Names are ``rho-s{seed:04d}-p{subproblem:03d}-i{iteration:02d}``. ``index.csv`` lists one row per
 file: ``name, n, m_ineq, m_eq, seed, subproblem, iteration, solver, status, ref_objective``; a
