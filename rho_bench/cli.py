@@ -49,17 +49,28 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit code."""
     words = sys.argv[1:] if argv is None else list(argv)
     command = _command_of(words)
-    parser = build_parser(only=command) if command is not None else build_parser(only="")
+    try:  # a command's parser imports its floors
+        parser = build_parser(only=command) if command is not None else build_parser(only="")
+    except ModuleNotFoundError as exc:  # the environment: a library not installed (the message says which)
+        if "--debug" in words:
+            raise
+        print(f"rho-bench {command}: error: {exc}", file=sys.stderr)
+        return 2
     args = parser.parse_args(words)
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
-    # deferred: importing the worlds floor (numpy, pandas, ...) is the command's cost, not --help's
-    from rho_bench.worlds.disk_cache import settings as cache_settings  # noqa: PLC0415
-
     try:
+        # deferred: importing the worlds floor (numpy, pandas, ...) is the command's cost, not --help's
+        from rho_bench.worlds.disk_cache import settings as cache_settings  # noqa: PLC0415
+
         with cache_settings(getattr(args, "cache_dir", None), getattr(args, "no_cache", False)):
             return int(args.func(args) or 0)
+    except ModuleNotFoundError as exc:  # the environment: a library not installed (the message says which)
+        if args.debug:
+            raise
+        print(f"rho-bench {args.command}: error: {exc}", file=sys.stderr)
+        return 2
     except (ValueError, TypeError) as exc:  # bad input: one clear line, no traceback
         if args.debug:
             raise
