@@ -53,18 +53,18 @@ __all__ = [
     "DEFAULT_YARDSTICK",
     "YardstickKind",
     "make_yardstick",
-    "ROBOT_CROWD_V0",
-    "ROBOT_CROWD_KAPPA",
-    "ROBOT_CROWD_FIT",
+    "ROBOT_CROWD_ASTAR_V0",
+    "ROBOT_CROWD_ASTAR_KAPPA",
+    "ROBOT_CROWD_ASTAR_FIT",
 ]
 
-#: ``robot-crowd`` free speed v0 (m/s), frozen from the calibration in the module docstring.
-ROBOT_CROWD_V0: float = 0.2884308948185148
-#: ``robot-crowd`` slow-down κ (m²), frozen from the calibration in the module docstring.
-ROBOT_CROWD_KAPPA: float = 3.890863985101673
-#: The calibration data and result the constants come from (module docstring; units in
+#: ``robot-crowd-astar`` free speed v0 (m/s), frozen from the A*-only calibration (module docstring).
+ROBOT_CROWD_ASTAR_V0: float = 0.2884308948185148
+#: ``robot-crowd-astar`` slow-down κ (m²), frozen from the A*-only calibration (module docstring).
+ROBOT_CROWD_ASTAR_KAPPA: float = 3.890863985101673
+#: The A*-only calibration data and result its constants come from (module docstring; units in
 #: :class:`~rho_bench.evaluation.calibration.CalibrationFit`).
-ROBOT_CROWD_FIT: dict[str, object] = {
+ROBOT_CROWD_ASTAR_FIT: dict[str, object] = {
     "scenario": "case2",
     "seeds": list(range(100, 110)),
     "crowds": [30, 60, 100],
@@ -104,7 +104,7 @@ YARDSTICKS.add(
     "robot-crowd",
     YardstickKind(
         "robot-crowd",
-        lambda v0: LinearCrowdModel(v0=ROBOT_CROWD_V0, kappa=ROBOT_CROWD_KAPPA),
+        lambda v0: LinearCrowdModel(v0=ROBOT_CROWD_ASTAR_V0, kappa=ROBOT_CROWD_ASTAR_KAPPA),
         "v0/(1+kappa*rho), calibrated once on A* vs the paper's Table II (frozen)",
     ),
 )
