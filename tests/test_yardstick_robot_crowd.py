@@ -9,7 +9,9 @@ from memory.grid import DensityMap, Grid
 from rho_bench.evaluation.calibration import PAPER_ASTAR_S, PathCase, calibrate_cases, fit_linear
 from rho_bench.evaluation.travel_time import LinearCrowdModel, travel_time, travel_time_static
 from rho_bench.evaluation.yardsticks import (
-    ROBOT_CROWD_FIT,
+    ROBOT_CROWD_ASTAR_FIT,
+    ROBOT_CROWD_ASTAR_KAPPA,
+    ROBOT_CROWD_ASTAR_V0,
     ROBOT_CROWD_KAPPA,
     ROBOT_CROWD_V0,
     YARDSTICKS,
@@ -52,21 +54,24 @@ def test_registry():
     assert m.v0 == ROBOT_CROWD_V0 and m.kappa == ROBOT_CROWD_KAPPA
     assert make_yardstick("robot-crowd", 0.7).v0 == ROBOT_CROWD_V0
     assert (m.piece, m.width, m.quad_step) == (1.0, 1.0, 0.1)
+    # the A*-only fit stays registered under its own name
+    a = make_yardstick("robot-crowd-astar", 1.0)
+    assert (a.v0, a.kappa) == (ROBOT_CROWD_ASTAR_V0, ROBOT_CROWD_ASTAR_KAPPA) != (m.v0, m.kappa)
 
 
-def test_frozen_constants_reproduce_the_recorded_fit():
-    fit = ROBOT_CROWD_FIT
+def test_frozen_astar_constants_reproduce_the_recorded_fit():
+    fit = ROBOT_CROWD_ASTAR_FIT
     assert fit["crowds"] == [30, 60, 100]
     assert fit["targets_s"] == [PAPER_ASTAR_S[k] for k in fit["crowds"]]
     L = np.asarray(fit["mean_length_m"])
     D = np.asarray(fit["mean_load"])
     T = np.asarray(fit["targets_s"])
-    pred = (L + ROBOT_CROWD_KAPPA * D) / ROBOT_CROWD_V0
+    pred = (L + ROBOT_CROWD_ASTAR_KAPPA * D) / ROBOT_CROWD_ASTAR_V0
     np.testing.assert_allclose(pred - T, fit["residuals_s"], atol=1e-3)
     # the least squares on the recorded data gives the frozen constants back
     v0, kappa, res = fit_linear(L, D, T)
-    assert v0 == pytest.approx(ROBOT_CROWD_V0, rel=1e-5)
-    assert kappa == pytest.approx(ROBOT_CROWD_KAPPA, rel=1e-5)
+    assert v0 == pytest.approx(ROBOT_CROWD_ASTAR_V0, rel=1e-5)
+    assert kappa == pytest.approx(ROBOT_CROWD_ASTAR_KAPPA, rel=1e-5)
     np.testing.assert_allclose(res, fit["residuals_s"], atol=1e-3)
 
 

@@ -92,7 +92,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--yardstick",
         default=DEFAULT_YARDSTICK,
-        help="travel-time model: weidmann, robot-crowd (`rho-bench list` names them)",
+        help="travel-time model: weidmann, robot-crowd, robot-crowd-astar (`rho-bench list` names them)",
     )
     p.add_argument("--no-closed-loop", action="store_true", help="skip the ORCA closed-loop check")
     p.add_argument(

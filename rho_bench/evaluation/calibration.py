@@ -108,6 +108,7 @@ __all__ = [
     "CorridorReader",
     "planner_cases",
     "cell_features",
+    "Reading",
     "read_fixed_point",
     "record_cells",
     "fit_form",
@@ -738,38 +739,89 @@ class NineCellFit:
 # the fixed point and the record
 
 
+@dataclass(frozen=True)
+class Reading:
+    """A form variant's reading at its fixed point (:func:`read_fixed_point`).
+
+    Attributes
+    ----------
+    v0 : float
+        The speed (m/s) the features were read at.
+    features : ndarray, shape (cells, len(FEATURES))
+    runs : ndarray, shape (paths, len(FEATURES))
+    iterations : int
+        Readings taken (iterations and bisection steps).
+    converged : bool
+        False if the fit left the physical range (1/v0 <= 0) or no fixed point was bracketed.
+    gap : float
+        ``|v0 of the least squares on these features − v0|`` (m/s): at most ``tol`` at a fixed point;
+        at a jump of the reading (see :func:`read_fixed_point`), the jump's height.
+    """
+
+    v0: float
+    features: NDArray[np.float64]
+    runs: NDArray[np.float64]
+    iterations: int
+    converged: bool
+    gap: float
+
+
 def read_fixed_point(
     readers: Sequence[CorridorReader],
     variant: str,
     v0_start: float,
     tol: float = 1e-9,
-    max_iter: int = 100,
-) -> tuple[float, NDArray[np.float64], NDArray[np.float64], int, bool]:
-    """Iterate one form variant's least squares and the reading to a fixed point in ``v0``.
+    max_iter: int = 60,
+) -> Reading:
+    """The reading of one form variant at its fixed point in ``v0``.
 
-    Returns
-    -------
-    v0 : float
-        The speed (m/s) the returned features were read at.
-    features : ndarray, shape (cells, len(FEATURES))
-    runs : ndarray, shape (paths, len(FEATURES))
-    iterations : int
-    converged : bool
-        False if ``max_iter`` was reached or the fit left the physical range (1/v0 <= 0).
+    ``g(v)`` is the free speed of the variant's least squares on the loads read at ``v``. Iterating
+    ``v ← g(v)`` stops when ``|g(v) − v| <= tol``. The reading is piecewise constant in ``v`` (arrival
+    times round to the crowd's frames), so ``g`` jumps, and the iteration can cycle around a jump
+    that steps over ``g(v) = v``: then (or after ``max_iter`` iterations) ``h = g − v`` is bisected
+    between the two nearest speeds read with ``h > 0`` below and ``h < 0`` above, down to ``tol``,
+    and the end with the smaller ``|h|`` is returned (``gap`` = its ``|h|``).
     """
     cols = _COLUMNS[variant]
-    v0 = float(v0_start)
-    for it in range(1, max_iter + 1):
-        keys, F, runs = cell_features(readers, v0)
-        theta = _ls(_design(F, cols), _targets(keys))
-        a = float(theta[cols.index("length_m")])
-        if not (math.isfinite(a) and a > 0):
-            return v0, F, runs, it, False
-        if abs(1.0 / a - v0) <= tol:
-            return v0, F, runs, it, True
-        v0 = 1.0 / a
-    keys, F, runs = cell_features(readers, v0)
-    return v0, F, runs, max_iter, False
+    seen: dict[float, tuple[float, NDArray[np.float64], NDArray[np.float64]]] = {}
+
+    def read(v: float) -> float:
+        keys, F, runs = cell_features(readers, v)
+        a = float(_ls(_design(F, cols), _targets(keys))[cols.index("length_m")])
+        h = 1.0 / a - v if (math.isfinite(a) and a > 0) else math.nan
+        seen[v] = (h, F, runs)
+        return h
+
+    def result(v: float, ok: bool) -> Reading:
+        h, F, runs = seen[v]
+        return Reading(v, F, runs, len(seen), ok, abs(h))
+
+    v = float(v0_start)
+    for _ in range(max_iter):
+        h = read(v)
+        if not math.isfinite(h):
+            return result(v, False)
+        if abs(h) <= tol:
+            return result(v, True)
+        if (v + h) in seen:  # a cycle
+            break
+        v = v + h
+    pos = [u for u, (hu, *_) in seen.items() if hu > 0]
+    neg = [u for u, (hu, *_) in seen.items() if hu < 0]
+    below = [u for u in pos if any(w > u for w in neg)]
+    if not below:
+        return result(min(seen, key=lambda u: abs(seen[u][0])), False)
+    lo = max(below)
+    hi = min(w for w in neg if w > lo)
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        h = read(mid)
+        if not math.isfinite(h):
+            return result(mid, False)
+        if abs(h) <= tol:
+            return result(mid, True)
+        lo, hi = (mid, hi) if h > 0 else (lo, mid)
+    return result(min((lo, hi), key=lambda u: abs(seen[u][0])), True)
 
 
 def record_cells(
@@ -790,14 +842,23 @@ def record_cells(
     start = v0_start
     for v in _COLUMNS:
         t1 = time.perf_counter()
-        v0, F, runs, it, ok = read_fixed_point(readers, v, start, tol=tol)
-        variants[v] = {"v0_read": v0, "iterations": it, "converged": ok, "features": F.tolist()}
+        rd = read_fixed_point(readers, v, start, tol=tol)
+        variants[v] = {
+            "v0_read": rd.v0,
+            "readings": rd.iterations,
+            "converged": rd.converged,
+            "gap": rd.gap,
+            "features": rd.features.tolist(),
+        }
         if v == "linear":
-            start = v0
-            per_run = runs
+            start = rd.v0
+            per_run = rd.runs
         if progress is not None:
-            state = "converged" if ok else "NOT converged"
-            progress(f"{v}: v0 = {v0:.6f} m/s, {it} iterations, {state} ({time.perf_counter() - t1:.1f} s)")
+            state = "converged" if rd.converged else "NOT converged"
+            progress(
+                f"{v}: read at v0 = {rd.v0:.7f} m/s ({rd.iterations} readings, {state}, gap "
+                f"{rd.gap:.1e} m/s, {time.perf_counter() - t1:.1f} s)"
+            )
     out: dict[str, Any] = {
         "scenario": scenario,
         "seeds": sorted({c.seed for c in cases}),
@@ -837,7 +898,16 @@ def record_cells(
 
 
 def fit_record(record: Mapping[str, Any], level: float = LEVEL) -> NineCellFit:
-    """Fit every form on a record of :func:`record_cells` and apply rules R3–R5."""
+    """Fit every form on a record of :func:`record_cells` and apply rules R3–R5.
+
+    Raises
+    ------
+    ValueError
+        On a record without its ``cells``, ``variants`` or ``straight_m``, or with other features.
+    """
+    missing = [k for k in ("cells", "variants", "straight_m") if k not in record]
+    if missing:
+        raise ValueError(f"record: no {', '.join(missing)} (not a record of this command)")
     cells = [(str(c["planner"]), str(c["memory"]), int(c["crowd"])) for c in record["cells"]]
     if list(record.get("features", FEATURES)) != list(FEATURES):
         raise ValueError(f"record: features {record.get('features')} are not {list(FEATURES)}")
@@ -929,13 +999,19 @@ def _astar_only_fit() -> FormFit:
 def run_time(run: Mapping[str, Any], fit: FormFit, coef: ArrayLike1 | None = None) -> float:
     """Travel time (s) of one stored run under ``fit`` (θ = ``coef``), from its corridor columns.
 
-    The run needs ``corridor_length_m`` and ``corridor_load`` (and, for a form reading ``S_p`` with
-    p ≠ 1, ``corridor_load_p``: ``S_p`` read at that p); see :func:`~rho_bench.evaluation.scoring.score_plan`.
+    The run needs ``corridor_length_m`` and ``corridor_load`` (``S_1``), the columns
+    :func:`~rho_bench.evaluation.scoring.score_plan` stores.
+
+    Raises
+    ------
+    ValueError
+        If ``fit`` reads a load other than ``S_1`` (a ``power`` or ``quadratic`` form: rows do not
+        carry it).
     """
+    extra = [c for c in fit.columns if c not in ("one", "length_m", "load_p1")]
+    if extra:
+        raise ValueError(f"fit: a stored row carries L and S_1 only, the {fit.form} form reads {extra}")
     feats = {"length_m": float(run["corridor_length_m"]), "load_p1": float(run["corridor_load"])}
-    for c in fit.columns:
-        if c.startswith("load_p") and c not in feats:
-            feats[c] = float(run["corridor_load_p"])
     return float(fit.time(feats, coef))
 
 
@@ -1080,6 +1156,15 @@ def _print_fit(nine: NineCellFit) -> None:
             f"[{ff.t_free_lo_s:.2f}, {ff.t_free_hi_s:.2f}]; physical: {ff.physical}"
         )
     print(f"chosen: {nine.chosen} ({nine.reason})")
+    print("the paper's RHO T_s against the largest any path could have (T_ben - T_free) / T_ben:")
+    print("benchmark crowd  paper T_s   max A*-only   max nine-cell [95 % bounds]")
+    for r in paper_reading(nine):
+        print(
+            f"{r['benchmark']:<9} {r['crowd']:>5}  {100 * r['paper_ts']:8.2f} %  "
+            f"{100 * r['ts_max_astar_only']:9.2f} %  {100 * r['ts_max_nine_cell']:9.2f} % "
+            f"[{100 * r['ts_max_nine_high']:.2f}, "
+            f"{100 * r['ts_max_nine_low']:.2f}] %"
+        )
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -133,8 +133,11 @@ def score_plan(
         ``status`` and ``message`` (after the status rule of the module docstring), ``success``,
         ``eq31_cost`` (m), ``weighted_length_m``, ``density_integral`` (truth at t0, people/m),
         ``min_clearance_m``, ``max_turn_deg``, ``yardstick``, ``travel_time_s`` (space–time),
-        ``travel_time_static_s``, ``free_time_s`` (length / v0), ``closed_loop_time_s`` (None unless
-        the robot arrived) and ``closed_loop_*`` summary columns when the closed loop ran.
+        ``travel_time_static_s``, ``free_time_s`` (length / v0), ``corridor_length_m`` (m) and
+        ``corridor_load`` (``Σ ℓ_k ρ_k`` over the yardstick's corridor pieces, people/m, read
+        space–time at the yardstick's speed: what :func:`~rho_bench.evaluation.calibration.run_time`
+        re-weighs under another fit), ``closed_loop_time_s`` (None unless the robot arrived) and
+        ``closed_loop_*`` summary columns when the closed loop ran.
     """
     path = result.path
     truth0 = scoring.truth(scoring.t0)
@@ -161,6 +164,8 @@ def score_plan(
         "travel_time_s": tt.total_s,
         "travel_time_static_s": travel_time_static(path, truth0, scoring.travel).total_s,
         "free_time_s": tt.free_s,
+        "corridor_length_m": tt.length_m,
+        "corridor_load": float(np.sum(tt.lengths * tt.rho)),
         "closed_loop_time_s": None,
     }
     if out["success"] and outside_bounds(path, world.bounds) > 1e-6:  # a path must stay on the map
