@@ -136,7 +136,9 @@ def test_report_has_every_section_and_matching_numbers(tmp_path, monkeypatch):
     assert first[3] == f"{sgm['rho/casadi-ipopt']:.4f}"
     assert first[4] == f"{sgm['rho/casadi-ipopt'] / best:.2f}"
     assert any(
-        ln.split(" | ")[4] == "1.00" for ln in md.splitlines() if ln.startswith("| ") and "crowd" not in ln
+        ln.split(" | ")[4:5] == ["1.00"]
+        for ln in md.splitlines()
+        if ln.startswith("| ") and "crowd" not in ln
     )
 
     # Table II: A* mean ± CI of travel time at crowd 30, and paper values

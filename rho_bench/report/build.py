@@ -20,6 +20,7 @@ from rho_bench.report.constraints import (
     header_lines,
     report_versions,
 )
+from rho_bench.report.fidelity import fidelity_tables
 from rho_bench.report.maps import map_scores
 from rho_bench.report.tables import (
     Table,
@@ -37,12 +38,15 @@ from rho_bench.report.tables import (
     table_iv,
     to_markdown,
 )
+from rho_bench.report.verdict import verdict_tables
 
 __all__ = ["write_report", "SECTIONS"]
 
 #: Section headings, in order; every report has all of them.
 SECTIONS: tuple[str, ...] = (
     "Runs",
+    "The verdict on the paper's Case 2 claim, on the paper's method",
+    "Fidelity to the paper",
     "Solver comparison",
     "Paper Table I: Case 1 memory error",
     "Paper Table II: Case 2 travel time",
@@ -152,6 +156,10 @@ def write_report(
     rv = report_versions(df)
     lines = _header(df, command, meta, now, rv)
     lines += ["## Runs", ""] + _tables(run_overview(df), "No runs in these results.")
+    lines += ["## The verdict on the paper's Case 2 claim, on the paper's method", ""] + _tables(
+        verdict_tables(df), "No Case 2 plans on the robot-crowd yardstick."
+    )
+    lines += ["## Fidelity to the paper", ""] + _tables(fidelity_tables(df), "")
     lines += ["## Solver comparison", ""] + _tables(solver_summary(df), "No plan runs in these results.")
     lines += ["## Paper Table I: Case 1 memory error", ""] + _tables(
         table_i(df), "No Case 1 memory evaluations."
