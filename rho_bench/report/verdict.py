@@ -177,10 +177,17 @@ def oracle_seeds(df: pd.DataFrame, crowd: int = 100) -> Table | None:
 
 
 def verdict_tables(df: pd.DataFrame) -> list[Table]:
-    """The oracle and framework comparisons (see the module docstring) and the per-seed evidence."""
+    """The oracle and framework comparisons (see the module docstring), their sensitivity to the
+    yardstick and the per-seed evidence, per experiment (one parameter set per planner and memory)."""
     rows = _rows(df)
     if not len(rows):
         return []
+    if "experiment" in rows and rows["experiment"].nunique() > 1:
+        out = []
+        for exp, g in rows.groupby("experiment", sort=True):
+            for t in verdict_tables(g.assign(experiment=None)):
+                out.append(Table(f"{exp}: {t.title}", t.frame, t.note))
+        return out
     out = []
     t = _table(
         rows,
