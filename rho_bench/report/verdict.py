@@ -141,6 +141,19 @@ def _max_detour(path_json: Any, start: np.ndarray, goal: np.ndarray) -> float:
     return float(np.abs((p - start) @ n).max())
 
 
+def _t(g: pd.DataFrame, seed: int) -> str:
+    """A reached plan's travel time (s); ``–`` for a plan that did not reach (its time is partial)."""
+    if seed not in g.index or g.at[seed, "status"] != "reached":
+        return "–"
+    return f"{g.at[seed, 'travel_time_s']:.1f}"
+
+
+def _dt(a: pd.DataFrame, b: pd.DataFrame, seed: int) -> str:
+    if _t(a, seed) == "–" or _t(b, seed) == "–":
+        return "–"
+    return f"{a.at[seed, 'travel_time_s'] - b.at[seed, 'travel_time_s']:+.1f}"
+
+
 def oracle_seeds(df: pd.DataFrame, crowd: int = 100) -> Table | None:
     """Per seed, ``rho+truth`` and ``rho-warm+truth`` against ``cg1+truth`` at ``crowd``: the evidence."""
     rows = _rows(df)
@@ -156,10 +169,10 @@ def oracle_seeds(df: pd.DataFrame, crowd: int = 100) -> Table | None:
         d_l = run_options(r.at[s, "options"]).get("d_l", math.nan)
         rec = {
             "seed": int(s), "rho status": r.at[s, "status"],
-            "rho T (s)": f"{r.at[s, 'travel_time_s']:.1f}",
-            "rho-warm T (s)": f"{w.at[s, 'travel_time_s']:.1f}" if s in w.index else "–",
-            "cg1 T (s)": f"{c.at[s, 'travel_time_s']:.1f}",
-            "rho − cg1 (s)": f"{r.at[s, 'travel_time_s'] - c.at[s, 'travel_time_s']:+.1f}",
+            "rho T (s)": _t(r, s),
+            "rho-warm T (s)": _t(w, s),
+            "cg1 T (s)": _t(c, s),
+            "rho − cg1 (s)": _dt(r, c, s),
             "rho length (m)": f"{r.at[s, 'path_length_m']:.1f}",
             "cg1 length (m)": f"{c.at[s, 'path_length_m']:.1f}",
             "rho detour (m)": f"{_max_detour(r.at[s, 'path'], start, goal):.1f}",
@@ -172,7 +185,8 @@ def oracle_seeds(df: pd.DataFrame, crowd: int = 100) -> Table | None:
         "and CG1",
         pd.DataFrame(recs),
         "Detour: the largest distance of the path from the straight start–goal line. Where CG1's detour "
-        "is far longer than RHO's look-ahead d_l, no sub-problem of RHO can see the way round.",
+        "is far longer than RHO's look-ahead d_l, no sub-problem of RHO can see the way round. – : the plan "
+        "did not reach (its status says why), so its travel time is not comparable.",
     )
 
 
