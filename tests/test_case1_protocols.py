@@ -16,7 +16,7 @@ from rho_bench.cli import main
 from rho_bench.evaluation.memory_errors import memory_errors
 from rho_bench.worlds import load_scenario
 from rho_bench.worlds.crowd_sim import attracted_at
-from rho_bench.worlds.memories import (
+from rho_bench.memory_lineup import (
     PAPER_FOV_RADIUS,
     AnomalousScan,
     anomalous_positions,

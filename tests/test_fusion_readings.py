@@ -26,7 +26,7 @@ from memory import (
 )
 from rho_bench.experiments.config import load_experiment
 from rho_bench.report.fusion import CASE1_SCENARIOS, SELECTION_SCENARIOS, select_reading
-from rho_bench.worlds.memories import (
+from rho_bench.memory_lineup import (
     CHOSEN_READING,
     GAMMA_SIGMA,
     GAMMA_UNIT,

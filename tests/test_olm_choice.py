@@ -17,7 +17,7 @@ from rho_bench.experiments.config import validate_specs
 from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.tasks import RESERVED_OPTIONS, execute
 from rho_bench.worlds import load_scenario
-from rho_bench.worlds import memories as wm
+from rho_bench import memory_lineup as wm
 
 
 @pytest.fixture(scope="module")

@@ -18,7 +18,7 @@ from rho_bench import cli
 from rho_bench.experiments import tasks
 from rho_bench.worlds import disk_cache as dc
 from rho_bench.worlds import instances, load_scenario, simulate
-from rho_bench.worlds import memories as wm
+from rho_bench import memory_lineup as wm
 
 ROOT = Path(__file__).resolve().parents[1]
 T_SHORT = 8.0  # s: short runs keep the simulations cheap

@@ -22,7 +22,7 @@ from rho_bench.experiments.config import builtin_experiments
 from rho_bench.experiments.tasks import TASKS
 from rho_bench.planners.registry import PLANNERS
 from rho_bench.worlds.catalog import SCENARIOS, all_scenarios
-from rho_bench.worlds.memories import MEMORIES, OLMS
+from rho_bench.memory_lineup import MEMORIES, OLMS
 
 __all__ = ["register", "main", "collect", "describe"]
 

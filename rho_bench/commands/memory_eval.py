@@ -46,7 +46,7 @@ from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.tasks import execute
 from rho_bench.report.paper import TABLE_I
 from rho_bench.worlds.catalog import RECORDED_PREFIX
-from rho_bench.worlds.memories import MEMORIES, MEMORY_NAMES, OLMS
+from rho_bench.memory_lineup import MEMORIES, MEMORY_NAMES, OLMS
 
 __all__ = ["register", "run"]
 

@@ -3,18 +3,18 @@
 For one scenario and seed:
 
 1. the OLM is fitted on regular runs (anomaly off, training seeds,
-   :func:`~rho_bench.worlds.memories.fit_olm`); the evaluated run (anomaly on, ``seed``) never trains it;
+   :func:`~rho_bench.memory_lineup.fit_olm`); the evaluated run (anomaly on, ``seed``) never trains it;
 2. from ``evaluation.observe_at`` for ``observe_for`` s the memories are fed, by the scenario's
    ``evaluation.protocol``: ``robot`` — the robot's sensor (the scenario's ``[sensor]``: field of
    view, occlusion, noise, misses, false positives) observes everyone
-   (:func:`~rho_bench.worlds.memories.feed_sensor`), each memory of the line-up the same detections;
+   (:func:`~rho_bench.memory_lineup.feed_sensor`), each memory of the line-up the same detections;
    ``paper`` — the paper's Section IV-A feed, as printed: "For simplicity, we extract the
    coordinates of anomalous pedestrians to represent sensor tracking results in the PUM model. In
    the case of the PPUM model, which requires a GMM input, we manually introduce some white noise."
    PUM observes the exact positions of the anomalous pedestrians (those an attractor holds), PPUM
    (every reading) the same positions plus white noise of ``sensor.noise_sd`` m; each memory's
    cells within 1.5 m of a position it is given are in view
-   (:func:`~rho_bench.worlds.memories.feed_anomalous`); ``paper-symmetric`` — ours: the same feed,
+   (:func:`~rho_bench.memory_lineup.feed_anomalous`); ``paper-symmetric`` — ours: the same feed,
    but every memory observes the noisy positions (what the ``paper`` protocol was before it followed
    the text). The truth's kernel is used throughout: each working memory spreads a tracked person
    by it (``person_sigma = sigma``) and the OLM is fitted on counts smoothed by it
@@ -25,7 +25,7 @@ For one scenario and seed:
    ``sqrt(mean_cells (p̂_mem − p̂_truth)²)``;
 4. the average over the window is each memory's score.
 
-The OLM's model is a choice (``olm``: :data:`~rho_bench.worlds.memories.OLMS`, ``fremen`` by
+The OLM's model is a choice (``olm``: :data:`~rho_bench.memory_lineup.OLMS`, ``fremen`` by
 default, ``whyte``, ``mean``); every memory of the line-up is built on the same fitted OLM.
 
 The real-data variants are in :mod:`rho_bench.evaluation.real_crowds`: ``real-atc``
@@ -44,7 +44,7 @@ from numpy.typing import NDArray
 
 from memory.grid import DensityMap
 from rho_bench.worlds.geometry import scenario_obstacles
-from rho_bench.worlds.memories import (
+from rho_bench.memory_lineup import (
     DEFAULT_OLM,
     MEMORY_NAMES,
     PAPER_PROTOCOLS,
@@ -123,18 +123,18 @@ def memory_errors(
     seed : int
         Evaluated run's seed (the sensor uses ``default_rng([seed, 11])``).
     memories : sequence of str
-        Names from :data:`~rho_bench.worlds.memories.MEMORY_NAMES` (and ``pum-occupancy``,
+        Names from :data:`~rho_bench.memory_lineup.MEMORY_NAMES` (and ``pum-occupancy``,
         ``ppum-occupancy-ageing``).
     sigma : float
         Ground-truth kernel σ (m).
     train_runs : int, optional
         Regular runs for the OLM; default ``scenario.evaluation.train_runs``.
     olm : str
-        The OLM's model (:data:`~rho_bench.worlds.memories.OLMS`): ``fremen`` (default), ``whyte``,
+        The OLM's model (:data:`~rho_bench.memory_lineup.OLMS`): ``fremen`` (default), ``whyte``,
         ``mean``.
     observed : list, optional
         Protocols ``paper`` and ``paper-symmetric`` only: one
-        :class:`~rho_bench.worlds.memories.AnomalousScan` per instant fed is appended to it (the
+        :class:`~rho_bench.memory_lineup.AnomalousScan` per instant fed is appended to it (the
         noisy and the exact positions, and the protocol).
 
     Raises

@@ -6,7 +6,7 @@
 - Grid: ``[-42, 50] × [-30, 26]`` m (the README's data extent, rounded out), 1 m cells.
 - OLM: :class:`memory.FreMEn` (order 2, 24 candidate periods, ``t_max`` = the fitted span) on
   people-per-cell counts in 60 s bins of the fit hours (Unix time stamps); ``olm`` picks another
-  model of :data:`~rho_bench.worlds.memories.OLMS` (``whyte``, ``mean``) fitted on the same counts.
+  model of :data:`~rho_bench.memory_lineup.OLMS` (``whyte``, ``mean``) fitted on the same counts.
 - Sensor: a fixed robot at the centre of the cell with the most people in the fit hours, 360°,
   10 m range, σ = 0.1 m, miss 5 %, 0.2 false positives per scan, 1 scan/s, and **no occlusion**
   (the data come without a geometry). It watches the evaluated hour from its start; every memory of
@@ -26,7 +26,7 @@ in time.
   so the grid stays ≤ 200 × 200 cells.
 - OLM: :class:`memory.FreMEn` (order 2, 24 candidate periods of the fitted span) on the people
   per cell of the fit part, each person spread by the truth's kernel (σ = 0.5 m,
-  :func:`~rho_bench.worlds.memories.kernel_count_series`), in bins of ``fit span / 30`` clipped to
+  :func:`~rho_bench.memory_lineup.kernel_count_series`), in bins of ``fit span / 30`` clipped to
   [5, 60] s (≥ 30 bins for short scenes, 1 min bins for long ones). The working memories spread a
   tracked person by the same σ (as in Case 1). ``fremen_order = 0`` gives the per-cell mean, as
   does ``olm = "mean"``; ``olm = "whyte"`` fits :class:`memory.WarpedHypertime` instead.
@@ -49,7 +49,7 @@ from formulations.obstacles import Obstacles
 from memory import Grid, OfflineMemory
 from rho_bench.evaluation.memory_errors import MemoryErrors, score_memories
 from rho_bench.worlds.datasets import load_atc_hours, load_scene
-from rho_bench.worlds.memories import (
+from rho_bench.memory_lineup import (
     DEFAULT_OLM,
     MEMORY_NAMES,
     build_memories,
@@ -167,7 +167,7 @@ def evaluate_real_atc_errors(
 ) -> MemoryErrors:
     """Score the memory line-up on the real ATC crowd (see the module docstring).
 
-    ``olm`` is the OLM's model (:data:`~rho_bench.worlds.memories.OLMS`, default ``fremen``).
+    ``olm`` is the OLM's model (:data:`~rho_bench.memory_lineup.OLMS`, default ``fremen``).
 
     Raises
     ------
@@ -257,7 +257,7 @@ def evaluate_recorded_errors(
     seed : int
         Seed of the sensor's noise, misses and false positives (``default_rng([seed, 11])``).
     memories : sequence of str
-        Memory names (:data:`~rho_bench.worlds.memories.MEMORIES`, not ``truth``).
+        Memory names (:data:`~rho_bench.memory_lineup.MEMORIES`, not ``truth``).
     fit_fraction : float
         Share of the recording's time span, from its start, that fits the OLM; in (0, 1).
     minutes : float, optional
@@ -271,7 +271,7 @@ def evaluate_recorded_errors(
     sensor_range, fov_deg : float
         Sensor range (m) and full field of view (degrees).
     olm : str
-        The OLM's model (:data:`~rho_bench.worlds.memories.OLMS`): ``fremen`` (default, of order
+        The OLM's model (:data:`~rho_bench.memory_lineup.OLMS`): ``fremen`` (default, of order
         ``fremen_order``), ``whyte``, ``mean``.
 
     Returns

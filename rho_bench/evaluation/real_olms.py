@@ -1,11 +1,11 @@
 """The OLMs on long real recordings: fitted on earlier hours or days, scored on later ones.
 
-No sensor and no fusion: each OLM's prediction (:data:`~rho_bench.worlds.memories.OLMS`: ``fremen``,
+No sensor and no fusion: each OLM's prediction (:data:`~rho_bench.memory_lineup.OLMS`: ``fremen``,
 ``whyte``, ``mean`` — the per-cell mean) at the centre of every 60 s bin of the evaluated part,
 normalised to sum 1 (Remark 1), against the bin's observed people per cell likewise normalised;
 RMSE over the cells, averaged over the bins of each evaluated hour or day. Both the fit's and the
 truth's counts spread each person by the truth's kernel (σ = 0.5 m,
-:func:`~rho_bench.worlds.memories.kernel_count_series`), after per-person resampling to 1 s
+:func:`~rho_bench.memory_lineup.kernel_count_series`), after per-person resampling to 1 s
 (:func:`~rho_bench.evaluation.real_crowds.resample`). Bins with nobody in them are not scored (a
 normalised empty map is undefined); their count is reported.
 
@@ -33,7 +33,7 @@ from memory import Grid
 from memory.gmm import normalize
 from rho_bench.evaluation.real_crowds import atc_grid, hour_start, recorded_grid, resample
 from rho_bench.worlds.datasets import data_dir, load_atc_hours, load_edinburgh
-from rho_bench.worlds.memories import OLMS, kernel_count_series, make_olm_model
+from rho_bench.memory_lineup import OLMS, kernel_count_series, make_olm_model
 from rho_bench.worlds.truth import DEFAULT_SIGMA
 
 __all__ = [

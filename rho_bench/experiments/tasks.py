@@ -70,7 +70,7 @@ from rho_bench.planners.registry import PLANNERS, planner_memory, run_planner
 from rho_bench.registry import Registry
 from rho_bench.worlds.catalog import RECORDED_PREFIX, parse_recorded
 from rho_bench.worlds.instances import Instance, corridor_endpoints, make_instance
-from rho_bench.worlds.memories import DEFAULT_OLM, OLMS
+from rho_bench.memory_lineup import DEFAULT_OLM, OLMS
 from rho_bench.worlds.random_map import random_world
 from rho_bench.worlds.scenario import load_scenario
 
@@ -216,7 +216,7 @@ def _instance(
 
 
 def _olm_of(opts: dict[str, Any]) -> str:
-    """The ``olm`` option (default ``fremen``), checked against :data:`~rho_bench.worlds.memories.OLMS`."""
+    """The ``olm`` option (default ``fremen``), checked against :data:`~rho_bench.memory_lineup.OLMS`."""
     olm = str(opts.get("olm", DEFAULT_OLM))
     OLMS.get(olm)  # ValueError "olm: unknown ..." naming the known kinds
     return olm

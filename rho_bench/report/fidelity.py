@@ -211,10 +211,10 @@ PARAMETERS: tuple[Parameter, ...] = (
               "rule of case2-fidelity-dev.toml"),
     Parameter("CG1 β", _const("rho_bench.planners.cg1", "DEFAULT_BETA"),
               "rule of case2-dev.toml / case2-fidelity-dev.toml (grid extended past its edge)"),
-    Parameter("PPUM γ (1/m²)", _const("rho_bench.worlds.memories", "GAMMA_UNIT"),
+    Parameter("PPUM γ (1/m²)", _const("rho_bench.memory_lineup", "GAMMA_UNIT"),
               "ours (eq. 29 row above)"),
-    Parameter("PUM τ (s)", _const("rho_bench.worlds.memories", "PUM_TAU"), "ours"),
-    Parameter("evidence ageing τ (s)", _const("rho_bench.worlds.memories", "AGEING_TAU"), "ours"),
+    Parameter("PUM τ (s)", _const("rho_bench.memory_lineup", "PUM_TAU"), "ours"),
+    Parameter("evidence ageing τ (s)", _const("rho_bench.memory_lineup", "AGEING_TAU"), "ours"),
 )
 
 
@@ -222,7 +222,7 @@ def _registered() -> dict[str, set[str]]:
     from rho_bench.evaluation.yardsticks import YARDSTICKS
     from rho_bench.planners.registry import PLANNERS
     from rho_bench.worlds.catalog import SCENARIOS
-    from rho_bench.worlds.memories import MEMORIES, OLMS
+    from rho_bench.memory_lineup import MEMORIES, OLMS
 
     return {
         "planner": set(PLANNERS.names()),

@@ -25,7 +25,7 @@ import pandas as pd
 
 from rho_bench.report import paper
 from rho_bench.report.stats import mean_ci
-from rho_bench.worlds.memories import (
+from rho_bench.memory_lineup import (
     CHOSEN_READING,
     PPUM_READINGS,
     PRINTED_READING,

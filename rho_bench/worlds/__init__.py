@@ -2,8 +2,8 @@
 ground truth, the memories a world feeds, recorded crowds, and the snapshot every planner gets.
 
 Registries here: :data:`~rho_bench.worlds.catalog.SCENARIOS` (every world a run can be set in) and
-:data:`~rho_bench.worlds.memories.MEMORIES` (every crowd memory, ``truth`` included). A new memory is
-one ``MEMORIES.add`` line in :mod:`rho_bench.worlds.memories` (or an entry point). This floor imports
+:data:`~rho_bench.memory_lineup.MEMORIES` (every crowd memory, ``truth`` included). A new memory is
+one ``MEMORIES.add`` line in :mod:`rho_bench.memory_lineup` (or an entry point). This floor imports
 nothing above it (planners, evaluation, experiments, report, commands).
 """
 
@@ -13,7 +13,7 @@ from rho_bench.worlds.crowd_sim import ActiveInterval, attractor_schedule, simul
 from rho_bench.worlds.datasets import data_dir, load_atc, load_atc_hours, load_edinburgh, load_eth_ucy
 from rho_bench.worlds.geometry import obstacle_circles, scenario_obstacles, walkable_polygon
 from rho_bench.worlds.instances import Instance, corridor_endpoints, make_instance
-from rho_bench.worlds.memories import MEMORIES, MemoryKind
+from rho_bench.memory_lineup import MEMORIES, MemoryKind
 from rho_bench.worlds.random_map import random_world
 from rho_bench.worlds.scenario import Scenario, list_scenarios, load_scenario, parse_scenario
 from rho_bench.worlds.sensor import Sensor, line_of_sight

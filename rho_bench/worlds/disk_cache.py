@@ -92,7 +92,7 @@ SIM_MODULES = (
     "rho_bench.worlds.disk_cache",
 )
 #: Modules whose source turns crowd tables into a fitted OLM (besides :data:`SIM_MODULES` and the
-#: fit functions of :mod:`rho_bench.worlds.memories`, passed by the caller).
+#: fit functions of :mod:`rho_bench.memory_lineup`, passed by the caller).
 OLM_MODULES = ("rho_bench.worlds.truth", "memory.fremen", "memory.hypertime", "memory.grid", "memory._checks")
 #: Distributions whose versions are part of the code version.
 LIBRARIES = ("numpy", "pandas", "jupedsim", "shapely", "scipy")
@@ -437,7 +437,7 @@ def cached_olm(
     sigma : float
         Person kernel (m) of the training counts.
     olm : str
-        The OLM kind (:data:`rho_bench.worlds.memories.OLMS` name), part of the key.
+        The OLM kind (:data:`rho_bench.memory_lineup.OLMS` name), part of the key.
     settings : mapping
         JSON-able settings of the model (e.g. FreMEn's ``order``, ``n_periods``), part of the key.
     build : callable

@@ -4,7 +4,7 @@
 from the same seed), builds the chosen memory, lets it observe through the robot's sensor from
 ``evaluation.observe_at`` to ``min(observe_at + observe_for, t_plan)`` (a scenario with
 ``evaluation.protocol = "paper"`` or ``"paper-symmetric"`` is fed the anomalous pedestrians instead,
-:func:`~rho_bench.worlds.memories.feed_anomalous`: under ``paper`` a PUM gets their exact positions,
+:func:`~rho_bench.memory_lineup.feed_anomalous`: under ``paper`` a PUM gets their exact positions,
 any other memory noisy ones), and wraps everything in an
 :class:`Instance`. All planners of one instance share its ``world`` (the same memory estimate —
 the paper's Case 2: "all the planning algorithms utilized the same memory information").
@@ -12,9 +12,9 @@ the paper's Case 2: "all the planning algorithms utilized the same memory inform
 Memories (``memory=``):
 
 - ``"ppum"`` (default): PPUM, normalized BPA, on an OLM fitted on regular runs of the same layout
-  (:func:`~rho_bench.worlds.memories.fit_olm`); ``world.density`` is ``estimate(t_plan)``, the
-  mass of "crowded" per cell. Any other name of :data:`~rho_bench.worlds.memories.MEMORIES` too.
-  The OLM's model is ``olm=`` (:data:`~rho_bench.worlds.memories.OLMS`; default ``fremen``).
+  (:func:`~rho_bench.memory_lineup.fit_olm`); ``world.density`` is ``estimate(t_plan)``, the
+  mass of "crowded" per cell. Any other name of :data:`~rho_bench.memory_lineup.MEMORIES` too.
+  The OLM's model is ``olm=`` (:data:`~rho_bench.memory_lineup.OLMS`; default ``fremen``).
 - ``"truth"``: no memory; ``world.density`` is the ground truth at ``t_plan`` in people/m² (a
   perfect-knowledge upper bound, and much cheaper: no training runs).
 """
@@ -34,7 +34,7 @@ from formulations.obstacles import Obstacles
 from memory import OfflineOnly
 from memory.grid import DensityMap, Grid
 from rho_bench.worlds.geometry import scenario_obstacles
-from rho_bench.worlds.memories import (
+from rho_bench.memory_lineup import (
     DEFAULT_OLM,
     MEMORIES,
     OLMS,
@@ -134,7 +134,7 @@ def make_instance(
     t_plan : float, optional
         Planning time (s); default ``scenario.evaluation.t_plan``. Must lie within the run.
     memory : str
-        A :data:`rho_bench.worlds.memories.MEMORIES` name (see the module docstring). Default ``"ppum"``.
+        A :data:`rho_bench.memory_lineup.MEMORIES` name (see the module docstring). Default ``"ppum"``.
     n_anomaly_events : int, optional
         Case 3.2's N_a (random anomaly events in the run).
     duration : float, optional
@@ -144,7 +144,7 @@ def make_instance(
     sigma : float
         Ground-truth kernel σ (m).
     olm : str
-        The off-line memory's model (:data:`rho_bench.worlds.memories.OLMS`), default ``fremen``.
+        The off-line memory's model (:data:`rho_bench.memory_lineup.OLMS`), default ``fremen``.
 
     Raises
     ------
