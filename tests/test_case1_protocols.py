@@ -14,18 +14,17 @@ import pytest
 
 from rho_bench.cli import main
 from rho_bench.evaluation.memory_errors import memory_errors
+from rho_bench.memory_lineup import build_memories
 from rho_bench.worlds import load_scenario
 from rho_bench.worlds.crowd_sim import attracted_at
-from rho_bench.memory_lineup import (
+from rho_bench.worlds.feeds import (
     PAPER_FOV_RADIUS,
     AnomalousScan,
     anomalous_positions,
-    build_memories,
     exact_fed,
     feed_anomalous,
-    fit_olm,
-    simulate_cached,
 )
+from rho_bench.worlds.olm_fitting import fit_olm, simulate_cached
 from rho_bench.worlds.scenario import PROTOCOLS, parse_scenario
 from rho_bench.worlds.truth import DEFAULT_SIGMA
 

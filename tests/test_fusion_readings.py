@@ -25,7 +25,6 @@ from memory import (
     source_weight,
 )
 from rho_bench.experiments.config import load_experiment
-from rho_bench.report.fusion import CASE1_SCENARIOS, SELECTION_SCENARIOS, select_reading
 from rho_bench.memory_lineup import (
     CHOSEN_READING,
     GAMMA_SIGMA,
@@ -37,6 +36,7 @@ from rho_bench.memory_lineup import (
     PPUMReading,
     build_memories,
 )
+from rho_bench.report.fusion import CASE1_SCENARIOS, SELECTION_SCENARIOS, select_reading
 
 GRID = Grid((0.0, 0.0), 1.0, (8, 8))
 

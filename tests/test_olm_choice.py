@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 
 from memory import FreMEn, WarpedHypertime
+from rho_bench import memory_lineup as lineup
 from rho_bench.cli import main
 from rho_bench.evaluation.memory_errors import memory_errors
 from rho_bench.experiments.config import validate_specs
 from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.tasks import RESERVED_OPTIONS, execute
-from rho_bench.worlds import load_scenario
-from rho_bench import memory_lineup as wm
+from rho_bench.worlds import load_scenario, olm_fitting
 
 
 @pytest.fixture(scope="module")
@@ -28,18 +28,18 @@ def short_case1():
 
 
 def test_registry_lists_the_three_kinds(capsys):
-    assert wm.OLMS.names()[:3] == ["fremen", "whyte", "mean"]
-    assert wm.DEFAULT_OLM == "fremen"
+    assert lineup.OLMS.names()[:3] == ["fremen", "whyte", "mean"]
+    assert lineup.DEFAULT_OLM == "fremen"
     assert "olm" in RESERVED_OPTIONS
     assert main(["list", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["olms"][:3] == ["fremen", "whyte", "mean"]
-    assert isinstance(wm.make_olm_model("fremen", 10.0), FreMEn)
-    assert wm.make_olm_model("mean", 10.0).order == 0
-    assert isinstance(wm.make_olm_model("whyte", 10.0), WarpedHypertime)
+    assert isinstance(lineup.make_olm_model("fremen", 10.0), FreMEn)
+    assert lineup.make_olm_model("mean", 10.0).order == 0
+    assert isinstance(lineup.make_olm_model("whyte", 10.0), WarpedHypertime)
 
 
 def test_the_olm_kind_changes_the_fit_and_the_result(short_case1):
-    fits = {k: wm.fit_olm(short_case1, 0, sigma=0.5, olm=k) for k in ("fremen", "whyte", "mean")}
+    fits = {k: olm_fitting.fit_olm(short_case1, 0, sigma=0.5, olm=k) for k in ("fremen", "whyte", "mean")}
     t = 44.0
     c = {k: f.counts(t) for k, f in fits.items()}
     assert not np.allclose(c["fremen"], c["mean"]) and not np.allclose(c["fremen"], c["whyte"])
@@ -53,7 +53,7 @@ def test_the_olm_kind_changes_the_fit_and_the_result(short_case1):
 
 def test_unknown_olm_names_the_key(short_case1):
     with pytest.raises(ValueError, match=r"^olm: unknown 'bogus'; known: fremen, whyte, mean"):
-        wm.fit_olm(short_case1, 0, olm="bogus")
+        olm_fitting.fit_olm(short_case1, 0, olm="bogus")
     spec = RunSpec(
         experiment="t", task="memory-eval", scenario="case1-anomaly1", seed=0, options=(("olm", "bogus"),)
     )
@@ -70,15 +70,15 @@ def test_the_kind_is_part_of_the_cache_key(short_case1, world_cache_dir: Path):
 
     s = short_case1.replace(agent_radius=0.21)  # a world no other test fits
     before = entries()
-    wm.fit_olm(s, 3, runs=1, olm="fremen")
+    olm_fitting.fit_olm(s, 3, runs=1, olm="fremen")
     after_fremen = entries()
-    wm.fit_olm(s, 3, runs=1, olm="mean")
+    olm_fitting.fit_olm(s, 3, runs=1, olm="mean")
     after_mean = entries()
     assert len(after_fremen - before) == 1 and len(after_mean - after_fremen) == 1  # two keys
-    fresh = wm.fit_olm(s, 3, runs=1, olm="whyte")
+    fresh = olm_fitting.fit_olm(s, 3, runs=1, olm="whyte")
     after_whyte = entries()
     assert len(after_whyte - after_mean) == 1  # stored too (no pickle: to_arrays / from_arrays)
-    hit = wm.fit_olm(s, 3, runs=1, olm="whyte")
+    hit = olm_fitting.fit_olm(s, 3, runs=1, olm="whyte")
     assert entries() == after_whyte and isinstance(hit.model, WarpedHypertime)
     times = np.array([0.0, 11.3, 40.0, 51.5])
     assert np.array_equal(fresh.model.predict(times), hit.model.predict(times))  # bit-identical

@@ -17,8 +17,7 @@ import pytest
 from rho_bench import cli
 from rho_bench.experiments import tasks
 from rho_bench.worlds import disk_cache as dc
-from rho_bench.worlds import instances, load_scenario, simulate
-from rho_bench import memory_lineup as wm
+from rho_bench.worlds import instances, load_scenario, olm_fitting, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 T_SHORT = 8.0  # s: short runs keep the simulations cheap
@@ -29,9 +28,9 @@ def cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     """A private cache folder for one test (and no in-process memo of earlier runs)."""
     d = tmp_path / "cache"
     monkeypatch.setenv(dc.ENV_DIR, str(d))
-    wm.simulate_cached.cache_clear()
+    olm_fitting.simulate_cached.cache_clear()
     yield d
-    wm.simulate_cached.cache_clear()
+    olm_fitting.simulate_cached.cache_clear()
 
 
 def _entries(d: Path, kind: str = "sim") -> list[Path]:
@@ -81,15 +80,15 @@ def test_simulation_hit_is_identical_to_a_fresh_build(cache: Path) -> None:
 
 def test_olm_hit_is_identical_to_a_fresh_fit(cache: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     scn = load_scenario("case2").with_crowd(30)
-    fresh = wm.fit_olm(scn, 2, runs=2, duration=T_SHORT, sigma=0.3)
+    fresh = olm_fitting.fit_olm(scn, 2, runs=2, duration=T_SHORT, sigma=0.3)
     assert len(_entries(cache, "olm")) == 1 and len(_entries(cache, "sim")) == 2
-    wm.simulate_cached.cache_clear()
+    olm_fitting.simulate_cached.cache_clear()
 
     def no_simulation(*args, **kwargs):
         raise AssertionError("a cached OLM must not simulate its training runs")
 
-    monkeypatch.setattr(wm, "simulate", no_simulation)
-    hit = wm.fit_olm(scn, 2, runs=2, duration=T_SHORT, sigma=0.3)
+    monkeypatch.setattr(olm_fitting, "simulate", no_simulation)
+    hit = olm_fitting.fit_olm(scn, 2, runs=2, duration=T_SHORT, sigma=0.3)
     _, a = fresh.model.to_arrays()
     _, b = hit.model.to_arrays()
     assert a.keys() == b.keys()
@@ -149,10 +148,10 @@ def test_a_change_of_code_or_library_version_misses(cache: Path, monkeypatch: py
 
 
 def test_olm_key_includes_the_fit_function_source() -> None:
-    a = dc.code_version(dc.SIM_MODULES + dc.OLM_MODULES, wm._FIT_CODE)
-    b = dc.code_version(dc.SIM_MODULES + dc.OLM_MODULES, wm._FIT_CODE[:-1])
+    a = dc.code_version(dc.SIM_MODULES + dc.OLM_MODULES, olm_fitting._FIT_CODE)
+    b = dc.code_version(dc.SIM_MODULES + dc.OLM_MODULES, olm_fitting._FIT_CODE[:-1])
     assert a != b and len(a) == 64
-    assert a == dc.code_version(dc.SIM_MODULES + dc.OLM_MODULES, wm._FIT_CODE)
+    assert a == dc.code_version(dc.SIM_MODULES + dc.OLM_MODULES, olm_fitting._FIT_CODE)
 
 
 # ---- corruption ---------------------------------------------------------------------------
@@ -213,7 +212,7 @@ def test_cache_dir_default_and_environment(monkeypatch: pytest.MonkeyPatch, tmp_
 
 
 def _forget_in_process() -> None:
-    wm.simulate_cached.cache_clear()
+    olm_fitting.simulate_cached.cache_clear()
     tasks._instance.cache_clear()
     instances.clear_feeds()  # the memories fed in this process (they hold their OLM)
 

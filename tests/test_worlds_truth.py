@@ -50,7 +50,7 @@ def test_count_series_means_per_bin():
 
 
 def test_kernel_count_series_matches_the_truth_kernel():
-    from rho_bench.memory_lineup import kernel_count_series
+    from rho_bench.worlds.olm_fitting import kernel_count_series
 
     g = Grid((0.0, 0.0), 1.0, (6, 8))
     df = pd.DataFrame(

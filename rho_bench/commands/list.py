@@ -4,7 +4,8 @@ Scenarios are the registered ones followed by the recorded scenes found in the d
 (``recorded:<dataset>/<scene>``, one per scene file; see :mod:`rho_bench.worlds.catalog`).
 ``--json`` prints ``{"backends": [...], "planners": [...], "memories": [...], "olms": [...],
 "yardsticks": [...], "scenarios": [...], "experiments": [...], "tasks": [...], "excluded_backends": {name:
-reason}}``; the text form adds a one-line description of each entry, the back-ends a family knows but
+reason}}`` (every name, aliases included); the text form adds a one-line description of each entry
+(an alias reads "alias of <target>", so each entry is described once), the back-ends a family knows but
 cannot offer here (with the reason), and the back-end families or plug-ins that failed to load, with
 the reason.
 """
@@ -20,9 +21,10 @@ from rho_bench.commands.json_stdout import stdout_to_stderr
 from rho_bench.evaluation.yardsticks import YARDSTICKS
 from rho_bench.experiments.config import builtin_experiments
 from rho_bench.experiments.tasks import TASKS
-from rho_bench.planners.registry import PLANNERS
-from rho_bench.worlds.catalog import SCENARIOS, all_scenarios
 from rho_bench.memory_lineup import MEMORIES, OLMS
+from rho_bench.planners.registry import PLANNERS
+from rho_bench.registry import Registry
+from rho_bench.worlds.catalog import SCENARIOS, all_scenarios
 
 __all__ = ["register", "main", "collect", "describe"]
 
@@ -42,6 +44,19 @@ def collect() -> dict[str, object]:
     }
 
 
+def _descriptions(registry: Registry) -> dict[str, str]:
+    """Each name's ``description``; an alias's is ``alias of <target>`` (and its note)."""
+    aliases = registry.aliases()
+    out = {}
+    for name, entry in registry.entries().items():
+        a = aliases.get(name)
+        if a is None:
+            out[name] = entry.description
+        else:
+            out[name] = f"alias of {a.target}" + (f": {a.note}" if a.note else "")
+    return out
+
+
 def describe() -> dict[str, dict[str, str]]:
     """Every registry's names with a one-line description each."""
     planners = {
@@ -52,8 +67,8 @@ def describe() -> dict[str, dict[str, str]]:
     return {
         "backends": {n: "" for n in solvers.available()},
         "planners": planners,
-        "memories": {n: k.description for n, k in MEMORIES.entries().items()},
-        "olms": {n: k.description for n, k in OLMS.entries().items()},
+        "memories": _descriptions(MEMORIES),
+        "olms": _descriptions(OLMS),
         "yardsticks": {n: k.description for n, k in YARDSTICKS.entries().items()},
         "scenarios": {n: f"{k.kind}: {k.description}" for n, k in all_scenarios().items()},
         "experiments": builtin_experiments(),

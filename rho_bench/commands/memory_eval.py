@@ -44,9 +44,9 @@ from rho_bench.commands.json_stdout import stdout_to_stderr
 from rho_bench.experiments.config import MAX_SEED, MAX_SEEDS, validate_specs
 from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.tasks import execute
+from rho_bench.memory_lineup import MEMORIES, MEMORY_NAMES, OLMS
 from rho_bench.report.paper import TABLE_I
 from rho_bench.worlds.catalog import RECORDED_PREFIX
-from rho_bench.memory_lineup import MEMORIES, MEMORY_NAMES, OLMS
 
 __all__ = ["register", "run"]
 

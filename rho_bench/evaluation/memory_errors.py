@@ -3,18 +3,18 @@
 For one scenario and seed:
 
 1. the OLM is fitted on regular runs (anomaly off, training seeds,
-   :func:`~rho_bench.memory_lineup.fit_olm`); the evaluated run (anomaly on, ``seed``) never trains it;
+   :func:`~rho_bench.worlds.olm_fitting.fit_olm`); the evaluated run (anomaly on, ``seed``) never trains it;
 2. from ``evaluation.observe_at`` for ``observe_for`` s the memories are fed, by the scenario's
    ``evaluation.protocol``: ``robot`` — the robot's sensor (the scenario's ``[sensor]``: field of
    view, occlusion, noise, misses, false positives) observes everyone
-   (:func:`~rho_bench.memory_lineup.feed_sensor`), each memory of the line-up the same detections;
+   (:func:`~rho_bench.worlds.feeds.feed_sensor`), each memory of the line-up the same detections;
    ``paper`` — the paper's Section IV-A feed, as printed: "For simplicity, we extract the
    coordinates of anomalous pedestrians to represent sensor tracking results in the PUM model. In
    the case of the PPUM model, which requires a GMM input, we manually introduce some white noise."
    PUM observes the exact positions of the anomalous pedestrians (those an attractor holds), PPUM
    (every reading) the same positions plus white noise of ``sensor.noise_sd`` m; each memory's
    cells within 1.5 m of a position it is given are in view
-   (:func:`~rho_bench.memory_lineup.feed_anomalous`); ``paper-symmetric`` — ours: the same feed,
+   (:func:`~rho_bench.worlds.feeds.feed_anomalous`); ``paper-symmetric`` — ours: the same feed,
    but every memory observes the noisy positions (what the ``paper`` protocol was before it followed
    the text). The truth's kernel is used throughout: each working memory spreads a tracked person
    by it (``person_sigma = sigma``) and the OLM is fitted on counts smoothed by it
@@ -43,18 +43,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from memory.grid import DensityMap
+from rho_bench.memory_lineup import DEFAULT_OLM, MEMORY_NAMES, build_memories
+from rho_bench.worlds.feeds import PAPER_PROTOCOLS, feed_anomalous, feed_sensor, scan_times
 from rho_bench.worlds.geometry import scenario_obstacles
-from rho_bench.memory_lineup import (
-    DEFAULT_OLM,
-    MEMORY_NAMES,
-    PAPER_PROTOCOLS,
-    build_memories,
-    feed_anomalous,
-    feed_sensor,
-    fit_olm,
-    scan_times,
-    simulate_cached,
-)
+from rho_bench.worlds.olm_fitting import fit_olm, simulate_cached
 from rho_bench.worlds.scenario import Scenario, load_scenario
 from rho_bench.worlds.sensor import Sensor
 from rho_bench.worlds.truth import DEFAULT_SIGMA, normalized, truth_function
@@ -134,7 +126,7 @@ def memory_errors(
         ``mean``.
     observed : list, optional
         Protocols ``paper`` and ``paper-symmetric`` only: one
-        :class:`~rho_bench.memory_lineup.AnomalousScan` per instant fed is appended to it (the
+        :class:`~rho_bench.worlds.feeds.AnomalousScan` per instant fed is appended to it (the
         noisy and the exact positions, and the protocol).
 
     Raises

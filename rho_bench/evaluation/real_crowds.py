@@ -26,7 +26,7 @@ in time.
   so the grid stays ≤ 200 × 200 cells.
 - OLM: :class:`memory.FreMEn` (order 2, 24 candidate periods of the fitted span) on the people
   per cell of the fit part, each person spread by the truth's kernel (σ = 0.5 m,
-  :func:`~rho_bench.memory_lineup.kernel_count_series`), in bins of ``fit span / 30`` clipped to
+  :func:`~rho_bench.worlds.olm_fitting.kernel_count_series`), in bins of ``fit span / 30`` clipped to
   [5, 60] s (≥ 30 bins for short scenes, 1 min bins for long ones). The working memories spread a
   tracked person by the same σ (as in Case 1). ``fremen_order = 0`` gives the per-cell mean, as
   does ``olm = "mean"``; ``olm = "whyte"`` fits :class:`memory.WarpedHypertime` instead.
@@ -48,15 +48,10 @@ import pandas as pd
 from formulations.obstacles import Obstacles
 from memory import Grid, OfflineMemory
 from rho_bench.evaluation.memory_errors import MemoryErrors, score_memories
+from rho_bench.memory_lineup import DEFAULT_OLM, MEMORY_NAMES, build_memories, make_olm_model
 from rho_bench.worlds.datasets import load_atc_hours, load_scene
-from rho_bench.memory_lineup import (
-    DEFAULT_OLM,
-    MEMORY_NAMES,
-    build_memories,
-    kernel_count_series,
-    make_olm_model,
-    scan_times,
-)
+from rho_bench.worlds.feeds import scan_times
+from rho_bench.worlds.olm_fitting import kernel_count_series
 from rho_bench.worlds.scenario import SensorSpec
 from rho_bench.worlds.sensor import Sensor
 from rho_bench.worlds.trajectories import add_velocities

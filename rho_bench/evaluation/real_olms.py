@@ -5,7 +5,7 @@ No sensor and no fusion: each OLM's prediction (:data:`~rho_bench.memory_lineup.
 normalised to sum 1 (Remark 1), against the bin's observed people per cell likewise normalised;
 RMSE over the cells, averaged over the bins of each evaluated hour or day. Both the fit's and the
 truth's counts spread each person by the truth's kernel (σ = 0.5 m,
-:func:`~rho_bench.memory_lineup.kernel_count_series`), after per-person resampling to 1 s
+:func:`~rho_bench.worlds.olm_fitting.kernel_count_series`), after per-person resampling to 1 s
 (:func:`~rho_bench.evaluation.real_crowds.resample`). Bins with nobody in them are not scored (a
 normalised empty map is undefined); their count is reported.
 
@@ -32,8 +32,9 @@ import pandas as pd
 from memory import Grid
 from memory.gmm import normalize
 from rho_bench.evaluation.real_crowds import atc_grid, hour_start, recorded_grid, resample
+from rho_bench.memory_lineup import OLMS, make_olm_model
 from rho_bench.worlds.datasets import data_dir, load_atc_hours, load_edinburgh
-from rho_bench.memory_lineup import OLMS, kernel_count_series, make_olm_model
+from rho_bench.worlds.olm_fitting import kernel_count_series
 from rho_bench.worlds.truth import DEFAULT_SIGMA
 
 __all__ = [

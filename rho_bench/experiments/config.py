@@ -36,9 +36,9 @@ import solvers
 from rho_bench.evaluation.yardsticks import YARDSTICKS
 from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.tasks import RESERVED_OPTIONS, TASKS
+from rho_bench.memory_lineup import MEMORIES, OLMS
 from rho_bench.planners.registry import PLANNERS, check_planner_options
 from rho_bench.worlds.catalog import SCENARIOS, scenario_kind
-from rho_bench.memory_lineup import MEMORIES, OLMS
 from rho_bench.worlds.scenario import MAX_DURATION_S as SCENARIO_MAX_DURATION_S
 
 __all__ = [
@@ -53,7 +53,7 @@ __all__ = [
 
 #: Documented maxima: nothing beyond them is run (a typo of a few zeros must not start a year-long
 #: sweep or exhaust memory). Evaluated seeds stay below 1,000,000 so that no training run of the OLM
-#: (:func:`rho_bench.memory_lineup.training_seed`) reuses an evaluated run.
+#: (:func:`rho_bench.worlds.olm_fitting.training_seed`) reuses an evaluated run.
 MAX_SEED: int = 999_999
 #: Seeds per block, and runs per experiment after expansion.
 MAX_SEEDS: int = 10_000

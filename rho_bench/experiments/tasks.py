@@ -66,11 +66,11 @@ from rho_bench.evaluation.yardsticks import DEFAULT_YARDSTICK, ROBOT_CROWD_V0, Y
 from rho_bench.experiments.rows import SNAPSHOT_KEY, clean_row, plan_columns
 from rho_bench.experiments.snapshots import snapshot_id, snapshot_of_maps, snapshot_of_world
 from rho_bench.experiments.spec import RunSpec
+from rho_bench.memory_lineup import DEFAULT_OLM, OLMS
 from rho_bench.planners.registry import PLANNERS, planner_memory, run_planner
 from rho_bench.registry import Registry
 from rho_bench.worlds.catalog import RECORDED_PREFIX, parse_recorded
 from rho_bench.worlds.instances import Instance, corridor_endpoints, make_instance
-from rho_bench.memory_lineup import DEFAULT_OLM, OLMS
 from rho_bench.worlds.random_map import random_world
 from rho_bench.worlds.scenario import load_scenario
 

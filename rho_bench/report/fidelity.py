@@ -220,9 +220,9 @@ PARAMETERS: tuple[Parameter, ...] = (
 
 def _registered() -> dict[str, set[str]]:
     from rho_bench.evaluation.yardsticks import YARDSTICKS
+    from rho_bench.memory_lineup import MEMORIES, OLMS
     from rho_bench.planners.registry import PLANNERS
     from rho_bench.worlds.catalog import SCENARIOS
-    from rho_bench.memory_lineup import MEMORIES, OLMS
 
     return {
         "planner": set(PLANNERS.names()),

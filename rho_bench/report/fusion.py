@@ -23,8 +23,6 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
-from rho_bench.report import paper
-from rho_bench.report.stats import mean_ci
 from rho_bench.memory_lineup import (
     CHOSEN_READING,
     PPUM_READINGS,
@@ -32,6 +30,8 @@ from rho_bench.memory_lineup import (
     SHARED_READING,
     PPUMReading,
 )
+from rho_bench.report import paper
+from rho_bench.report.stats import mean_ci
 
 __all__ = [
     "CASE1_SCENARIOS",

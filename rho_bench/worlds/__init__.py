@@ -1,10 +1,11 @@
-"""Worlds, the lowest floor of :mod:`rho_bench`: scenarios, crowd simulation, the robot's sensor,
-ground truth, the memories a world feeds, recorded crowds, and the snapshot every planner gets.
+"""Worlds, the lowest floor of :mod:`rho_bench` with a world in it: scenarios, crowd simulation, the
+robot's sensor, ground truth, the OLM fitted on a world's regular runs (:mod:`~rho_bench.worlds.
+olm_fitting`), what a world feeds its memories (:mod:`~rho_bench.worlds.feeds`), recorded crowds, and
+the snapshot every planner gets.
 
-Registries here: :data:`~rho_bench.worlds.catalog.SCENARIOS` (every world a run can be set in) and
-:data:`~rho_bench.memory_lineup.MEMORIES` (every crowd memory, ``truth`` included). A new memory is
-one ``MEMORIES.add`` line in :mod:`rho_bench.memory_lineup` (or an entry point). This floor imports
-nothing above it (planners, evaluation, experiments, report, commands).
+Registry here: :data:`~rho_bench.worlds.catalog.SCENARIOS` (every world a run can be set in). The
+memories and OLM kinds are named one floor below, in :mod:`rho_bench.memory_lineup`, which knows no
+world. This floor imports nothing above it (planners, evaluation, experiments, report, commands).
 """
 
 import rho_bench.worlds._check_jupedsim  # noqa: F401  (first: a missing simulator is one clear line)
@@ -13,7 +14,6 @@ from rho_bench.worlds.crowd_sim import ActiveInterval, attractor_schedule, simul
 from rho_bench.worlds.datasets import data_dir, load_atc, load_atc_hours, load_edinburgh, load_eth_ucy
 from rho_bench.worlds.geometry import obstacle_circles, scenario_obstacles, walkable_polygon
 from rho_bench.worlds.instances import Instance, corridor_endpoints, make_instance
-from rho_bench.memory_lineup import MEMORIES, MemoryKind
 from rho_bench.worlds.random_map import random_world
 from rho_bench.worlds.scenario import Scenario, list_scenarios, load_scenario, parse_scenario
 from rho_bench.worlds.sensor import Sensor, line_of_sight
@@ -23,11 +23,9 @@ from rho_bench.worlds.truth import count_series, density_from_points, normalized
 
 __all__ = [
     "COLUMNS",
-    "MEMORIES",
     "SCENARIOS",
     "ActiveInterval",
     "Instance",
-    "MemoryKind",
     "Scenario",
     "ScenarioKind",
     "Sensor",

@@ -92,7 +92,7 @@ SIM_MODULES = (
     "rho_bench.worlds.disk_cache",
 )
 #: Modules whose source turns crowd tables into a fitted OLM (besides :data:`SIM_MODULES` and the
-#: fit functions of :mod:`rho_bench.memory_lineup`, passed by the caller).
+#: fit functions of :mod:`rho_bench.worlds.olm_fitting`, passed by the caller).
 OLM_MODULES = ("rho_bench.worlds.truth", "memory.fremen", "memory.hypertime", "memory.grid", "memory._checks")
 #: Distributions whose versions are part of the code version.
 LIBRARIES = ("numpy", "pandas", "jupedsim", "shapely", "scipy")

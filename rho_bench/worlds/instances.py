@@ -4,7 +4,7 @@
 from the same seed), builds the chosen memory, lets it observe through the robot's sensor from
 ``evaluation.observe_at`` to ``min(observe_at + observe_for, t_plan)`` (a scenario with
 ``evaluation.protocol = "paper"`` or ``"paper-symmetric"`` is fed the anomalous pedestrians instead,
-:func:`~rho_bench.memory_lineup.feed_anomalous`: under ``paper`` a PUM gets their exact positions,
+:func:`~rho_bench.worlds.feeds.feed_anomalous`: under ``paper`` a PUM gets their exact positions,
 any other memory noisy ones), and wraps everything in an
 :class:`Instance`. All planners of one instance share its ``world`` (the same memory estimate —
 the paper's Case 2: "all the planning algorithms utilized the same memory information").
@@ -12,7 +12,7 @@ the paper's Case 2: "all the planning algorithms utilized the same memory inform
 Memories (``memory=``):
 
 - ``"ppum"`` (default): PPUM, normalized BPA, on an OLM fitted on regular runs of the same layout
-  (:func:`~rho_bench.memory_lineup.fit_olm`); ``world.density`` is ``estimate(t_plan)``, the
+  (:func:`~rho_bench.worlds.olm_fitting.fit_olm`); ``world.density`` is ``estimate(t_plan)``, the
   mass of "crowded" per cell. Any other name of :data:`~rho_bench.memory_lineup.MEMORIES` too.
   The OLM's model is ``olm=`` (:data:`~rho_bench.memory_lineup.OLMS`; default ``fremen``).
 - ``"truth"``: no memory; ``world.density`` is the ground truth at ``t_plan`` in people/m² (a
@@ -33,19 +33,10 @@ from numpy.typing import NDArray
 from formulations.obstacles import Obstacles
 from memory import OfflineOnly
 from memory.grid import DensityMap, Grid
+from rho_bench.memory_lineup import DEFAULT_OLM, MEMORIES, OLMS, build_memories
+from rho_bench.worlds.feeds import PAPER_PROTOCOLS, feed_anomalous, feed_sensor, scan_times
 from rho_bench.worlds.geometry import scenario_obstacles
-from rho_bench.memory_lineup import (
-    DEFAULT_OLM,
-    MEMORIES,
-    OLMS,
-    PAPER_PROTOCOLS,
-    build_memories,
-    feed_anomalous,
-    feed_sensor,
-    fit_olm,
-    scan_times,
-    simulate_cached,
-)
+from rho_bench.worlds.olm_fitting import fit_olm, simulate_cached
 from rho_bench.worlds.scenario import Scenario, load_scenario
 from rho_bench.worlds.sensor import Sensor
 from rho_bench.worlds.snapshot import World

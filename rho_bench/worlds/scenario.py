@@ -497,7 +497,7 @@ class Evaluation:
     default) — the scenario's ``[sensor]`` (field of view, occlusion, noise, misses, false positives)
     observes everyone; ``"paper"`` — the paper's Section IV-A: the tracking result is the positions of
     the anomalous pedestrians (those an attractor holds), exact for PUM and with white noise of
-    ``sensor.noise_sd`` for PPUM (see :func:`rho_bench.memory_lineup.feed_anomalous`), at
+    ``sensor.noise_sd`` for PPUM (see :func:`rho_bench.worlds.feeds.feed_anomalous`), at
     ``sensor.rate`` Hz over the same ``[observe_at, observe_at + observe_for]``;
     ``"paper-symmetric"`` — ours: the same, but every memory gets the noisy positions.
     """
