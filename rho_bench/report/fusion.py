@@ -23,15 +23,15 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
-from rho_bench.report import paper
-from rho_bench.report.stats import mean_ci
-from rho_bench.worlds.memories import (
+from rho_bench.memory_lineup import (
     CHOSEN_READING,
     PPUM_READINGS,
     PRINTED_READING,
     SHARED_READING,
     PPUMReading,
 )
+from rho_bench.report import paper
+from rho_bench.report.stats import mean_ci
 
 __all__ = [
     "CASE1_SCENARIOS",
