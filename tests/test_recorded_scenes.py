@@ -16,8 +16,8 @@ import pytest
 
 from rho_bench.cli import main
 from rho_bench.evaluation.real_crowds import evaluate_recorded_errors, recorded_grid
+from rho_bench.experiments.scenarios import all_scenarios, parse_recorded, scenario_kind
 from rho_bench.worlds import datasets
-from rho_bench.worlds.catalog import all_scenarios, parse_recorded, scenario_kind
 
 
 def _write_eth_ucy(path: Path, seconds: float = 240.0, people: int = 60, seed: int = 0) -> None:

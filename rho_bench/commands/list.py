@@ -1,7 +1,7 @@
 """``rho-bench list``: every registry, i.e. what this machine can run.
 
 Scenarios are the registered ones followed by the recorded scenes found in the data folder now
-(``recorded:<dataset>/<scene>``, one per scene file; see :mod:`rho_bench.worlds.catalog`).
+(``recorded:<dataset>/<scene>``, one per scene file; see :mod:`rho_bench.experiments.scenarios`).
 ``--json`` prints ``{"backends": [...], "planners": [...], "memories": [...], "olms": [...],
 "yardsticks": [...], "scenarios": [...], "experiments": [...], "tasks": [...], "excluded_backends": {name:
 reason}}``; the text form adds a one-line description of each entry, the back-ends a family knows but
@@ -19,9 +19,9 @@ from rho_bench.commands import COMMANDS
 from rho_bench.commands.json_stdout import stdout_to_stderr
 from rho_bench.evaluation.yardsticks import YARDSTICKS
 from rho_bench.experiments.config import builtin_experiments
+from rho_bench.experiments.scenarios import SCENARIOS, all_scenarios
 from rho_bench.experiments.tasks import TASKS
 from rho_bench.planners.registry import PLANNERS
-from rho_bench.worlds.catalog import SCENARIOS, all_scenarios
 from rho_bench.worlds.memories import MEMORIES, OLMS
 
 __all__ = ["register", "main", "collect", "describe"]

@@ -42,10 +42,10 @@ from rho_bench.commands import COMMANDS
 from rho_bench.commands.arguments import add_cache_arguments, nonneg_int
 from rho_bench.commands.json_stdout import stdout_to_stderr
 from rho_bench.experiments.config import MAX_SEED, MAX_SEEDS, validate_specs
+from rho_bench.experiments.scenarios import scenario_entry
 from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.tasks import execute
-from rho_bench.report.paper import TABLE_I
-from rho_bench.worlds.catalog import RECORDED_PREFIX
+from rho_bench.report.paper import table_i
 from rho_bench.worlds.memories import MEMORIES, MEMORY_NAMES, OLMS
 
 __all__ = ["register", "run"]
@@ -127,17 +127,15 @@ def run(args: argparse.Namespace) -> int:
     if args.olm is not None:
         OLMS.get(args.olm)  # "olm: unknown ..." naming the known kinds
         options["olm"] = args.olm
-    if args.scenario == "real-atc":
-        minutes = 20.0 if args.eval_minutes is None else args.eval_minutes
-        options.update(fit_hours=args.fit_hours, eval_hour=args.eval_hour, minutes=minutes)
-    elif args.scenario.startswith(RECORDED_PREFIX):
-        for key, value in (
-            ("minutes", args.eval_minutes),
-            ("fit_fraction", args.fit_fraction),
-            ("fremen_order", args.fremen_order),
-        ):
-            if value is not None:
-                options[key] = value
+    given = {
+        "fit_hours": args.fit_hours,
+        "eval_hour": args.eval_hour,
+        "minutes": args.eval_minutes,
+        "fit_fraction": args.fit_fraction,
+        "fremen_order": args.fremen_order,
+    }
+    reads = scenario_entry(args.scenario).memory_options  # the options this scenario's evaluation reads
+    options.update({k: v for k, v in given.items() if v is not None and k in reads})
     specs = [
         RunSpec(
             experiment="memory-eval",
@@ -164,7 +162,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"{'memory':<28}{'RMSE':>12}{'± 95% CI':>12}{'paper':>10}")
         for k, v in means.items():
             ci = _ci95(v)
-            paper = TABLE_I.get(k, {}).get(args.scenario.removesuffix("-symmetric").removesuffix("-paper"))
+            paper = table_i(k, args.scenario)
             ps = f"{paper:.4f}" if paper is not None else "-"
             cis = "-" if math.isnan(ci) else f"{ci:.5f}"
             print(f"{k:<28}{v.mean():>12.5f}{cis:>12}{ps:>10}")

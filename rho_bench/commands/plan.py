@@ -39,12 +39,12 @@ from rho_bench.experiments.config import (
 )
 from rho_bench.experiments.rows import SNAPSHOT_KEY, plan_json
 from rho_bench.experiments.runner import make_row
+from rho_bench.experiments.scenarios import RANDOM_MAP, scenario_kind
 from rho_bench.experiments.spec import RunSpec
-from rho_bench.experiments.tasks import execute
+from rho_bench.experiments.tasks import TASKS, execute
 from rho_bench.planners.registry import PLANNERS, parse_planners
 from rho_bench.planners.result import PROFILE_EXTRA, PROFILE_PARTS
 from rho_bench.planners.rho import MAX_ITERATIONS, RHOConfig
-from rho_bench.worlds.catalog import scenario_kind
 
 __all__ = ["register", "main", "build_specs", "plan_rows"]
 
@@ -153,11 +153,12 @@ def build_specs(args: argparse.Namespace) -> list[RunSpec]:
         for name in ("crowd", "na", "memory", "t_plan", "duration"):
             if getattr(args, name) is not None:
                 raise ValueError(f"--{name.replace('_', '-')}: applies to --scenario runs only")
-        task, scenario = "random-map", "random"
+        task, scenario = "random-map", RANDOM_MAP
     else:
-        kind = scenario_kind(args.scenario)
-        if kind != "simulated":
-            raise ValueError(f"--scenario: {args.scenario!r} is {kind}; plan takes a simulated scenario")
+        kind, takes = scenario_kind(args.scenario), TASKS.get("plan").scenario_kinds
+        if kind not in takes:
+            wanted = " or ".join(takes)
+            raise ValueError(f"--scenario: {args.scenario!r} is {kind}; plan takes a {wanted} scenario")
         task, scenario = "plan", args.scenario
     YARDSTICKS.get(args.yardstick)
     options: dict[str, Any] = {} if args.yardstick == DEFAULT_YARDSTICK else {"yardstick": args.yardstick}

@@ -35,9 +35,8 @@ from typing import Any
 import solvers
 from rho_bench.evaluation.yardsticks import YARDSTICKS
 from rho_bench.experiments.spec import RunSpec
-from rho_bench.experiments.tasks import RESERVED_OPTIONS, TASKS
+from rho_bench.experiments.tasks import RESERVED_OPTIONS, TASKS, scenario_of
 from rho_bench.planners.registry import PLANNERS, check_planner_options
-from rho_bench.worlds.catalog import SCENARIOS, scenario_kind
 from rho_bench.worlds.memories import MEMORIES, OLMS
 from rho_bench.worlds.scenario import MAX_DURATION_S as SCENARIO_MAX_DURATION_S
 
@@ -183,9 +182,9 @@ def validate_specs(specs: list[RunSpec]) -> None:
 
     Tasks, planners, memories, scenarios and yardsticks must be registered; a planner's options must
     pass its own check (RHO: every :class:`~rho_bench.planners.rho.RHOConfig` field); back-ends in
-    ``solvers.available()``; ``random-map`` runs use ``"random"``, ``plan`` runs a simulated
-    scenario, ``memory-eval`` runs a simulated scenario, ``"real-atc"`` or ``recorded:<dataset>/<scene>``
-    (a scene file of the data folder, checked to exist).
+    ``solvers.available()``; a run's scenario must be of a kind its task accepts
+    (:attr:`~rho_bench.experiments.tasks.TaskKind.scenario_kinds`; a recorded scene
+    ``recorded:<dataset>/<scene>`` is checked to exist in the data folder).
 
     Raises
     ------
@@ -202,19 +201,10 @@ def validate_specs(specs: list[RunSpec]) -> None:
                 raise ValueError(
                     f"backend: {s.backend!r} (run {s.key}) is not available here; available: {', '.join(ok)}"
                 )
-    allowed_kinds = {
-        "plan": ("simulated",),
-        "random-map": ("random-map",),
-        "memory-eval": ("simulated", "recorded"),
-    }
     for s in specs:
         task = TASKS.get(s.task)
-        if s.task in allowed_kinds:  # the built-in tasks; a plug-in task checks its own scenario
-            if s.scenario is None:
-                raise ValueError(f"scenario: run {s.key} needs one of {', '.join(SCENARIOS.names())}")
-            if scenario_kind(s.scenario) not in allowed_kinds[s.task]:
-                names = [n for n in SCENARIOS.names() if SCENARIOS.get(n).kind in allowed_kinds[s.task]]
-                raise ValueError(f"scenario: {s.scenario!r} (run {s.key}) is not one of {', '.join(names)}")
+        if task.scenario_kinds:  # a task that declares no kinds checks its own scenario
+            scenario_of(s, task.scenario_kinds)
         if s.memory is not None:
             MEMORIES.get(s.memory)
         if task.plans and s.planner is None:

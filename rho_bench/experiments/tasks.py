@@ -58,21 +58,18 @@ from typing import Any
 import numpy as np
 
 from rho_bench.evaluation.crowd_stats import density_statistics
-from rho_bench.evaluation.memory_errors import MemoryErrors, memory_errors
-from rho_bench.evaluation.real_crowds import evaluate_real_atc_errors, evaluate_recorded_errors
-from rho_bench.evaluation.real_olms import OLM_NAMES, atc_hours, edinburgh_days
+from rho_bench.evaluation.memory_errors import MemoryErrors
+from rho_bench.evaluation.real_olms import OLM_NAMES
 from rho_bench.evaluation.scoring import score_plan, scoring_for_instance, scoring_for_static
 from rho_bench.evaluation.yardsticks import DEFAULT_YARDSTICK, ROBOT_CROWD_V0, YARDSTICKS
 from rho_bench.experiments.rows import SNAPSHOT_KEY, clean_row, plan_columns
+from rho_bench.experiments.scenarios import SCENARIOS, ScenarioKind, scenario_entry
 from rho_bench.experiments.snapshots import snapshot_id, snapshot_of_maps, snapshot_of_world
 from rho_bench.experiments.spec import RunSpec
 from rho_bench.planners.registry import PLANNERS, planner_memory, run_planner
 from rho_bench.registry import Registry
-from rho_bench.worlds.catalog import RECORDED_PREFIX, parse_recorded
-from rho_bench.worlds.instances import Instance, corridor_endpoints, make_instance
+from rho_bench.worlds.instances import Instance
 from rho_bench.worlds.memories import DEFAULT_OLM, OLMS
-from rho_bench.worlds.random_map import random_world
-from rho_bench.worlds.scenario import load_scenario
 
 __all__ = [
     "TASKS",
@@ -88,10 +85,16 @@ __all__ = [
     "run_random_map",
     "run_memory_eval",
     "run_real_olm",
-    "REAL_OLM_SCENARIOS",
+    "scenario_of",
 ]
 
 RunFunction = Callable[[RunSpec], dict[str, Any]]
+
+#: The scenario kinds each built-in task accepts (:data:`rho_bench.experiments.scenarios.SCENARIO_KINDS`).
+PLAN_KINDS: tuple[str, ...] = ("simulated",)
+RANDOM_MAP_KINDS: tuple[str, ...] = ("random-map",)
+MEMORY_EVAL_KINDS: tuple[str, ...] = ("simulated", "recorded")
+REAL_OLM_KINDS: tuple[str, ...] = ("long-recording",)
 
 #: Options the tasks read themselves (the module docstring); the others go to the planner.
 RESERVED_OPTIONS: frozenset[str] = frozenset(
@@ -122,12 +125,16 @@ class TaskKind:
     plans : bool
         Whether a run needs a planner (``spec.planner``).
     description : str
+    scenario_kinds : tuple of str
+        The scenario kinds (:data:`rho_bench.experiments.scenarios.SCENARIO_KINDS`) a run accepts,
+        checked before anything runs; ``()`` (a plug-in's default): the task checks its own scenario.
     """
 
     name: str
     run: RunFunction
     plans: bool
     description: str
+    scenario_kinds: tuple[str, ...] = ()
 
 
 class RunTimeout(BaseException):
@@ -148,6 +155,24 @@ def resolve_task(task: str) -> RunFunction:
         If ``task`` is not registered (the message lists the registered tasks).
     """
     return TASKS.get(task).run
+
+
+def scenario_of(spec: RunSpec, kinds: tuple[str, ...]) -> ScenarioKind:
+    """The scenario entry of ``spec``, checked to be of one of ``kinds``.
+
+    Raises
+    ------
+    ValueError
+        If the spec names no scenario, an unknown one, or one of another kind (the message lists the
+        registered scenarios of ``kinds``).
+    """
+    names = [n for n, k in SCENARIOS.entries().items() if k.kind in kinds]
+    if not spec.scenario:
+        raise ValueError(f"scenario: run {spec.key} needs one of {', '.join(names)}")
+    entry = scenario_entry(spec.scenario)
+    if entry.kind not in kinds:
+        raise ValueError(f"scenario: {spec.scenario!r} (run {spec.key}) is not one of {', '.join(names)}")
+    return entry
 
 
 def execute(spec: RunSpec, catch: bool = True) -> dict[str, Any]:
@@ -195,22 +220,8 @@ def _instance(
     olm: str = DEFAULT_OLM,
 ) -> tuple[Instance, float]:
     t0 = time.perf_counter()
-    start = goal = None
-    if scenario == "case3-corridor":
-        scn = load_scenario(scenario)
-        tp = float(scn.evaluation.t_plan if t_plan is None else t_plan)
-        start, goal = corridor_endpoints(seed, tp, scn.make_grid().bounds)
-    inst = make_instance(
-        scenario,
-        seed,
-        crowd=crowd,
-        t_plan=t_plan,
-        memory=memory,
-        n_anomaly_events=n_a,
-        duration=duration,
-        start=start,
-        goal=goal,
-        olm=olm,
+    inst = scenario_entry(scenario).instance(
+        seed, crowd=crowd, t_plan=t_plan, memory=memory, n_a=n_a, duration=duration, olm=olm
     )
     return inst, time.perf_counter() - t0
 
@@ -302,21 +313,23 @@ def run_plan(spec: RunSpec) -> dict[str, Any]:
 
 
 def run_random_map(spec: RunSpec) -> dict[str, Any]:
-    """Plan on :func:`rho_bench.worlds.random_map.random_world` (seed ``spec.seed``) and score the path.
+    """Plan on the static world of the spec's ``random-map`` scenario (``random``:
+    :func:`rho_bench.worlds.random_map.random_world`, seed ``spec.seed``) and score the path.
 
     The crowd field of a random map is static (people/m²): it is the planner's map and the truth at
     every time, so the space–time and static travel times agree and there is no closed loop.
     """
     planner = _planner_of(spec)
     task_opts, planner_opts = _options(spec)
-    world = random_world(int(spec.seed))
+    entry = scenario_of(spec, RANDOM_MAP_KINDS)
+    world = entry.world(int(spec.seed))
     result = run_planner(planner, world, spec.backend, seed=int(spec.seed), **planner_opts)
     scoring = scoring_for_static(world, str(task_opts.get("yardstick", DEFAULT_YARDSTICK)))
     out = plan_columns(result)
     out.update(score_plan(result, world, scoring, closed_loop=False))
     out.update(memory="map", backend=result.backend)
     out[SNAPSHOT_KEY] = snapshot_of_world(
-        snapshot_id("random", spec.seed), world, {"estimate": world.density, "truth": world.density}
+        snapshot_id(entry.name, spec.seed), world, {"estimate": world.density, "truth": world.density}
     )
     return out
 
@@ -326,38 +339,15 @@ def run_random_map(spec: RunSpec) -> dict[str, Any]:
 # ----------------------------------------------------------------------------------------------------
 
 
-def _memory_errors(spec: RunSpec) -> MemoryErrors:
+def _memory_errors(spec: RunSpec, entry: ScenarioKind) -> MemoryErrors:
     opts = spec.options_dict()
     names = tuple(s.strip() for s in str(opts["memories"]).split(",")) if "memories" in opts else None
-    kw: dict[str, Any] = {"memories": names} if names else {}
+    common: dict[str, Any] = {"memories": names} if names else {}
     if "olm" in opts:
-        kw["olm"] = _olm_of(opts)
-    if spec.scenario == "real-atc":
-        if "fit_hours" in opts:
-            try:
-                kw["fit_hours"] = tuple(int(h) for h in str(opts["fit_hours"]).split(","))
-            except ValueError:
-                got = opts["fit_hours"]
-                raise ValueError(f"fit_hours: expected comma-separated hours, got {got!r}") from None
-        if "eval_hour" in opts:
-            kw["eval_hour"] = int(opts["eval_hour"])
-        if "minutes" in opts:
-            kw["minutes"] = float(opts["minutes"])
-        return evaluate_real_atc_errors(seed=int(spec.seed), **kw)
-    if spec.scenario and spec.scenario.startswith(RECORDED_PREFIX):
-        dataset, scene = parse_recorded(spec.scenario)
-        for key, cast in (("fit_fraction", float), ("minutes", float), ("fremen_order", int)):
-            if key in opts:
-                try:
-                    kw[key] = cast(opts[key])
-                except (TypeError, ValueError):
-                    raise ValueError(f"{key}: expected a number, got {opts[key]!r}") from None
-        return evaluate_recorded_errors(dataset, scene, seed=int(spec.seed), **kw)
-    if not spec.scenario:
-        raise ValueError(f"scenario: run {spec.key!r} needs one")
-    if "train_runs" in opts:
-        kw["train_runs"] = int(opts["train_runs"])
-    return memory_errors(spec.scenario, int(spec.seed), **kw)
+        common["olm"] = _olm_of(opts)
+    if entry.memory_errors is None:
+        raise ValueError(f"scenario: {entry.name!r} ({entry.kind}) builds no memory evaluation")
+    return entry.memory_errors(int(spec.seed), common, opts)
 
 
 def run_memory_eval(spec: RunSpec) -> dict[str, Any]:
@@ -368,7 +358,8 @@ def run_memory_eval(spec: RunSpec) -> dict[str, Any]:
     observed), ``curve_rmse_<memory>`` (JSON lists), ``status = "ok"``; the snapshot holds the truth
     and every memory's normalised map at one instant (paper Fig. 4) when the evaluation kept them.
     """
-    errs = _memory_errors(spec)
+    entry = scenario_of(spec, MEMORY_EVAL_KINDS)
+    errs = _memory_errors(spec, entry)
     out: dict[str, Any] = {"status": "ok"}
     t = np.asarray(errs.times, dtype=float) - float(errs.observe_at)
     out["curve_t"] = json.dumps([round(float(v), 3) for v in t])
@@ -376,8 +367,8 @@ def run_memory_eval(spec: RunSpec) -> dict[str, Any]:
         v = np.asarray(values, dtype=float)
         out[f"rmse_{name}"] = float(np.mean(v))
         out[f"curve_rmse_{name}"] = json.dumps([float(f"{x:.6g}") for x in v])
-    if errs.maps and spec.scenario != "real-atc" and not spec.scenario.startswith(RECORDED_PREFIX):
-        grid = load_scenario(spec.scenario).make_grid()
+    if errs.maps and entry.load is not None:  # a simulated scenario's maps, on its grid
+        grid = entry.load().make_grid()
         olm = _olm_of(spec.options_dict())
         olm_part = () if olm == DEFAULT_OLM else (olm,)  # default ids unchanged
         sid = snapshot_id("memory-eval", spec.scenario, spec.seed, errs.maps_t, *olm_part)
@@ -385,12 +376,8 @@ def run_memory_eval(spec: RunSpec) -> dict[str, Any]:
     return out
 
 
-#: Scenarios of the ``real-olm`` task.
-REAL_OLM_SCENARIOS = ("atc-hours", "edinburgh-days")
-
-
 def run_real_olm(spec: RunSpec) -> dict[str, Any]:
-    """The OLMs alone on a long real recording (``spec.scenario``: ``atc-hours`` or ``edinburgh-days``).
+    """The OLMs alone on a long real recording (``spec.scenario`` of kind ``long-recording``).
 
     Option ``olms`` (comma-separated, default ``fremen,whyte,mean``). Columns: ``rmse_<olm>`` (mean
     over the evaluated units), ``units_json`` (JSON ``{unit: {olm: RMSE, ..., "bins": n,
@@ -398,14 +385,10 @@ def run_real_olm(spec: RunSpec) -> dict[str, Any]:
     """
     opts = spec.options_dict()
     olms = tuple(s.strip() for s in str(opts.get("olms", ",".join(OLM_NAMES))).split(",") if s.strip())
-    if spec.scenario == "atc-hours":
-        res = atc_hours(olms=olms)
-    elif spec.scenario == "edinburgh-days":
-        res = edinburgh_days(olms=olms)
-    else:
-        raise ValueError(
-            f"scenario: the real-olm task takes one of {', '.join(REAL_OLM_SCENARIOS)}, got {spec.scenario!r}"
-        )
+    entry = scenario_of(spec, REAL_OLM_KINDS)
+    if entry.olm_scores is None:
+        raise ValueError(f"scenario: {entry.name!r} ({entry.kind}) builds no OLM scores")
+    res = entry.olm_scores(olms)
     out: dict[str, Any] = {"status": "ok"}
     for o in olms:
         out[f"rmse_{o}"] = (
@@ -419,9 +402,18 @@ def run_real_olm(spec: RunSpec) -> dict[str, Any]:
 
 #: Every task, built-ins first.
 TASKS: Registry[TaskKind] = Registry("task", "rho_bench.tasks")
-TASKS.add("plan", TaskKind("plan", run_plan, True, "plan on a simulated scenario instance and score it"))
-TASKS.add("random-map", TaskKind("random-map", run_random_map, True, "plan on the built-in random map"))
-TASKS.add("memory-eval", TaskKind("memory-eval", run_memory_eval, False, "score memories against the truth"))
 TASKS.add(
-    "real-olm", TaskKind("real-olm", run_real_olm, False, "score the OLMs alone on long real recordings")
+    "plan", TaskKind("plan", run_plan, True, "plan on a simulated scenario instance and score it", PLAN_KINDS)
+)
+TASKS.add(
+    "random-map",
+    TaskKind("random-map", run_random_map, True, "plan on the built-in random map", RANDOM_MAP_KINDS),
+)
+TASKS.add(
+    "memory-eval",
+    TaskKind("memory-eval", run_memory_eval, False, "score memories against the truth", MEMORY_EVAL_KINDS),
+)
+TASKS.add(
+    "real-olm",
+    TaskKind("real-olm", run_real_olm, False, "score the OLMs alone on long real recordings", REAL_OLM_KINDS),
 )

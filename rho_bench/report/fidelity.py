@@ -220,8 +220,8 @@ PARAMETERS: tuple[Parameter, ...] = (
 
 def _registered() -> dict[str, set[str]]:
     from rho_bench.evaluation.yardsticks import YARDSTICKS
+    from rho_bench.experiments.scenarios import SCENARIOS
     from rho_bench.planners.registry import PLANNERS
-    from rho_bench.worlds.catalog import SCENARIOS
     from rho_bench.worlds.memories import MEMORIES, OLMS
 
     return {

@@ -24,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from rho_bench.report import paper
+from rho_bench.report.paper import CASE1_SCENARIOS
 from rho_bench.report.stats import mean_ci
 from rho_bench.worlds.memories import (
     CHOSEN_READING,
@@ -48,15 +49,6 @@ __all__ = [
     "select_reading",
 ]
 
-#: (protocol, anomaly label) → scenario name.
-CASE1_SCENARIOS: dict[tuple[str, str], str] = {
-    ("robot", "Anomaly 1"): "case1-anomaly1",
-    ("robot", "Anomaly 2"): "case1-anomaly2",
-    ("paper", "Anomaly 1"): "case1-anomaly1-paper",
-    ("paper", "Anomaly 2"): "case1-anomaly2-paper",
-    ("paper-symmetric", "Anomaly 1"): "case1-anomaly1-paper-symmetric",
-    ("paper-symmetric", "Anomaly 2"): "case1-anomaly2-paper-symmetric",
-}
 #: The protocols in the order Table I shows them.
 PROTOCOL_ORDER: tuple[str, ...] = ("robot", "paper", "paper-symmetric")
 #: The four cells the selection rule of ``case1-fusion-dev.toml`` averages: {Anomaly 1, 2} × {robot,

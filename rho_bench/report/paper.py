@@ -1,4 +1,5 @@
-"""The paper's published numbers (Tables I–IV), for side-by-side comparison.
+"""The paper's published numbers (Tables I–IV), for side-by-side comparison, and which of our
+scenarios each of its experiments is (the report's one table of scenario names).
 
 Source: ``paper/000_6bc40661acee7d99.txt`` (the LaTeX source), tables ``tab:1`` .. ``tab:4``.
 Travel times in s, RMSE dimensionless (normalised maps), T_s as a fraction (0.169 = 16.90 %).
@@ -6,7 +7,42 @@ Travel times in s, RMSE dimensionless (normalised maps), T_s as a fraction (0.16
 
 from __future__ import annotations
 
-__all__ = ["TABLE_I", "TABLE_II", "TABLE_II_TS", "TABLE_III", "TABLE_III_TS", "TABLE_IV_TS"]
+__all__ = [
+    "TABLE_I",
+    "TABLE_II",
+    "TABLE_II_TS",
+    "TABLE_III",
+    "TABLE_III_TS",
+    "TABLE_IV_TS",
+    "CASE1_SCENARIOS",
+    "CASE1_PREFIX",
+    "CASE2_SCENARIO",
+    "CASE2_PREFIX",
+    "CASE3_PREFIX",
+    "CASE3_CORRIDOR",
+    "CASE3_CITY",
+    "PLANNING_PREFIXES",
+    "table_i",
+]
+
+#: Case 1 (Table I): (protocol, anomaly label) → scenario name.
+CASE1_SCENARIOS: dict[tuple[str, str], str] = {
+    ("robot", "Anomaly 1"): "case1-anomaly1",
+    ("robot", "Anomaly 2"): "case1-anomaly2",
+    ("paper", "Anomaly 1"): "case1-anomaly1-paper",
+    ("paper", "Anomaly 2"): "case1-anomaly2-paper",
+    ("paper-symmetric", "Anomaly 1"): "case1-anomaly1-paper-symmetric",
+    ("paper-symmetric", "Anomaly 2"): "case1-anomaly2-paper-symmetric",
+}
+#: Case 2 (Table II): the scenario of the paper's crowd sizes.
+CASE2_SCENARIO = "case2"
+#: Case 3.1 (Table III) and Case 3.2 (Table IV).
+CASE3_CORRIDOR = "case3-corridor"
+CASE3_CITY = "case3-city"
+#: Name prefixes of each case's scenarios (variants included: ``case2-roaming``, the Case 1 protocols).
+CASE1_PREFIX, CASE2_PREFIX, CASE3_PREFIX = "case1", "case2", "case3"
+#: The planning cases (2 and 3), by name prefix.
+PLANNING_PREFIXES: tuple[str, ...] = (CASE2_PREFIX, CASE3_PREFIX)
 
 #: Table I: average RMSE over 80 s per memory, for Anomaly 1 and Anomaly 2.
 TABLE_I: dict[str, dict[str, float]] = {
@@ -50,3 +86,12 @@ TABLE_IV_TS: dict[str, dict[int, float]] = {
     "cg2": {0: 0.1123, 5: 0.1573, 10: 0.2341, 15: 0.2665, 20: 0.3766},
     "astar": {0: 0.2490, 5: 0.3323, 10: 0.4421, 15: 0.4939, 20: 0.5223},
 }
+
+
+def table_i(memory: str, scenario: str) -> float | None:
+    """Table I's average RMSE of ``memory`` for the anomaly of Case 1 scenario ``scenario`` (any
+    protocol: the paper printed one column per anomaly), ``None`` if the paper has no such cell."""
+    cell = {s: k for k, s in CASE1_SCENARIOS.items()}.get(scenario)
+    if cell is None:
+        return None
+    return TABLE_I.get(memory, {}).get(CASE1_SCENARIOS[("robot", cell[1])])

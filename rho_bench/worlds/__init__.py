@@ -1,14 +1,14 @@
 """Worlds, the lowest floor of :mod:`rho_bench`: scenarios, crowd simulation, the robot's sensor,
 ground truth, the memories a world feeds, recorded crowds, and the snapshot every planner gets.
 
-Registries here: :data:`~rho_bench.worlds.catalog.SCENARIOS` (every world a run can be set in) and
-:data:`~rho_bench.worlds.memories.MEMORIES` (every crowd memory, ``truth`` included). A new memory is
+Registry here: :data:`~rho_bench.worlds.memories.MEMORIES` (every crowd memory, ``truth`` included;
+the scenario registry, whose entries build worlds and their evaluations, is
+:data:`rho_bench.experiments.scenarios.SCENARIOS`). A new memory is
 one ``MEMORIES.add`` line in :mod:`rho_bench.worlds.memories` (or an entry point). This floor imports
 nothing above it (planners, evaluation, experiments, report, commands).
 """
 
 import rho_bench.worlds._check_jupedsim  # noqa: F401  (first: a missing simulator is one clear line)
-from rho_bench.worlds.catalog import SCENARIOS, ScenarioKind, scenario_kind
 from rho_bench.worlds.crowd_sim import ActiveInterval, attractor_schedule, simulate
 from rho_bench.worlds.datasets import data_dir, load_atc, load_atc_hours, load_edinburgh, load_eth_ucy
 from rho_bench.worlds.geometry import obstacle_circles, scenario_obstacles, walkable_polygon
@@ -24,12 +24,10 @@ from rho_bench.worlds.truth import count_series, density_from_points, normalized
 __all__ = [
     "COLUMNS",
     "MEMORIES",
-    "SCENARIOS",
     "ActiveInterval",
     "Instance",
     "MemoryKind",
     "Scenario",
-    "ScenarioKind",
     "Sensor",
     "World",
     "add_velocities",
@@ -51,7 +49,6 @@ __all__ = [
     "parse_scenario",
     "positions_at",
     "random_world",
-    "scenario_kind",
     "scenario_obstacles",
     "simulate",
     "truth_function",
