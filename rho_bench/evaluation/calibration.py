@@ -80,7 +80,11 @@ from scipy import stats
 from memory.grid import DensityMap
 from rho_bench.evaluation.closed_loop import CrowdReplay
 from rho_bench.evaluation.travel_time import LinearCrowdModel, corridor_density, cut_path, travel_time
-from rho_bench.evaluation.yardsticks import ROBOT_CROWD_ASTAR_KAPPA, ROBOT_CROWD_ASTAR_V0
+from rho_bench.evaluation.yardsticks import (
+    CALIBRATION_SCENARIO,
+    ROBOT_CROWD_ASTAR_KAPPA,
+    ROBOT_CROWD_ASTAR_V0,
+)
 from rho_bench.planners.registry import run_planner
 from rho_bench.worlds.instances import make_instance
 from rho_bench.worlds.scenario import load_scenario
@@ -388,7 +392,7 @@ def calibrate_cases(
 
 
 def calibrate(
-    scenario: str = "case2",
+    scenario: str = CALIBRATION_SCENARIO,
     crowds: Sequence[int] = (30, 60, 100),
     seeds: Sequence[int] = DEV_SEEDS,
     targets: Mapping[int, float] = PAPER_ASTAR_S,
@@ -402,7 +406,7 @@ def _log(msg: str) -> None:
 
 
 def planner_cases(
-    scenario: str = "case2",
+    scenario: str = CALIBRATION_SCENARIO,
     crowds: Sequence[int] = (30, 60, 100),
     seeds: Sequence[int] = DEV_SEEDS,
     benchmarks: Sequence[tuple[str, str]] = BENCHMARKS,
@@ -671,7 +675,7 @@ def _variant_of(fit: FormFit) -> str:
 
 
 @lru_cache(maxsize=8)
-def straight_line_m(scenario: str = "case2") -> float:
+def straight_line_m(scenario: str = CALIBRATION_SCENARIO) -> float:
     """Length (m) of the straight line from the scenario's robot start to its goal."""
     scn = load_scenario(scenario)
     return float(np.linalg.norm(np.subtract(scn.robot.goal, scn.robot.start)))
@@ -829,7 +833,7 @@ def record_cells(
     astar_only_v0: float | None = None,
     v0_start: float = 0.3,
     tol: float = 1e-9,
-    scenario: str = "case2",
+    scenario: str = CALIBRATION_SCENARIO,
     progress: Callable[[str], None] | None = _log,
 ) -> dict[str, Any]:
     """Read every form variant at its fixed point: the record :func:`fit_record` refits.
@@ -1179,7 +1183,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         default="nine",
         help="nine: A*, CG1, CG2 x 3 crowds (robot-crowd); astar: the A*-only fit",
     )
-    ap.add_argument("--scenario", default="case2")
+    ap.add_argument("--scenario", default=CALIBRATION_SCENARIO)
     ap.add_argument("--seeds", default="100-109", help="development seeds: '100-109' or '100,101'")
     ap.add_argument("--out", help="write the nine-cell record (JSON) here")
     ap.add_argument("--from", dest="record", help="refit a recorded nine-cell record instead of simulating")

@@ -17,6 +17,7 @@ import numpy as np
 
 from rho_bench.evaluation.travel_time import corridor_density, cut_path
 from rho_bench.worlds.instances import Instance, make_instance
+from rho_bench.worlds.scenario import list_scenarios, load_scenario
 
 __all__ = ["THRESHOLDS", "density_statistics", "crowd_table", "main"]
 
@@ -75,12 +76,17 @@ def _seeds(text: str) -> list[int]:
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line: print the means over seeds per (scenario, crowd) as a Markdown table."""
     ap = argparse.ArgumentParser(prog="python -m rho_bench.evaluation.crowd_stats", description=__doc__)
-    ap.add_argument("--scenario", nargs="+", default=["case2", "case2-roaming"])
+    ap.add_argument(
+        "--scenario", nargs="+", default=None, help="default: the built-in scenarios whose crowd size is set"
+    )
     ap.add_argument("--crowd", nargs="+", type=int, default=[30, 60, 100])
     ap.add_argument("--seeds", default="0-4", help="'0-4' or '0,3,7'")
     ap.add_argument("--json", action="store_true", help="every instance as JSON lines")
     args = ap.parse_args(argv)
-    rows = crowd_table(args.scenario, args.crowd, _seeds(args.seeds))
+    scenarios = args.scenario or [
+        n for n in list_scenarios() if (r := load_scenario(n).roam) is not None and r.count_choices
+    ]
+    rows = crowd_table(scenarios, args.crowd, _seeds(args.seeds))
     if args.json:
         for r in rows:
             print(json.dumps(r))

@@ -119,7 +119,7 @@ def memory_errors(
     Parameters
     ----------
     scenario : Scenario or str
-        E.g. ``"case1-anomaly1"``.
+        A scenario or its name, e.g. ``case1-anomaly1``.
     seed : int
         Evaluated run's seed (the sensor uses ``default_rng([seed, 11])``).
     memories : sequence of str

@@ -120,6 +120,8 @@ ROBOT_CROWD_NINE_FIT: dict[str, object] = {
     "t_free_straight_s": 85.14556609612792,
     "t_free_straight_95_s": [63.46161804733369, 106.82951414492216],
 }
+#: The scenario the robot-crowd yardsticks are calibrated on: the paper's Case 2 room (Table II).
+CALIBRATION_SCENARIO = "case2"
 #: ``robot-crowd-astar`` free speed v0 (m/s), frozen from the A*-only calibration (module docstring).
 ROBOT_CROWD_ASTAR_V0: float = 0.2884308948185148
 #: ``robot-crowd-astar`` slow-down κ (m²), frozen from the A*-only calibration (module docstring).
@@ -127,7 +129,7 @@ ROBOT_CROWD_ASTAR_KAPPA: float = 3.890863985101673
 #: The A*-only calibration data and result its constants come from (module docstring; units in
 #: :class:`~rho_bench.evaluation.calibration.CalibrationFit`).
 ROBOT_CROWD_ASTAR_FIT: dict[str, object] = {
-    "scenario": "case2",
+    "scenario": CALIBRATION_SCENARIO,
     "seeds": list(range(100, 110)),
     "crowds": [30, 60, 100],
     "targets_s": [118.52, 153.63, 212.22],

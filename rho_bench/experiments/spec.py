@@ -24,7 +24,7 @@ class RunSpec:
         Which run function executes it: a built-in kind (``"plan"``, ``"random-map"``,
         ``"memory-eval"``) or a plug-in registered in :data:`rho_bench.experiments.tasks.TASKS`.
     scenario : str or None
-        Scenario name (``"case2"``, ``"case1-anomaly1"``, ``"random"``, ...).
+        Scenario name (:data:`rho_bench.experiments.scenarios.SCENARIOS`, e.g. ``case2``).
     crowd : int or None
         Number of people (Case 2), or None when the scenario fixes it.
     n_a : int or None

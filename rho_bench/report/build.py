@@ -11,6 +11,7 @@ from typing import Any
 
 import pandas as pd
 
+from rho_bench.experiments.scenarios import RANDOM_MAP
 from rho_bench.experiments.store import read_results
 from rho_bench.report import figures as F
 from rho_bench.report.constraints import (
@@ -22,6 +23,7 @@ from rho_bench.report.constraints import (
 )
 from rho_bench.report.fidelity import fidelity_tables
 from rho_bench.report.maps import map_scores
+from rho_bench.report.paper import CASE2_SCENARIO, CASE3_CITY, CASE3_CORRIDOR
 from rho_bench.report.tables import (
     Table,
     benchmark_tables,
@@ -226,8 +228,8 @@ def _figures(df: pd.DataFrame, out: Path) -> list[str]:
         lines,
         "Fig. 7: RHO planning example",
         lambda: (
-            F.path_example(df, out / "fig7_rho_example.png", "random", "RHO planning example")
-            or F.path_example(df, out / "fig7_rho_example.png", "case2", "RHO planning example")
+            F.path_example(df, out / "fig7_rho_example.png", RANDOM_MAP, "RHO planning example")
+            or F.path_example(df, out / "fig7_rho_example.png", CASE2_SCENARIO, "RHO planning example")
         ),
         "no stored random-map or Case 2 paths.",
         out,
@@ -244,7 +246,9 @@ def _figures(df: pd.DataFrame, out: Path) -> list[str]:
         "Fig. 11: Case 2 example",
         lambda: (
             F.case2_example(df, out / "fig11_case2_example.png")
-            or F.path_example(df, out / "fig11_case2_example.png", "case2", "Case 2 example", crowd=100)
+            or F.path_example(
+                df, out / "fig11_case2_example.png", CASE2_SCENARIO, "Case 2 example", crowd=100
+            )
         ),
         "no stored Case 2 paths.",
         out,
@@ -253,7 +257,7 @@ def _figures(df: pd.DataFrame, out: Path) -> list[str]:
         lines,
         "Case 3.1 example",
         lambda: F.path_example(
-            df, out / "fig_case3_corridor_example.png", "case3-corridor", "Case 3.1 example"
+            df, out / "fig_case3_corridor_example.png", CASE3_CORRIDOR, "Case 3.1 example"
         ),
         "no stored Case 3.1 paths.",
         out,
@@ -271,7 +275,7 @@ def _figures(df: pd.DataFrame, out: Path) -> list[str]:
         lambda: F.path_example(
             df,
             out / "fig_case3_city_example.png",
-            "case3-city",
+            CASE3_CITY,
             "Case 3.2 example",
             n_a=20,
             layer=("truth", "arrival"),

@@ -17,6 +17,7 @@ import pandas as pd  # noqa: E402
 
 from memory.fusion import combine  # noqa: E402
 from rho_bench.experiments.snapshots import read_snapshot  # noqa: E402
+from rho_bench.report.paper import CASE1_PREFIX, CASE1_SCENARIOS, CASE2_SCENARIO, CASE3_CORRIDOR  # noqa: E402
 from rho_bench.report.plots import plot_paths  # noqa: E402
 from rho_bench.report.stats import charged_times, mean_ci  # noqa: E402
 from rho_bench.report.tables import plan_runs, rmse_columns  # noqa: E402
@@ -91,7 +92,10 @@ def case1_error_curves(df: pd.DataFrame, path: Path) -> Path | None:
 
     Needs memory-eval rows with ``curve_t`` (JSON list, s) and ``curve_rmse_<memory>`` (JSON lists).
     """
-    runs = df[(df["task"] == "memory-eval") & df["scenario"].isin(["case1-anomaly1", "case1-anomaly2"])]
+    runs = df[
+        (df["task"] == "memory-eval")
+        & df["scenario"].isin([CASE1_SCENARIOS[("robot", a)] for a in ("Anomaly 1", "Anomaly 2")])
+    ]
     if not len(runs) or "curve_t" not in runs or runs["curve_t"].isna().all():
         return None
     scens = sorted(runs["scenario"].unique())
@@ -201,7 +205,7 @@ def case2_example(
     runs = plan_runs(df)
     if not len(runs):
         return None
-    runs = runs[(runs["scenario"] == "case2") & runs["path"].notna() & (runs["crowd"] == crowd)]
+    runs = runs[(runs["scenario"] == CASE2_SCENARIO) & runs["path"].notna() & (runs["crowd"] == crowd)]
     if "yardstick" in runs:
         runs = runs[runs["yardstick"].fillna("weidmann") == yardstick]
     rho = runs["planner"].isin(RHO_PLANNERS) & ~runs["label"].str.contains("+", regex=False)
@@ -253,7 +257,7 @@ def memory_map_example(df: pd.DataFrame, path: Path) -> Path | None:
     if root is None or "map_file" not in df or "task" not in df:
         return None
     runs = df[(df["task"] == "memory-eval") & df["map_file"].notna()]
-    runs = runs[runs["scenario"].astype(str).str.startswith("case1")]
+    runs = runs[runs["scenario"].astype(str).str.startswith(CASE1_PREFIX)]
     if not len(runs):
         return None
     first = runs.sort_values(["scenario", "seed"]).iloc[0]
@@ -277,7 +281,7 @@ def memory_map_example(df: pd.DataFrame, path: Path) -> Path | None:
     return _save(fig, path)
 
 
-def corridor_timeline(df: pd.DataFrame, path: Path, scenario: str = "case3-corridor") -> Path | None:
+def corridor_timeline(df: pd.DataFrame, path: Path, scenario: str = CASE3_CORRIDOR) -> Path | None:
     """Case 3.1: travel time (s) of each framework's path against its planning time (min), one panel
     per yardstick; per minute the mean over seeds of the successful paths with a 95 % CI band. The
     dashed line marks the anomaly's removal (10 min). None without Case 3.1 travel times."""

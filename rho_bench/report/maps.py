@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 
 from rho_bench.experiments.snapshots import read_snapshot
+from rho_bench.report.paper import PLANNING_PREFIXES
 from rho_bench.report.stats import fmt_ci, mean_ci
 from rho_bench.report.tables import Table, plan_runs
 
@@ -48,7 +49,7 @@ def map_scores(df: pd.DataFrame) -> list[Table]:
     runs = plan_runs(df)
     if root is None or not len(runs) or "map_file" not in runs:
         return []
-    runs = runs[runs["scenario"].astype(str).str.startswith(("case2", "case3")) & runs["map_file"].notna()]
+    runs = runs[runs["scenario"].astype(str).str.startswith(PLANNING_PREFIXES) & runs["map_file"].notna()]
     runs = runs[runs["memory"].notna() & (runs["memory"] != "truth")]
     if not len(runs):
         return []

@@ -22,6 +22,7 @@ __all__ = [
     "CASE3_CORRIDOR",
     "CASE3_CITY",
     "PLANNING_PREFIXES",
+    "REAL_OLM_TITLES",
     "table_i",
 ]
 
@@ -85,6 +86,14 @@ TABLE_IV_TS: dict[str, dict[int, float]] = {
     "cg1": {0: 0.1267, 5: 0.2945, 10: 0.3690, 15: 0.4351, 20: 0.4877},
     "cg2": {0: 0.1123, 5: 0.1573, 10: 0.2341, 15: 0.2665, 20: 0.3766},
     "astar": {0: 0.2490, 5: 0.3323, 10: 0.4421, 15: 0.4939, 20: 0.5223},
+}
+
+#: The real-OLM scenarios (task ``real-olm``) and the title of their report table.
+REAL_OLM_TITLES = {
+    "atc-hours": (
+        "ATC 24 Oct 2012: OLMs fitted on 09:00–15:00, scored per hour (_test files, ~10 % of people)"
+    ),
+    "edinburgh-days": "Edinburgh Forum: OLMs fitted on two days, scored on the held-out third",
 }
 
 

@@ -14,7 +14,8 @@ import numpy as np
 import pandas as pd
 
 from rho_bench.report import paper
-from rho_bench.report.fusion import CASE1_SCENARIOS, table_i_fusion
+from rho_bench.report.fusion import table_i_fusion
+from rho_bench.report.paper import CASE1_SCENARIOS
 from rho_bench.report.stats import charged_times, fmt_ci, mean_ci, paired_ts, shifted_geometric_mean
 
 __all__ = [
@@ -232,7 +233,7 @@ def table_ii(df: pd.DataFrame) -> list[Table]:
     runs = plan_runs(df)
     if not len(runs):
         return []
-    runs = runs[runs["scenario"].astype(str).str.startswith("case2")]
+    runs = runs[runs["scenario"].astype(str).str.startswith(paper.CASE2_PREFIX)]
     if not len(runs) or runs["travel_time_s"].notna().sum() == 0:
         return []
     runs = _case2_by_yardstick(runs)
@@ -321,7 +322,9 @@ def crowd_met(df: pd.DataFrame) -> list[Table]:
     runs = plan_runs(df)
     if not len(runs) or "room_peak" not in runs:
         return []
-    runs = runs[runs["scenario"].astype(str).str.startswith(("case2", "case3")) & runs["room_peak"].notna()]
+    runs = runs[
+        runs["scenario"].astype(str).str.startswith(paper.PLANNING_PREFIXES) & runs["room_peak"].notna()
+    ]
     tables: list[Table] = []
     for scenario, g in runs.groupby("scenario", sort=True):
         crowds = sorted(int(c) for c in g["crowd"].dropna().unique()) or [None]
@@ -415,7 +418,7 @@ def table_iii(df: pd.DataFrame) -> list[Table]:
     95 % CI over seeds. T_s of each RHO label (``rho``, ``rho-guided``) vs each benchmark: per (seed,
     minute) where both succeeded, averaged per seed, mean ± 95 % CI over seeds. Paper numbers beside.
     """
-    runs = _case3_runs(df, "case3-corridor")
+    runs = _case3_runs(df, paper.CASE3_CORRIDOR)
     if not len(runs):
         return []
     runs = runs.assign(period=_period_min(runs["t_plan_s"].clip(lower=0)))
@@ -460,7 +463,7 @@ def table_iv(df: pd.DataFrame) -> list[Table]:
     One table per yardstick; T_s per (seed, path sample) where both succeeded, averaged per seed
     (the paper's "mean value calculated from three path samples"), mean ± 95 % CI over seeds.
     """
-    runs = _case3_runs(df, "case3-city")
+    runs = _case3_runs(df, paper.CASE3_CITY)
     if not len(runs):
         return []
     tables = []
@@ -500,7 +503,7 @@ def case3_crowd_met(df: pd.DataFrame) -> list[Table]:
     ORCA closed loop's arrival time (s) where it ran.
     """
     tables = []
-    for scenario in ("case3-corridor", "case3-city"):
+    for scenario in (paper.CASE3_CORRIDOR, paper.CASE3_CITY):
         runs = _case3_runs(df, scenario)
         if not len(runs):
             continue
@@ -574,14 +577,6 @@ def memory_tables(df: pd.DataFrame) -> list[Table]:
     return tables
 
 
-_REAL_OLM_TITLES = {
-    "atc-hours": (
-        "ATC 24 Oct 2012: OLMs fitted on 09:00–15:00, scored per hour (_test files, ~10 % of people)"
-    ),
-    "edinburgh-days": "Edinburgh Forum: OLMs fitted on two days, scored on the held-out third",
-}
-
-
 def real_olm_tables(df: pd.DataFrame) -> list[Table]:
     """The "real crowds" table: RMSE (×10⁻³) per OLM per evaluated hour or day, beside the per-cell
     mean (OLM ``mean``), from stored ``real-olm`` rows (:mod:`rho_bench.evaluation.real_olms`)."""
@@ -605,7 +600,7 @@ def real_olm_tables(df: pd.DataFrame) -> list[Table]:
             rows.append(row)
         missing = json.loads(r.get("missing_json") or "[]") if "missing_json" in r else []
         note = "Absent from the data folder: " + ", ".join(missing) + "." if missing else ""
-        title = _REAL_OLM_TITLES.get(str(r["scenario"]), str(r["scenario"])) + (
+        title = paper.REAL_OLM_TITLES.get(str(r["scenario"]), str(r["scenario"])) + (
             "; RMSE ×10⁻³ of the normalised maps, mean over the unit's 60 s bins"
         )
         tables.append(Table(title, pd.DataFrame(rows), note))

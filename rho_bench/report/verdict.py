@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from rho_bench.report.paper import TABLE_II_TS
+from rho_bench.report.paper import CASE2_SCENARIO, TABLE_II_TS
 from rho_bench.report.stats import fmt_ci, mean_ci
 from rho_bench.report.tables import Table, run_options
 
@@ -59,7 +59,9 @@ def _rows(df: pd.DataFrame) -> pd.DataFrame:
     need = {"planner", "memory", "crowd", "seed", "travel_time_s", "status", "yardstick", "scenario"}
     if not len(df) or not need <= set(df.columns):
         return df.iloc[0:0]
-    r = df[(df["yardstick"] == YARDSTICK) & df["scenario"].astype(str).eq("case2") & df["planner"].notna()]
+    r = df[
+        (df["yardstick"] == YARDSTICK) & df["scenario"].astype(str).eq(CASE2_SCENARIO) & df["planner"].notna()
+    ]
     if "backend" in r:  # one back-end per RHO row: the default
         r = r[r["backend"].isna() | r["backend"].eq("qp-daqp")]
     return r

@@ -126,7 +126,7 @@ def make_instance(
     Parameters
     ----------
     scenario : Scenario or str
-        A scenario or a built-in name (``"case2"``, ``"case3-corridor"``, ``"case3-city"``, …).
+        A scenario or a built-in name (``rho_bench/worlds/scenarios/``: ``case2``, ``case3-city``, …).
     seed : int
         Evaluated run and obstacle layout (Case 2: one seed per test).
     crowd : int, optional
