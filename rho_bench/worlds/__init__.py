@@ -3,13 +3,13 @@ robot's sensor, ground truth, the OLM fitted on a world's regular runs (:mod:`~r
 olm_fitting`), what a world feeds its memories (:mod:`~rho_bench.worlds.feeds`), recorded crowds, and
 the snapshot every planner gets.
 
-Registry here: :data:`~rho_bench.worlds.catalog.SCENARIOS` (every world a run can be set in). The
-memories and OLM kinds are named one floor below, in :mod:`rho_bench.memory_lineup`, which knows no
-world. This floor imports nothing above it (planners, evaluation, experiments, report, commands).
+No registry lives here: the memories and OLM kinds are named one floor below, in
+:mod:`rho_bench.memory_lineup`, which knows no world, and the scenario registry, whose entries build
+worlds and their evaluations, is :data:`rho_bench.experiments.scenarios.SCENARIOS`. This floor
+imports nothing above it (planners, evaluation, experiments, report, commands).
 """
 
 import rho_bench.worlds._check_jupedsim  # noqa: F401  (first: a missing simulator is one clear line)
-from rho_bench.worlds.catalog import SCENARIOS, ScenarioKind, scenario_kind
 from rho_bench.worlds.crowd_sim import ActiveInterval, attractor_schedule, simulate
 from rho_bench.worlds.datasets import data_dir, load_atc, load_atc_hours, load_edinburgh, load_eth_ucy
 from rho_bench.worlds.geometry import obstacle_circles, scenario_obstacles, walkable_polygon
@@ -23,11 +23,9 @@ from rho_bench.worlds.truth import count_series, density_from_points, normalized
 
 __all__ = [
     "COLUMNS",
-    "SCENARIOS",
     "ActiveInterval",
     "Instance",
     "Scenario",
-    "ScenarioKind",
     "Sensor",
     "World",
     "add_velocities",
@@ -49,7 +47,6 @@ __all__ = [
     "parse_scenario",
     "positions_at",
     "random_world",
-    "scenario_kind",
     "scenario_obstacles",
     "simulate",
     "truth_function",
