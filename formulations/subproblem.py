@@ -385,7 +385,7 @@ class SubProblem:
         """Cost (eq. 31, :meth:`cost`) and largest exact violation (m, :meth:`violation`) at ``x``.
 
         The one judge of a returned point that every back-end family uses (through
-        ``solvers.base.finish``): ``(nan, inf)`` if ``x`` is not a finite ``(nx,)`` vector.
+        ``solvers.family_kit.finish``): ``(nan, inf)`` if ``x`` is not a finite ``(nx,)`` vector.
         """
         xa = np.asarray(x, dtype=float).reshape(-1)
         if xa.shape != (self.nx,) or not np.isfinite(xa).all():

@@ -7,15 +7,17 @@ module that defines them (one line each), third parties add theirs through an en
     [project.entry-points."rho_bench.planners"]
     myplanner = "my_package.rho_plugin:planners"
 
-Back-ends have their own registry in :mod:`solvers.registry` (group ``rho_bench.backends``).
-This module imports nothing of ours, so every floor of :mod:`rho_bench` may use it.
+Back-ends have their own registry in :mod:`solvers.registry` (group ``rho_bench.backends``); both
+load plug-ins the one way, :func:`solvers.plugins.load_entry_points`. This module imports nothing
+of :mod:`rho_bench`, so every floor of it may use it.
 """
 
 from __future__ import annotations
 
-import importlib.metadata
 from collections.abc import Iterator
 from typing import Generic, TypeVar
+
+from solvers.plugins import load_entry_points
 
 __all__ = ["Registry"]
 
@@ -51,19 +53,7 @@ class Registry(Generic[T]):
 
     def _load_plugins(self) -> dict[str, T]:
         if self._plugins is None:
-            self._plugins = {}
-            for ep in importlib.metadata.entry_points(group=self.group):
-                label = f"entry point {ep.name} ({ep.value})"
-                try:
-                    found = dict(ep.load()())
-                except Exception as exc:  # a broken plug-in must not break the built-ins
-                    self._errors[label] = f"{type(exc).__name__}: {exc}"
-                    continue
-                for name, entry in found.items():
-                    if name in self._builtin or name in self._plugins:
-                        self._errors[f"{label}: {name}"] = "duplicate name, first registration kept"
-                        continue
-                    self._plugins[str(name)] = entry
+            self._plugins, self._errors = load_entry_points(self.group, taken=self._builtin)
         return self._plugins
 
     def entries(self) -> dict[str, T]:

@@ -1,7 +1,7 @@
 """The system C compiler, found once per process, and one cached shared library built from C source.
 
-Shared by the families that compile C (:mod:`solvers.casadi_codegen` for CasADi's generated
-functions, :mod:`solvers.qp_sqp_kernels` for the sequential QP's model); it imports no solver
+Shared by the families that compile C (:mod:`solvers.casadi.codegen` for CasADi's generated
+functions, :mod:`solvers.qp.kernels` for the sequential QP's model); it imports no solver
 library. The compiler is ``$CC`` if set, else the first of ``cc``, ``gcc``, ``clang`` on the
 ``PATH`` that runs; :func:`find_compiler` says why none was found. A compiler that runs but cannot
 build a shared library shows at the first compile (:func:`shared_library` raises ``RuntimeError``;

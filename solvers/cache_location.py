@@ -2,8 +2,8 @@
 
 ``$RHO_BENCH_CACHE`` if set, else ``$XDG_CACHE_HOME/rho-bench``, else ``~/.cache/rho-bench``;
 ``RHO_BENCH_NO_CACHE=1`` (or ``yes``, ``true``, ``on``) turns caching off. The worlds cache
-(:mod:`rho_bench.worlds.disk_cache`) and the compiled back-ends (:mod:`solvers.casadi_codegen`,
-:mod:`solvers.cvxpygen_scp`) all resolve their folder here. It lives in :mod:`solvers`, the lowest
+(:mod:`rho_bench.worlds.disk_cache`) and the compiled back-ends (:mod:`solvers.casadi.codegen`,
+:mod:`solvers.cvxpy.cvxpygen_scp`) all resolve their folder here. It lives in :mod:`solvers`, the lowest
 layer that caches anything, so that no back-end imports ``rho_bench``.
 """
 

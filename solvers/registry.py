@@ -1,9 +1,11 @@
 """Find back-ends by name: built-in families (imported lazily) and third-party entry points.
 
 A *family* is a module (or any object) exposing ``backends() -> dict[str, Callable[..., Backend]]``
-that returns only the names that work on this machine. Built-in families are the modules in
-:data:`BUILTIN`, each owning a name prefix: ``get("qp-daqp")`` imports only ``solvers.qp_sqp``
-(CasADi and CVXPY are never loaded for it). A built-in family is always shipped, so one that fails
+that returns only the names that work on this machine. Built-in families live in the sub-packages
+:mod:`solvers.qp`, :mod:`solvers.casadi` and :mod:`solvers.cvxpy`; :data:`BUILTIN` maps each name
+prefix to the family's face module: ``get("qp-daqp")`` imports only :mod:`solvers.qp.sqp` and its
+helpers (CasADi and CVXPY are never loaded for it). :data:`DEFAULT_BACKEND` is the back-end every
+command, planner and task uses when none is named. A built-in family is always shipped, so one that fails
 to import (or has no ``backends()``) is a recorded load error (see :func:`load_errors`), never
 silently absent. Third parties register a family under the entry-point group
 :data:`ENTRY_POINT_GROUP`, e.g. in their ``pyproject.toml``::
@@ -11,7 +13,8 @@ silently absent. Third parties register a family under the entry-point group
     [project.entry-points."rho_bench.backends"]
     mysolver = "my_package.rho_backend:backends"
 
-where ``backends`` is the callable returning the name → factory dict. Entry points are loaded when
+where ``backends`` is the callable returning the name → factory dict (loaded by
+:func:`solvers.plugins.load_entry_points`, as every registry's plug-ins are). Entry points are loaded when
 a name no built-in family has is asked for, or when :func:`available` lists everything. A name
 registered twice keeps its first registration (built-in families first, in :data:`BUILTIN` order).
 """
@@ -19,14 +22,15 @@ registered twice keeps its first registration (built-in families first, in :data
 from __future__ import annotations
 
 import importlib
-import importlib.metadata
 import sys
 from collections.abc import Callable
 
-from solvers.base import Backend
+from solvers.contract import Backend
+from solvers.plugins import collect, load_entry_points
 
 __all__ = [
     "BUILTIN",
+    "DEFAULT_BACKEND",
     "ENTRY_POINT_GROUP",
     "available",
     "excluded",
@@ -39,11 +43,13 @@ __all__ = [
 
 #: Built-in families: name prefix → module, in the order their names are listed.
 BUILTIN: dict[str, str] = {
-    "qp-": "solvers.qp_sqp",
-    "casadi-": "solvers.casadi_backend",
-    "cvxpy-": "solvers.cvxpy_scp",
-    "cvxpygen-": "solvers.cvxpygen_scp",
+    "qp-": "solvers.qp.sqp",
+    "casadi-": "solvers.casadi.backend",
+    "cvxpy-": "solvers.cvxpy.scp",
+    "cvxpygen-": "solvers.cvxpy.cvxpygen_scp",
 }
+#: The back-end used when none is named (``rho-bench plan``, ``export-qps``, the RHO planners' ``backend``).
+DEFAULT_BACKEND = "qp-daqp"
 #: Entry-point group through which third parties add back-end families.
 ENTRY_POINT_GROUP = "rho_bench.backends"
 
@@ -62,7 +68,7 @@ def _family(modname: str) -> dict[str, Callable[..., Backend]]:
         except Exception as exc:  # a broken family must not break the others
             _errors[modname] = f"{type(exc).__name__}: {exc}"
         else:
-            _merge(table, modname, getattr(module, "backends", None))
+            collect(table, _errors, modname, getattr(module, "backends", None))
         _loaded[modname] = table
     return _loaded[modname]
 
@@ -70,33 +76,10 @@ def _family(modname: str) -> dict[str, Callable[..., Backend]]:
 def _entry_points() -> dict[str, Callable[..., Backend]]:
     """The factories of every third-party family (entry points loaded on first use)."""
     if _ENTRY_POINTS not in _loaded:
-        table: dict[str, Callable[..., Backend]] = {}
-        for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
-            label = f"entry point {ep.name} ({ep.value})"
-            try:
-                fn = ep.load()
-            except Exception as exc:
-                _errors[label] = f"{type(exc).__name__}: {exc}"
-                continue
-            _merge(table, label, fn)
+        table, errors = load_entry_points(ENTRY_POINT_GROUP)
+        _errors.update(errors)
         _loaded[_ENTRY_POINTS] = table
     return _loaded[_ENTRY_POINTS]
-
-
-def _merge(out: dict, label: str, fn: object) -> None:
-    if not callable(fn):
-        _errors[label] = "has no callable backends()"
-        return
-    try:
-        found = dict(fn())
-    except Exception as exc:
-        _errors[label] = f"backends() raised {type(exc).__name__}: {exc}"
-        return
-    for name, factory in found.items():
-        if name in out:
-            _errors[f"{label}: {name}"] = "duplicate back-end name, first registration kept"
-            continue
-        out[str(name)] = factory
 
 
 def factories() -> dict[str, Callable[..., Backend]]:

@@ -24,10 +24,10 @@ from rho_bench.worlds.data_manifest import DataFile, Manifest, file_status, load
 from rho_bench.worlds.disk_cache import ENV_DIR, ENV_OFF
 from solvers.cache_location import TRUE_VALUES
 
-#: ``solvers.casadi_codegen.ENV_CODEGEN`` (spelt out so that collecting tests imports no CasADi;
+#: ``solvers.casadi.codegen.ENV_CODEGEN`` (spelt out so that collecting tests imports no CasADi;
 #: ``tests/test_casadi_codegen.py`` checks they agree).
 ENV_CASADI_CODEGEN = "RHO_BENCH_CASADI_CODEGEN"
-#: ``solvers.qp_sqp_kernels.ENV_KERNELS``: the reference plans pin the numpy form of the sequential
+#: ``solvers.qp.kernels.ENV_KERNELS``: the reference plans pin the numpy form of the sequential
 #: QP's model; the C form is held to it by ``tests/test_qp_kernels.py``.
 ENV_QP_KERNELS = "RHO_BENCH_QP_KERNELS"
 #: Set to 1 to make a test whose recorded crowd data are missing or corrupt fail instead of skip.

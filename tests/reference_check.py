@@ -50,7 +50,7 @@ from rho_bench.evaluation.metrics import eq31_cost, path_length
 from rho_bench.planners.result import PlanResult
 from rho_bench.planners.rho import RHOConfig
 from rho_bench.worlds.snapshot import World
-from solvers.qp_sqp import QPOptions
+from solvers.qp.sqp import QPOptions
 
 #: Relative precision ε a plan is settled to: the sequential QP's acceptance threshold (the loosest).
 EPSILON: float = QPOptions().accept_tol

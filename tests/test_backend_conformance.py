@@ -21,7 +21,8 @@ from test_solvers_cases import STRUGGLING, make_case, plan_case, subproblem
 
 import solvers
 from formulations import Params
-from solvers.base import BackendBase, CompiledBase, SubSolution
+from solvers.contract import SubSolution
+from solvers.family_kit import BackendBase, CompiledBase
 
 BACKENDS = solvers.available()
 SP = subproblem()
@@ -175,7 +176,7 @@ def _make_raise(c, monkeypatch):
 
     name = c.name
     if name.startswith("qp-"):
-        import solvers.qp_sqp as family
+        import solvers.qp.sqp as family
 
         monkeypatch.setattr(family.qpsolvers, "solve_problem", boom)
         if getattr(c, "_daqp", None) is not None:  # DAQP is called directly, not through qpsolvers

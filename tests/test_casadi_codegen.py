@@ -19,7 +19,7 @@ import solvers
 from rho_bench.experiments.rows import plan_columns
 from rho_bench.planners.rho import RHOPlanner
 from rho_bench.worlds.random_map import random_world
-from solvers import casadi_codegen as cg
+from solvers.casadi import codegen as cg
 
 COMPILER, WHY = cg.find_compiler()
 needs_cc = pytest.mark.skipif(COMPILER is None, reason=WHY or "no C compiler")

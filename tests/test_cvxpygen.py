@@ -12,7 +12,7 @@ import pytest
 from test_solvers_cases import make_case, subproblem
 
 import solvers
-from solvers import cvxpygen_scp as cpg
+from solvers.cvxpy import cvxpygen_scp as cpg
 
 pytestmark = pytest.mark.skipif(
     "cvxpygen-ecos" not in solvers.available(),

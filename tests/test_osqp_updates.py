@@ -3,7 +3,7 @@
 The root cause, at OSQP's own level: after a matrix update (which rescales the stored data) an update
 of ``u`` alone is checked against the rescaled stored ``l``; on an equality row the two differ in the
 last bit and OSQP refuses data that is valid as given, keeps the old vectors, and its next solve
-answers the old problem (:mod:`solvers.osqp_updates`). Then the family: the refusal is recorded on
+answers the old problem (:mod:`solvers.cvxpy.osqp_updates`). Then the family: the refusal is recorded on
 the sub-problem's solution and the stale answer replaced by a cold solve of the data given.
 """
 
@@ -17,7 +17,7 @@ import pytest
 osqp = pytest.importorskip("osqp")
 sp = pytest.importorskip("scipy.sparse")
 
-from solvers.osqp_updates import RefusalWatch, watch  # noqa: E402
+from solvers.cvxpy.osqp_updates import RefusalWatch, watch  # noqa: E402
 
 #: Tight tolerances and polishing, so that two solves of one QP agree to round-off.
 _OPTS = {"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9, "polishing": True, "max_iter": 100_000}

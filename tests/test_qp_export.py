@@ -16,7 +16,8 @@ from rho_bench.experiments.qp_export import INDEX_COLUMNS, export_qps, load_prob
 from rho_bench.experiments.qpbenchmark_set import TEST_SET_CLASS, TEST_SET_MODULE, write_module
 from rho_bench.planners.registry import run_planner
 from rho_bench.worlds.random_map import random_world
-from solvers.qp_sqp import SOLVER_DEFAULTS, QPRecord, recording
+from solvers.qp.recording import QPRecord, recording
+from solvers.qp.sqp import SOLVER_DEFAULTS
 
 KEYS = {"P", "q", "G", "h", "A", "b", "lb", "ub", "x", "obj", "status", "solver", "seed", "subproblem",
         "iteration", "scale"}  # fmt: skip

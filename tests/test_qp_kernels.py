@@ -1,4 +1,4 @@
-"""The sequential QP's model in C (``solvers/qp_sqp_kernels.c``) against its numpy twin.
+"""The sequential QP's model in C (``solvers/qp/kernels.c``) against its numpy twin.
 
 Per kernel the two forms agree to 1e-12 on random iterates (zero-length segments, no circles,
 with and without the length gauges and the density term); whole plans agree in status and in
@@ -23,8 +23,8 @@ from formulations.field import SplineField
 from rho_bench.evaluation.metrics import eq31_cost
 from rho_bench.planners.rho import RHOConfig, RHOPlanner
 from rho_bench.worlds.random_map import random_world
-from solvers import qp_sqp_kernels as qk
-from solvers.qp_sqp import _polygon_edges
+from solvers.qp import kernels as qk
+from solvers.qp.sqp import _polygon_edges
 
 LIB, WHY = qk.load_library()
 needs_c = pytest.mark.skipif(LIB is None, reason=f"C kernels unavailable: {WHY}")
@@ -137,7 +137,7 @@ def test_corrupt_cached_library_is_rebuilt(tmp_path):
     that has loaded a library keeps its mapping under that path)."""
     env = {**os.environ, "RHO_BENCH_CACHE": str(tmp_path)}
     code = (
-        "from solvers.qp_sqp_kernels import load_library as f; lib, form = f(); print(lib is not None, form)"
+        "from solvers.qp.kernels import load_library as f; lib, form = f(); print(lib is not None, form)"
     )
 
     def load() -> str:

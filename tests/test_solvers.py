@@ -14,9 +14,9 @@ import pytest
 from test_solvers_cases import CASES, STRUGGLING, make_case, subproblem
 
 import solvers
-import solvers.qp_sqp as qp_sqp
+import solvers.qp.sqp as qp_sqp
 from solvers import registry
-from solvers.base import SubSolution
+from solvers.contract import SubSolution
 
 BACKENDS = solvers.available()
 _ROOT = str(Path(__file__).resolve().parents[1])
@@ -190,7 +190,7 @@ def test_entry_point_backend_is_registered_and_works(plugin):
 
 def test_broken_builtin_family_is_a_load_error(monkeypatch):
     monkeypatch.setattr(
-        registry, "BUILTIN", {"qp-": "solvers.qp_sqp", "nope-": "solvers.no_such_family", "json-": "json"}
+        registry, "BUILTIN", {"qp-": "solvers.qp.sqp", "nope-": "solvers.no_such_family", "json-": "json"}
     )
     solvers.refresh()
     try:
@@ -209,44 +209,54 @@ def test_broken_builtin_family_is_a_load_error(monkeypatch):
 def test_get_imports_only_the_family_asked_for():
     code = (
         "import sys, solvers; solvers.get('qp-daqp'); "
-        "mods = ('casadi', 'cvxpy', 'solvers.casadi_backend', 'solvers.cvxpy_scp'); "
+        "mods = ('casadi', 'cvxpy', 'solvers.casadi', 'solvers.cvxpy', 'solvers.cvxpy.scp'); "
         "print(sorted(m for m in mods if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=_ENV)
     assert out.stdout.strip() == "[]", out.stdout + out.stderr
 
 
-#: Helpers shared by declared families: the CVXPY model and SCP loop serve ``cvxpy-*`` and
-#: ``cvxpygen-*`` (the same DPP problem, solved through CVXPY or through cvxpygen's C).
-#: Modules every family may import: the template, the registry, the cache folder rule, the C compiler.
-COMMON = ("solvers.base", "solvers.registry", "solvers.cache_location", "solvers.c_compiler")
-SHARED_HELPERS = {"cvxpy_model": {"cvxpy", "cvxpygen"}, "cvxpy_loop": {"cvxpy", "cvxpygen"}}
+#: The modules at ``solvers/`` top level, which every family may import: the contract, the template
+#: kit, the registry, plug-in loading, the cache folder rule, the C compiler.
+COMMON = (
+    "solvers.contract",
+    "solvers.family_kit",
+    "solvers.registry",
+    "solvers.plugins",
+    "solvers.cache_location",
+    "solvers.c_compiler",
+)
+FAMILIES = ("qp", "casadi", "cvxpy")
 
 
-def test_no_family_imports_another():
-    """Back-end families share only :data:`COMMON`; a family's helpers (casadi_*, cvxpy_*) are its own,
-    except the declared :data:`SHARED_HELPERS`."""
+def _solvers_imports(path: Path) -> list[str]:
+    """The ``solvers...`` modules a source file imports (``from solvers.x import y`` gives ``solvers.x``)."""
     import ast
 
+    out = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out += [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            out.append(node.module)
+    return [m for m in out if m == "solvers" or m.startswith("solvers.")]
+
+
+def test_families_are_sub_packages_importing_only_their_own_and_common():
+    """Every back-end module lives in its family's sub-package and imports only that sub-package and
+    :data:`COMMON`; the shared modules import no family (the registry names them as strings)."""
     pkg = Path(solvers.__file__).parent
-    families = {m.split(".")[1]: p.rstrip("-") for p, m in registry.BUILTIN.items()}
+    assert {p.parent.name for p in pkg.glob("*/__init__.py")} == set(FAMILIES)
+    assert {f"solvers.{p.stem}" for p in pkg.glob("*.py") if p.stem != "__init__"} == set(COMMON)
+    assert {m.split(".")[1] for m in registry.BUILTIN.values()} == set(FAMILIES)
+    for family in FAMILIES:
+        own = f"solvers.{family}"
+        for path in (pkg / family).glob("*.py"):
+            for mod in _solvers_imports(path):
+                assert mod in COMMON or mod == own or mod.startswith(own + "."), (path.name, mod)
     for path in pkg.glob("*.py"):
-        if path.stem in ("__init__", "base", "registry", "cache_location", "c_compiler"):
-            continue
-        owner = families.get(path.stem) or path.stem.split("_")[0]
-        tree = ast.parse(path.read_text())
-        for node in ast.walk(tree):
-            names = [a.name for a in node.names] if isinstance(node, ast.Import) else []
-            if isinstance(node, ast.ImportFrom) and node.module:
-                names = [node.module]
-            for mod in names:
-                if mod.startswith("solvers.") and mod not in COMMON:
-                    stem = mod.split(".")[1]
-                    other = families.get(stem) or stem.split("_")[0]
-                    if stem in SHARED_HELPERS:
-                        assert owner in SHARED_HELPERS[stem], (path.name, mod)
-                        continue
-                    assert other == owner and stem not in families, (path.name, mod)
+        for mod in _solvers_imports(path):
+            assert mod in COMMON, (path.name, mod)
 
 
 def test_has_imports_only_the_owning_family():

@@ -6,9 +6,9 @@ import pytest
 
 from formulations import CONSTRAINT_GROUPS, Params, Shape, SubProblem
 from memory import DensityMap, Grid
-from solvers.casadi_backend import backends, map_status
-from solvers.casadi_density import CasadiDensity
-from solvers.casadi_nlp import CasadiNLP
+from solvers.casadi.backend import backends, map_status
+from solvers.casadi.density import CasadiDensity
+from solvers.casadi.nlp import CasadiNLP
 
 
 def _points(sd, rng, k=60):

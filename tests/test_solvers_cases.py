@@ -66,7 +66,7 @@ def plan_case(seed: int) -> Params:
     default :class:`~rho_bench.planners.rho.RHOConfig`, α over the map's peak density, the map bounds).
 
     Seed 8's is the one on which OSQP (1.1.3, through CVXPY) refuses a warm-start data update
-    (:mod:`solvers.osqp_updates`).
+    (:mod:`solvers.cvxpy.osqp_updates`).
     """
     from rho_bench.planners.rho import RHOConfig
 

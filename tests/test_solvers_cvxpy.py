@@ -1,4 +1,4 @@
-"""The CVXPY SCP back-ends (solvers.cvxpy_scp): DPP model, exact feasibility, monotone cost, errors."""
+"""The CVXPY SCP back-ends (solvers.cvxpy.scp): DPP model, exact feasibility, monotone cost, errors."""
 
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ from test_solvers_cases import backend_params
 
 from formulations import Params, Shape, SubProblem
 from memory.grid import DensityMap, Grid
-from solvers import cvxpy_model, cvxpy_scp
+from solvers.cvxpy import model as cvxpy_model
+from solvers.cvxpy import scp as cvxpy_scp
 
 GRID = Grid((0.0, 0.0), 0.2, (100, 100))  # 20 m × 20 m
 BACKENDS = sorted(cvxpy_scp.backends())

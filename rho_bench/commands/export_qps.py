@@ -12,6 +12,7 @@ import sys
 from rho_bench.commands import COMMANDS
 from rho_bench.commands.run import check_out_dir
 from rho_bench.experiments.qp_export import MAX_PLANS, check_qp_backend, export_qps
+from solvers import DEFAULT_BACKEND
 
 __all__ = ["register", "main"]
 
@@ -35,7 +36,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--out", required=True, metavar="DIR", help="folder to write (created if missing)")
     p.add_argument("--plans", type=int, default=10, metavar="N", help=f"plans, seeds 0..N-1 (1..{MAX_PLANS})")
-    p.add_argument("--backend", default="qp-daqp", help="qp-<solver> back-end; its solver is the reference")
+    p.add_argument(
+        "--backend", default=DEFAULT_BACKEND, help="qp-<solver> back-end; its solver is the reference"
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=main)
 

@@ -45,6 +45,7 @@ from rho_bench.planners.registry import PLANNERS, parse_planners
 from rho_bench.planners.result import PROFILE_EXTRA, PROFILE_PARTS
 from rho_bench.planners.rho import MAX_ITERATIONS, RHOConfig
 from rho_bench.worlds.catalog import scenario_kind
+from solvers import DEFAULT_BACKEND
 
 __all__ = ["register", "main", "build_specs", "plan_rows"]
 
@@ -63,7 +64,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--backend",
-        default="qp-daqp",
+        default=DEFAULT_BACKEND,
         help="RHO's solver back-end; comma-separate for several (each RHO planner runs on each)",
     )
     p.add_argument("--seed", type=nonneg_int, default=0, help="seed of the map / scenario test")

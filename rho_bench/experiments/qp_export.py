@@ -1,7 +1,7 @@
 """A QP test set from RHO: every QP the sequential-QP back-end meets along plans on the random maps.
 
 :func:`export_qps` plans RHO (``run_planner("rho-warm", random_world(seed), backend)``, the ``random-map``
-task's planner call) for seeds ``0..plans-1`` under :func:`solvers.qp_sqp.recording` and writes each
+task's planner call) for seeds ``0..plans-1`` under :func:`solvers.qp.recording.recording` and writes each
 QP the back-end handed to its solver, with that solver's answer as the reference. The warm-start form
 (one solve per sub-problem, so a record's outer iteration 1 starts the next sub-problem) keeps the set
 what it was before ``rho`` took Algorithm 2's random starts.
@@ -41,7 +41,7 @@ them (:mod:`rho_bench.experiments.qpbenchmark_set`)::
 
 (without ``--author`` qpbenchmark asks, after the run, for the name its report gives).
 
-Variables: ``x = [Δ_2, ..., Δ_n, (t_1..t_k,) σ] / scale`` (see :class:`solvers.qp_sqp.QPRecord`).
+Variables: ``x = [Δ_2, ..., Δ_n, (t_1..t_k,) σ] / scale`` (see :class:`solvers.qp.recording.QPRecord`).
 Names are ``rho-s{seed:04d}-p{subproblem:03d}-i{iteration:02d}``. ``index.csv`` lists one row per
 file: ``name, n, m_ineq, m_eq, seed, subproblem, iteration, solver, status, ref_objective``; a
 ``README.txt`` in the folder repeats this format.
@@ -64,7 +64,7 @@ from rho_bench.experiments.config import MAX_SEED
 from rho_bench.experiments.qpbenchmark_set import write_module
 from rho_bench.planners.registry import run_planner
 from rho_bench.worlds.random_map import random_world
-from solvers.qp_sqp import QPRecord, recording
+from solvers.qp.recording import QPRecord, recording
 
 __all__ = [
     "ABSENT",
@@ -203,7 +203,7 @@ def _arrays(rec: QPRecord, seed: int, subproblem: int) -> dict[str, NDArray]:
 def export_qps(
     out: str | Path,
     plans: int = 10,
-    backend: str = "qp-daqp",
+    backend: str = solvers.DEFAULT_BACKEND,
     on_plan: Callable[[int, int, str], None] | None = None,
 ) -> ExportSummary:
     """Plan RHO on random maps ``0..plans-1`` and write every QP it met to ``out`` (module docstring),

@@ -26,6 +26,7 @@ from rho_bench.planners import astar, cg1, cg2, rho
 from rho_bench.planners.result import PlanResult
 from rho_bench.registry import Registry
 from rho_bench.worlds.snapshot import World
+from solvers import DEFAULT_BACKEND
 
 __all__ = [
     "PLANNERS",
@@ -97,7 +98,7 @@ def _fixed(planner: str, key: str, value: Any, options: Mapping[str, Any]) -> di
     return {**options, key: value}
 
 
-def _plan_rho(world: World, backend: str = "qp-daqp", seed: int = 0, **options: Any) -> PlanResult:
+def _plan_rho(world: World, backend: str = DEFAULT_BACKEND, seed: int = 0, **options: Any) -> PlanResult:
     """RHO; ``options`` that are :class:`~rho_bench.planners.rho.RHOConfig` fields configure the planner,
     the others go to the back-end; ``seed`` seeds the random initial sub-paths."""
     config = _rho_config(options)
@@ -109,13 +110,15 @@ def _rho_paper_options(options: Mapping[str, Any]) -> dict[str, Any]:
     return {"init_samples": RHO_INIT_SAMPLES, **_fixed("rho", "rho_init", "random", options)}
 
 
-def _plan_rho_paper(world: World, backend: str = "qp-daqp", seed: int = 0, **options: Any) -> PlanResult:
+def _plan_rho_paper(
+    world: World, backend: str = DEFAULT_BACKEND, seed: int = 0, **options: Any
+) -> PlanResult:
     """RHO as printed: K random initial sub-paths plus the warm start per sub-problem (``rho_init="random"``,
     K = ``init_samples``, default :data:`RHO_INIT_SAMPLES`)."""
     return _plan_rho(world, backend, seed, **_rho_paper_options(options))
 
 
-def _plan_rho_warm(world: World, backend: str = "qp-daqp", seed: int = 0, **options: Any) -> PlanResult:
+def _plan_rho_warm(world: World, backend: str = DEFAULT_BACKEND, seed: int = 0, **options: Any) -> PlanResult:
     """RHO warm-started from the shifted previous sub-path (``rho_init="warm"``; ours)."""
     return _plan_rho(world, backend, seed, **_fixed("rho-warm", "rho_init", "warm", options))
 
@@ -126,7 +129,9 @@ def _guided_options(options: Mapping[str, Any]) -> dict[str, Any]:
     return {**options, "guide": "route"}
 
 
-def _plan_rho_guided(world: World, backend: str = "qp-daqp", seed: int = 0, **options: Any) -> PlanResult:
+def _plan_rho_guided(
+    world: World, backend: str = DEFAULT_BACKEND, seed: int = 0, **options: Any
+) -> PlanResult:
     """RHO whose sub-problems aim at a carrot on a congestion-aware guide route (``guide="route"``)."""
     return _plan_rho(world, backend, seed, **_guided_options(options))
 

@@ -53,7 +53,7 @@ class IterationRecord:
         The sub-problem's status as the back-end reported it.
     model_time_s : float
         The back-end layer's share of ``solve_time_s`` (s): model assembly, parameter updates, merit
-        evaluations (:attr:`solvers.base.SubSolution.model_time_s`).
+        evaluations (:attr:`solvers.contract.SubSolution.model_time_s`).
     solver_time_s : float
         Wall time inside the solver's own calls (s), part of ``solve_time_s``.
     solver_own_time_s : float

@@ -70,7 +70,7 @@ from rho_bench.planners.guide import guide_route
 from rho_bench.planners.random_starts import random_subpaths
 from rho_bench.planners.result import IterationRecord, PlanResult, profile_from_iterations
 from rho_bench.worlds.snapshot import World
-from solvers.base import Backend, Compiled, SubSolution
+from solvers.contract import Backend, Compiled, SubSolution
 
 __all__ = ["RHOConfig", "RHOPlanner", "plan_rho"]
 
@@ -576,7 +576,7 @@ def _dedupe(P: NDArray) -> NDArray:
 
 def plan_rho(
     world: World,
-    backend: str | Backend = "qp-daqp",
+    backend: str | Backend = solvers.DEFAULT_BACKEND,
     config: RHOConfig | None = None,
     seed: int = 0,
     **backend_options,

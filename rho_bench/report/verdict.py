@@ -32,6 +32,7 @@ import pandas as pd
 from rho_bench.report.paper import TABLE_II_TS
 from rho_bench.report.stats import fmt_ci, mean_ci
 from rho_bench.report.tables import Table, run_options
+from solvers import DEFAULT_BACKEND
 
 __all__ = ["ORACLE", "FRAMEWORKS", "verdict_tables", "comparison", "oracle_seeds", "sensitivity_table"]
 
@@ -61,7 +62,7 @@ def _rows(df: pd.DataFrame) -> pd.DataFrame:
         return df.iloc[0:0]
     r = df[(df["yardstick"] == YARDSTICK) & df["scenario"].astype(str).eq("case2") & df["planner"].notna()]
     if "backend" in r:  # one back-end per RHO row: the default
-        r = r[r["backend"].isna() | r["backend"].eq("qp-daqp")]
+        r = r[r["backend"].isna() | r["backend"].eq(DEFAULT_BACKEND)]
     return r
 
 

@@ -6,7 +6,7 @@ folder; each solver in ``qpsolvers.available_solvers`` then solves every problem
 qpsolvers *default* settings (qpbenchmark's "default" settings), each solve guarded: an exception,
 no finite ``x`` or a time past :data:`TIME_LIMIT_S` is a failure. Matrices are converted outside the
 timer to the form the solver takes (dense, or ``scipy.sparse`` CSC for sparse-only solvers; HiGHS
-gets the lower triangle of ``P``, the workaround :mod:`solvers.qp_sqp` documents).
+gets the lower triangle of ``P``, the workaround :mod:`solvers.qp.sqp` documents).
 
 Success (per problem):
 
@@ -41,7 +41,7 @@ import qpsolvers
 import scipy.sparse as spa
 
 from rho_bench.experiments.qp_export import QPCase, export_qps, load_problem, read_index
-from solvers.qp_sqp import SOLVER_DEFAULTS
+from solvers.qp.sqp import SOLVER_DEFAULTS
 
 #: Plans exported for the benchmark (seeds 0..N-1).
 PLANS = int(os.environ.get("RHO_BENCH_QP_PLANS", "3"))

@@ -1,13 +1,13 @@
 """CasADi-family internal: the RHO sub-problem of one shape as a CasADi NLP (:class:`CasadiNLP`).
 
-Used only by :mod:`solvers.casadi_backend`; the density field comes from
-:mod:`solvers.casadi_density`.
+Used only by :mod:`solvers.casadi.backend`; the density field comes from
+:mod:`solvers.casadi.density`.
 
 Built once per shape: cost and constraints from :mod:`formulations.expressions` over SX symbols
 (:data:`CASADI_OPS`), the gathered knots/coefficients entering as inputs (their derivative is zero
 almost everywhere), so gradient, Jacobian and Lagrangian Hessian are expanded SX functions handed to
 ``nlpsol`` (``grad_f``/``jac_g``/``hess_lag`` for IPOPT, ``jac_fg``/``hess_lag`` for sqpmethod); MX
-only gathers. ``nlpsol``'s own ``expand=True`` is impossible here (see :mod:`solvers.casadi_density`)
+only gathers. ``nlpsol``'s own ``expand=True`` is impossible here (see :mod:`solvers.casadi.density`)
 and unnecessary.
 Parameters: start, goal, ``α·d_e2g``, step and length bounds, obstacle centres and clearances, and a
 *window* of B-spline coefficients around ``wp_1`` (option ``window_m``, default 6 m ≥ ``d_l``; it
@@ -26,8 +26,8 @@ from numpy.typing import NDArray
 
 from formulations import expressions as ex
 from memory import DensityMap
-from solvers.casadi_codegen import DEFAULT_FLAGS, CodegenReport, Compiler, compile_functions
-from solvers.casadi_density import CASADI_OPS, CasadiDensity
+from solvers.casadi.codegen import DEFAULT_FLAGS, CodegenReport, Compiler, compile_functions
+from solvers.casadi.density import CASADI_OPS, CasadiDensity
 
 __all__ = ["CasadiNLP"]
 

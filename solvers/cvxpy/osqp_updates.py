@@ -20,7 +20,7 @@ inequality right-hand sides changed, which an SCP iteration after a matrix updat
 
 :class:`RefusalWatch` stands in for the C object (``osqp.OSQP._solver``), forwards every call and
 records the non-zero return codes of the two update functions, so the family can discard such an
-answer and solve again cold (:mod:`solvers.cvxpy_scp`).
+answer and solve again cold (:mod:`solvers.cvxpy.scp`).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """CasADi-family internal: the crowd density field and the array ops as CasADi expressions.
 
-Used by :mod:`solvers.casadi_nlp` (and so by the ``casadi-*`` back-ends of
-:mod:`solvers.casadi_backend`) only; the other families evaluate the field with numpy
+Used by :mod:`solvers.casadi.nlp` (and so by the ``casadi-*`` back-ends of
+:mod:`solvers.casadi.backend`) only; the other families evaluate the field with numpy
 (:class:`formulations.field.SplineField`).
 
 

@@ -1,14 +1,14 @@
 """cvxpygen back-ends: ``cvxpygen-<solver>``, the CVXPY family's SCP with its convex model compiled to C.
 
-Same DPP model (:class:`solvers.cvxpy_model.ConvexModel`) and the same SCP loop
-(:class:`solvers.cvxpy_loop.ScpCompiledBase`) as the ``cvxpy-*`` family; only the convex solve
+Same DPP model (:class:`solvers.cvxpy.model.ConvexModel`) and the same SCP loop
+(:class:`solvers.cvxpy.loop.ScpCompiledBase`) as the ``cvxpy-*`` family; only the convex solve
 differs. At compile time `cvxpygen <https://github.com/cvxgrp/cvxpygen>`_ canonicalises the model
 once and generates C code of the parameter → solver-data map and of the solver itself, which is
 compiled into a Python extension (pybind11 + CMake, through ``pip install --target``). Per convex
 solve the packed parameter vector is handed to that extension, which updates the solver's data in
 place and solves — no CVXPY on the solve path.
 
-Cache: one extension per (shape, model options, solver, the code of :mod:`solvers.cvxpy_model` and
+Cache: one extension per (shape, model options, solver, the code of :mod:`solvers.cvxpy.model` and
 of the source patches, the versions of CVXPY, cvxpygen and Python, the compiler; run-time settings
 are not part of it), in
 ``<cache>/cvxpygen/rho_cpg_<sha>`` where ``<cache>`` is ``$RHO_BENCH_CACHE``, else
@@ -50,10 +50,10 @@ from typing import Any
 import cvxpy as cp
 import numpy as np
 
-from solvers import cvxpy_model
-from solvers.base import BackendBase
 from solvers.cache_location import artefact_dir
-from solvers.cvxpy_loop import ConvexResult, ScpCompiledBase, ScpOptions
+from solvers.cvxpy import model as cvxpy_model
+from solvers.cvxpy.loop import ConvexResult, ScpCompiledBase, ScpOptions
+from solvers.family_kit import BackendBase
 
 try:  # optional dependency: without it the family registers nothing (see excluded())
     import cvxpygen
@@ -458,7 +458,7 @@ class CpgBackend(BackendBase):
     solver : str
         A key of :data:`SOLVERS` (any case).
     **options
-        Fields of :class:`solvers.cvxpy_loop.ScpOptions` (``solver_options`` are the generated
+        Fields of :class:`solvers.cvxpy.loop.ScpOptions` (``solver_options`` are the generated
         solver's settings, ``set_solver_<name>``).
     """
 

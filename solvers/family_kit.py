@@ -1,15 +1,4 @@
-"""What every back-end returns and promises, and the template every built-in family follows.
-
-A back-end family module (``solvers.qp_sqp``, ``solvers.casadi_backend``, ``solvers.cvxpy_scp``, or
-a third party's) exposes ``backends() -> dict[str, Callable[..., Backend]]``; see
-:mod:`solvers.registry`. A :class:`Backend` compiles a :class:`formulations.SubProblem` once per
-shape (untimed); the :class:`Compiled` object then solves it for many :class:`formulations.Params`.
-
-``Compiled.solve`` raises ``ValueError`` for bad parameters (via ``SubProblem.validate``) and never
-raises for solver trouble: that becomes ``status="solver_error"`` with the message kept. Statuses
-are defined once, in :data:`STATUS_MEANINGS`.
-
-The template (what the built-in families share; a third party may use it or only the protocols):
+"""The template kit every built-in back-end family is built from (the contract is :mod:`solvers.contract`).
 
 * :class:`BackendBase` — ``XBackend(solver: str, **options)``: checks ``solver``
   (:meth:`BackendBase.check_solver`) and builds the family's *frozen* options dataclass
@@ -19,10 +8,13 @@ The template (what the built-in families share; a third party may use it or only
 * :class:`CompiledBase` — times the family's ``_build()`` into ``build_time_s``; ``solve`` validates
   the parameters, answers the degenerate ``length_max == 0`` sub-problem itself, and runs the
   family's ``_solve(params, warm_start, t0)`` under :func:`guarded_solve`.
-* :func:`finish` — the only way a family builds its :class:`SubSolution`: it stops the clock and
-  takes cost and violation of the returned point from ``SubProblem.evaluate`` (the formulation).
+* :func:`finish` — the only way a family builds its :class:`~solvers.contract.SubSolution`: it stops
+  the clock and takes cost and violation of the returned point from ``SubProblem.evaluate`` (the
+  formulation); :class:`SolveClock` times the solver calls and exact checks it reports.
 * :class:`WarmMemory` — solver state carried from one solve to the next (multipliers) replayed for
   a repeated ``(params, warm_start)``, so one compiled object answers the same question the same way.
+* :func:`silence_highs_banner` — keeps HiGHS's start-up banner off stdout (every family that drives
+  HiGHS calls it once).
 """
 
 from __future__ import annotations
@@ -33,19 +25,16 @@ import sys
 import time
 from collections import OrderedDict
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any, ClassVar, Protocol, TypeVar, runtime_checkable
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 from formulations.subproblem import Params, SubProblem
+from solvers.contract import SUCCESS_STATUSES, SubSolution
 
 __all__ = [
-    "STATUS_MEANINGS",
-    "SUB_STATUSES",
-    "SUCCESS_STATUSES",
     "BackendBase",
     "CompiledBase",
     "WarmMemory",
@@ -55,9 +44,7 @@ __all__ = [
     "check_bool",
     "check_choice",
     "check_mapping",
-    "SubSolution",
-    "Compiled",
-    "Backend",
+    "freeze",
     "finish",
     "failed",
     "guarded_solve",
@@ -65,105 +52,6 @@ __all__ = [
     "SolveClock",
     "silence_highs_banner",
 ]
-
-#: Every status a :class:`SubSolution` may carry, and what it means (the one place they are defined).
-#: ``optimal``/``feasible`` are successes only if the exact check also passes
-#: (:attr:`SubSolution.success`); a cap reached *at* an exactly feasible point is reported as
-#: ``feasible``, so ``max_iterations`` and ``timeout`` always come with a point that fails it.
-STATUS_MEANINGS: dict[str, str] = {
-    "optimal": "the solver converged (its own optimality test passed)",
-    "feasible": "the solver stopped early (iteration or time cap, acceptable level, stalled step) at a "
-    "point that passes the exact 1e-6 m check",
-    "infeasible": "the solver ended at a point that fails the exact check, or proved the sub-problem "
-    "infeasible",
-    "max_iterations": "the iteration cap was reached at a point that fails the exact check",
-    "timeout": "a CPU or wall-time cap was reached at a point that fails the exact check",
-    "solver_error": "the solver raised, failed numerically or returned no finite point (message kept)",
-}
-#: Statuses a :class:`SubSolution` may carry (keys of :data:`STATUS_MEANINGS`).
-SUB_STATUSES: tuple[str, ...] = tuple(STATUS_MEANINGS)
-#: Statuses that claim success (subject to the exact check).
-SUCCESS_STATUSES: tuple[str, ...] = ("optimal", "feasible")
-
-
-@dataclass
-class SubSolution:
-    """The result of one sub-problem solve.
-
-    Attributes
-    ----------
-    x : ndarray, shape (nx,)
-        Decision vector ``[x_2, y_2, ..., x_n, y_n]`` (m) of the returned point.
-    waypoints : ndarray, shape (n, 2)
-        ``wp_1..wp_n`` (m).
-    cost : float
-        Eq. 31 at ``x`` by the formulation (``SubProblem.evaluate``), NaN if ``x`` is not finite.
-    status : str
-        One of :data:`SUB_STATUSES`; :data:`STATUS_MEANINGS` says what each means.
-    iterations : int
-        Inner solver iterations (SQP/SCP outer iterations, IPOPT iterations, ...).
-    solve_time_s : float
-        Wall time of the solve (s), exact feasibility check excluded.
-    build_time_s : float
-        The compile time of the back-end that produced it (s).
-    violation : float
-        Exact largest constraint violation (m) at ``x`` (``SubProblem.evaluate``), inf if not finite.
-    feasible : bool
-        ``violation ≤ 1e-6`` m.
-    message : str
-        Solver message (why it failed), or empty.
-    solver_time_s : float
-        Wall time (s) spent inside the solver's own calls (``qpsolvers.solve_problem``, the CasADi
-        ``nlpsol`` call, ``cvxpy.Problem.solve``), part of ``solve_time_s``; 0 if not measured.
-    solver_own_time_s : float
-        The time (s) the solver itself reports for those calls (DAQP's set-up + solve time, IPOPT's
-        ``t_wall_total``, CVXPY's ``solver_stats.solve_time``), NaN if it reports none.
-    check_time_s : float
-        Wall time (s) of exact checks: those the family runs inside its loop (part of
-        ``solve_time_s``) plus the final ``SubProblem.evaluate`` of :func:`finish` (outside it).
-    final_check_time_s : float
-        The part of ``check_time_s`` (s) spent in :func:`finish`'s final check.
-    solver_calls : int
-        Number of solver calls (QPs, NLP solves, convex solves) behind ``solver_time_s``.
-    refused_updates : int
-        Solver calls whose warm-start data update the solver refused (OSQP's
-        ``osqp_update_data_vec`` returning an error, :mod:`solvers.osqp_updates`). Each is a failed
-        call, counted in ``solver_calls``: its answer, to the stale data the solver kept, is
-        discarded and the same model solved again cold; ``message`` names the refusal.
-    """
-
-    x: NDArray[np.float64]
-    waypoints: NDArray[np.float64]
-    cost: float
-    status: str
-    iterations: int
-    solve_time_s: float
-    build_time_s: float
-    violation: float = 0.0
-    feasible: bool = True
-    message: str = ""
-    solver_time_s: float = 0.0
-    solver_own_time_s: float = float("nan")
-    check_time_s: float = 0.0
-    final_check_time_s: float = 0.0
-    solver_calls: int = 0
-    refused_updates: int = 0
-
-    def __post_init__(self) -> None:
-        if self.status not in SUB_STATUSES:
-            raise ValueError(f"status: must be one of {SUB_STATUSES}, got {self.status!r}")
-
-    @property
-    def success(self) -> bool:
-        """Status ``optimal`` or ``feasible`` *and* the point passes the exact check (1e-6 m)."""
-        return self.status in SUCCESS_STATUSES and self.feasible
-
-    @property
-    def model_time_s(self) -> float:
-        """Our layer's share of ``solve_time_s`` (s): model assembly, parameter updates, merit
-        evaluations, warm-start handling — everything but the solver calls and in-loop exact checks."""
-        inner_checks = max(self.check_time_s - self.final_check_time_s, 0.0)
-        return max(self.solve_time_s - self.solver_time_s - inner_checks, 0.0)
 
 
 class SolveClock:
@@ -234,31 +122,6 @@ class _Block:
             c.calls += 1
 
 
-@runtime_checkable
-class Compiled(Protocol):
-    """A back-end compiled for one :class:`formulations.Shape`."""
-
-    name: str
-    subproblem: SubProblem
-    build_time_s: float
-
-    def solve(self, params: Params, warm_start: NDArray[np.float64] | None = None) -> SubSolution:
-        """Solve for ``params``, starting from ``warm_start`` ``(nx,)`` if given (else the
-        formulation's ``initial_guess``). Raises ``ValueError`` for bad ``params`` only."""
-        ...
-
-
-@runtime_checkable
-class Backend(Protocol):
-    """A named solver route (``"qp-daqp"``, ``"casadi-ipopt"``, ``"cvxpy-clarabel"``, ...)."""
-
-    name: str
-
-    def compile(self, subproblem: SubProblem) -> Compiled:
-        """Build what is needed to solve sub-problems of ``subproblem.shape`` (untimed)."""
-        ...
-
-
 def finish(
     subproblem: SubProblem,
     params: Params,
@@ -279,9 +142,9 @@ def finish(
     x : ndarray, shape (nx,), or None
         The returned point (m); None or a wrong size or non-finite vector means "no point".
     status : str
-        The family's status (:data:`SUB_STATUSES`). A success claim at a point that fails the exact
-        check is kept as the solver said (``success`` will be False); a missing or non-finite ``x``
-        turns a success claim into ``solver_error``.
+        The family's status (:data:`solvers.contract.SUB_STATUSES`). A success claim at a point
+        that fails the exact check is kept as the solver said (``success`` will be False); a missing
+        or non-finite ``x`` turns a success claim into ``solver_error``.
     tol : float
         Exact-check tolerance (m).
     clock : SolveClock, optional

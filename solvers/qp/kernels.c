@@ -1,6 +1,6 @@
-/* Sequential-QP family: the per-iteration model of qp_sqp.py, in C (see qp_sqp_kernels.py).
+/* Sequential-QP family: the per-iteration model of solvers/qp/sqp.py, in C (see solvers/qp/kernels.py).
  *
- * Three kernels, each the twin of numpy code in solvers/qp_sqp.py (same formulas, same order of
+ * Three kernels, each the twin of numpy code in solvers/qp/sqp.py (same formulas, same order of
  * operations where numpy's is fixed; sums of two terms as a + b):
  *   qp_point  - segment geometry, exact l-inf violation and eq. 31 cost at the waypoints W;
  *   qp_model  - gradient g and PSD Hessian B of the cost model (QPCompiled._model);

@@ -40,11 +40,11 @@ Each back-end builds ONE DPP ``cvxpy.Problem`` per :class:`~formulations.subprob
 :meth:`CvxpyBackend.compile` time (canonicalised there by one solve on dummy data); all its
 parameters live in one packed parameter vector, so a solve is a numpy fill, one ``.value``
 assignment and ``Problem.solve(warm_start=...)``. The model itself lives in
-:mod:`solvers.cvxpy_model` (this family's internal helper).
+:mod:`solvers.cvxpy.model` (this family's internal helper).
 
 Registered: ``cvxpy-clarabel``, ``cvxpy-ecos``, ``cvxpy-scs`` (conic model), ``cvxpy-piqp``,
 ``cvxpy-daqp``, ``cvxpy-osqp``, ``cvxpy-proxqp``, ``cvxpy-highs`` (QP model). OSQP runs polished (ADMM
-tolerance 1e-3, as in :mod:`solvers.qp_sqp`: at 1e-6 it hit its cap on most models and solved 2 of
+tolerance 1e-3, as in :mod:`solvers.qp.sqp`: at 1e-6 it hit its cap on most models and solved 2 of
 the 4 conformance sub-problems), with an iteration cap, adaptive ρ, and CVXPY's warm start of its
 primal and dual from the previous solve; ProxQP
 is solved cold (CVXPY 1.9.3's warm path calls proxsuite's ``update()`` with arguments it rejects)
@@ -63,9 +63,9 @@ from dataclasses import dataclass, field
 import cvxpy as cp
 import numpy as np
 
-from solvers.base import BackendBase, silence_highs_banner
-from solvers.cvxpy_loop import ConvexResult, ScpCompiledBase, ScpOptions
-from solvers.osqp_updates import watch
+from solvers.cvxpy.loop import ConvexResult, ScpCompiledBase, ScpOptions
+from solvers.cvxpy.osqp_updates import watch
+from solvers.family_kit import BackendBase, silence_highs_banner
 
 __all__ = [
     "ScpOptions",
@@ -142,7 +142,7 @@ EXCLUDED: dict[str, str] = {
 
 class CvxpyCompiled(ScpCompiledBase):
     """A sub-problem shape compiled to one DPP ``cvxpy.Problem``; :meth:`solve` runs the SCP loop
-    (:class:`solvers.cvxpy_loop.ScpCompiledBase`).
+    (:class:`solvers.cvxpy.loop.ScpCompiledBase`).
 
     Per convex solve CVXPY does only what it must: ``Problem.get_problem_data`` re-applies the
     packed parameter vector to the cached DPP parameter map (no re-canonicalisation;
@@ -201,10 +201,10 @@ class CvxpyCompiled(ScpCompiledBase):
         return ConvexResult(W, sol.status, mdl.objective_value(W, float(np.squeeze(sigma))), own)
 
     def _osqp_call(self, prob: cp.Problem, data: dict, chain: object, kw: dict) -> object:
-        """OSQP's call on ``data``, never answering stale data (:mod:`solvers.osqp_updates`).
+        """OSQP's call on ``data``, never answering stale data (:mod:`solvers.cvxpy.osqp_updates`).
 
         CVXPY warm-starts from the cached ``osqp.OSQP`` object by updating its data; a
-        :class:`~solvers.osqp_updates.RefusalWatch` records whether OSQP refused that update. A
+        :class:`~solvers.cvxpy.osqp_updates.RefusalWatch` records whether OSQP refused that update. A
         refused call is recorded on the solve clock (a failed solver call, its answer discarded)
         and the model is solved again cold, from a fresh set-up on ``data``. An ``osqp.OSQP`` of
         an unknown layout, which cannot be watched, is never warm-updated.

@@ -1,7 +1,7 @@
 """CasADi-family internal: SX functions generated as C, compiled by the system compiler, cached on disk.
 
-Used only by :mod:`solvers.casadi_nlp` (and so by the ``casadi-*`` back-ends of
-:mod:`solvers.casadi_backend`, option ``compiled``).
+Used only by :mod:`solvers.casadi.nlp` (and so by the ``casadi-*`` back-ends of
+:mod:`solvers.casadi.backend`, option ``compiled``).
 
 :func:`compile_functions` turns expanded SX :class:`casadi.Function` objects into
 ``casadi.external`` functions loaded from a shared library. One library per function: its C code

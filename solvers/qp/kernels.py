@@ -1,10 +1,10 @@
-"""Sequential-QP family internal: the per-iteration model of :mod:`solvers.qp_sqp` in C or numpy.
+"""Sequential-QP family internal: the per-iteration model of :mod:`solvers.qp.sqp` in C or numpy.
 
 One outer iteration of the sequential QP evaluates the segment geometry, the exact violation and
 the cost at the iterate (:meth:`point`), the cost model's gradient and Hessian (:meth:`model`) and
 the linearised rows (:meth:`rows`). At this size (≤ 19 variables, a few dozen rows) numpy spends
 its time in call overhead, not arithmetic: ~0.35 ms per QP against DAQP's ~0.07 ms. So the three
-steps also exist as C (``qp_sqp_kernels.c``, beside this file), compiled once by the system
+steps also exist as C (``kernels.c``, beside this file), compiled once by the system
 compiler (:func:`solvers.c_compiler.shared_library`, cached in ``<cache>/qp-c`` by a hash of the
 source, the compiler and the flags) and called through :mod:`ctypes` on buffers allocated once
 per shape. The two forms compute the same formulas in the same order; they can differ in the last
@@ -37,7 +37,7 @@ __all__ = ["ENV_KERNELS", "FLAGS", "CKernels", "NumpyKernels", "make", "load_lib
 ENV_KERNELS = "RHO_BENCH_QP_KERNELS"
 #: Compiler flags. No ``-ffast-math``: the C must keep IEEE semantics to match numpy.
 FLAGS: tuple[str, ...] = ("-O2", "-fno-fast-math", "-ffp-contract=off")
-_SOURCE = Path(__file__).with_name("qp_sqp_kernels.c")
+_SOURCE = Path(__file__).with_name("kernels.c")
 _OFF = {"numpy", "0", "off", "false", "no"}
 _GOAL_EPS = float(ex.GOAL_EPS)
 _GOAL_EPS2 = _GOAL_EPS**2
@@ -174,7 +174,7 @@ class NumpyKernels:
         ridge: float,
     ) -> tuple[NDArray, NDArray]:
         """Gradient ``g`` ``(2k,)`` and PSD Hessian ``B`` ``(2k, 2k)`` of the cost model at ``W``
-        (see :mod:`solvers.qp_sqp`); ``lam`` ``(k+1,)``: the previous QP's step and length multipliers."""
+        (see :mod:`solvers.qp.sqp`); ``lam`` ``(k+1,)``: the previous QP's step and length multipliers."""
         k = self.k
         I2 = np.eye(2)
         Wv = W[1:]

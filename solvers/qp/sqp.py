@@ -26,23 +26,18 @@ feasible). ``κ`` (``margin``, default 1e-6 m) absorbs the QP solvers' own toler
 returned point passes the exact 1e-6 m check. Dense matrices are used throughout: at n = 10 and
 ≤ 20 nearby obstacles (≤ 19 variables, a few dozen rows) dense beats sparse; sparse-only solvers get
 ``scipy.sparse`` copies. The per-iteration model (geometry, cost model, rows) is built by
-:mod:`solvers.qp_sqp_kernels`, in compiled C where a C compiler works, else in numpy (option
+:mod:`solvers.qp.kernels`, in compiled C where a C compiler works, else in numpy (option
 ``compiled``; the form is in ``backend_form``).
 
-**Recording the QPs.** ``with recording(callback): ...`` calls ``callback(QPRecord)`` after every QP
-this family hands to ``qpsolvers`` in the current thread or task (a :class:`contextvars.ContextVar`),
-with the problem exactly as the solver saw it (dense, in scaled units) and the solver's answer; see
-:class:`QPRecord`. It is read-only (copies are passed) and changes no number; unused, it costs one
-context-variable lookup per QP. ``rho-bench export-qps`` uses it to write a QP test set.
+**Recording the QPs.** Every QP this family hands to ``qpsolvers`` is reported to the recorder
+of :func:`solvers.qp.recording.recording`, if one is active (``rho-bench export-qps``).
 """
 
 from __future__ import annotations
 
-import contextlib
 import ctypes
 import warnings
-from collections.abc import Callable, Iterator, Mapping
-from contextvars import ContextVar
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -53,12 +48,11 @@ from numpy.typing import NDArray
 
 from formulations.field import SplineField
 from formulations.subproblem import Params
-from solvers import qp_sqp_kernels
-from solvers.base import (
+from solvers.contract import SubSolution
+from solvers.family_kit import (
     BackendBase,
     CompiledBase,
     SolveClock,
-    SubSolution,
     WarmMemory,
     check_float,
     check_int,
@@ -68,14 +62,14 @@ from solvers.base import (
     prepare_warm_start,
     silence_highs_banner,
 )
+from solvers.qp import kernels
+from solvers.qp.recording import QPRecord, current_recorder
 
 __all__ = [
     "QPOptions",
     "QPBackend",
     "QPCompiled",
-    "QPRecord",
     "backends",
-    "recording",
     "SOLVER_DEFAULTS",
     "SOLVER_MARGIN",
     "SUPPORTED",
@@ -131,66 +125,6 @@ _SPARSE_ONLY = {"clarabel", "osqp", "highs", "scs"}
 
 
 @dataclass(frozen=True)
-class QPRecord:
-    """One QP of the sequential QP as its solver saw it, and the answer (what :func:`recording` reports).
-
-    Variables are ``z = [Δ_2, ..., Δ_n, t_1, ..., t_k, σ] / scale`` (step of the free waypoints, the
-    length gauges when the length row is active, the slack), all divided by ``scale``.
-
-    Attributes
-    ----------
-    solver : str
-        The qpsolvers solver name.
-    iteration : int
-        Outer SQP iteration within the sub-problem (1 = the first QP of a sub-problem).
-    problem : qpsolvers.Problem
-        ``min ½ zᵀPz + qᵀz  s.t.  Gz ≤ h, lb ≤ z ≤ ub`` with dense ``P`` (nv × nv), ``q`` (nv,),
-        ``G`` (m × nv), ``h`` (m,), ``lb``/``ub`` (nv,), ``A``/``b`` None; copies.
-    solution : qpsolvers.Solution
-        The solver's answer (``found``, ``x`` in the scaled variables, ``obj``, duals).
-    accepted : bool
-        Whether the back-end used the answer (found, finite, and within its row tolerance).
-    scale : float
-        Unit of the variables (m): the step is ``scale · z``.
-    """
-
-    solver: str
-    iteration: int
-    problem: qpsolvers.Problem
-    solution: qpsolvers.Solution
-    accepted: bool
-    scale: float
-
-
-_RECORDER: ContextVar[Callable[[QPRecord], None] | None] = ContextVar("qp_sqp_recorder", default=None)
-
-
-@contextlib.contextmanager
-def recording(recorder: Callable[[QPRecord], None]) -> Iterator[None]:
-    """Within the block, call ``recorder(record)`` after every QP solved by this family.
-
-    Parameters
-    ----------
-    recorder : callable
-        Takes one :class:`QPRecord`; it must not raise (an exception would end the solve as a
-        ``solver_error``). Its time counts in the sub-problem's ``solve_time_s``.
-
-    Examples
-    --------
-    >>> records = []
-    >>> with recording(records.append):                      # doctest: +SKIP
-    ...     RHOPlanner("qp-daqp").plan(random_world(0))
-    """
-    if not callable(recorder):
-        raise TypeError(f"recorder: must be callable, got {type(recorder).__name__}")
-    token = _RECORDER.set(recorder)
-    try:
-        yield
-    finally:
-        _RECORDER.reset(token)
-
-
-@dataclass(frozen=True)
 class QPOptions:
     """Settings of the sequential QP (frozen; built by :class:`QPBackend` from its keywords).
 
@@ -224,7 +158,7 @@ class QPOptions:
         Passed to ``qpsolvers.solve_problem`` (over :data:`SOLVER_DEFAULTS`); stored read-only.
     compiled : bool or None
         The per-iteration model (geometry, cost model, rows) in compiled C
-        (:mod:`solvers.qp_sqp_kernels`): True requires it, False uses numpy, None (default) uses C
+        (:mod:`solvers.qp.kernels`): True requires it, False uses numpy, None (default) uses C
         when a C compiler works and ``RHO_BENCH_QP_KERNELS`` is not ``numpy``. The result row's
         ``backend_form`` says which ran.
     """
@@ -268,7 +202,7 @@ class QPCompiled(CompiledBase):
     """A :class:`QPBackend` ready for sub-problems of one shape (preallocated index arrays).
 
     The only state carried between solves are the step/length multipliers of the last QP (their
-    curvature enters the next model); :class:`solvers.base.WarmMemory` replays them for a
+    curvature enters the next model); :class:`solvers.family_kit.WarmMemory` replays them for a
     repeated ``(params, warm_start)``, so solving the same question twice gives the same ``x``.
     """
 
@@ -288,7 +222,7 @@ class QPCompiled(CompiledBase):
         self._memory = WarmMemory()
         self._edges = _polygon_edges(opt.polygon)
         phi_e, c_e = self._edges
-        self._kern = qp_sqp_kernels.make(
+        self._kern = kernels.make(
             self.k, self.subproblem.m, np.cos(phi_e), np.sin(phi_e), c_e, opt.compiled
         )
         self.form = self._kern.form
@@ -439,9 +373,9 @@ class QPCompiled(CompiledBase):
         """Solve the QP in units of ``scale`` (m): ``Δ = scale · z``; rows divided by ``scale``.
 
         Returns the step and the row multipliers of the unscaled problem, or ``(None, None)``.
-        Reports the QP to the active :func:`recording` recorder, if any.
+        Reports the QP to the active :func:`solvers.qp.recording.recording` recorder, if any.
         """
-        recorder = _RECORDER.get()
+        recorder = current_recorder()
         if recorder is None:
             if self._daqp is not None:
                 return self._daqp_solve(P, q, G, h, lb, ub, scale)

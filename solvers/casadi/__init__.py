@@ -1,0 +1,10 @@
+"""The ``casadi-*`` family: the sub-problem as one CasADi NLP (``casadi-ipopt``, ``casadi-sqp``, ...).
+
+* :mod:`solvers.casadi.backend` — the back-end (``backends()``, options, statuses, warm starts);
+  the family's face in :data:`solvers.registry.BUILTIN`.
+* :mod:`solvers.casadi.nlp` — the symbolic NLP of one shape.
+* :mod:`solvers.casadi.density` — the density field as CasADi operations.
+* :mod:`solvers.casadi.codegen` — the NLP's functions compiled to C and cached (option ``compiled``).
+
+Importing this package imports none of them (nor :mod:`casadi`).
+"""
