@@ -1,6 +1,7 @@
-"""The convex model of the CVXPY family (``solvers.cvxpy.scp``): one DPP ``cvxpy.Problem`` per shape.
+"""The convex model of the CVXPY families (``cvxpy-*``, ``cvxpygen-*``): one DPP ``cvxpy.Problem`` per shape.
 
-CVXPY-family-internal: only :mod:`solvers.cvxpy.scp` imports it. :class:`ConvexModel` builds the
+Internal to :mod:`solvers.cvxpy`: the SCP loop (:mod:`solvers.cvxpy.loop`) and the cvxpygen build
+(:mod:`solvers.cvxpy.cvxpygen_scp`) import it. :class:`ConvexModel` builds the
 parametrised model that one SCP iteration solves around the current iterate (see the family's
 module docstring for the maths); :class:`Pack` keeps all its parameters in one vector.
 """
