@@ -66,7 +66,7 @@ import solvers
 from formulations.obstacles import is_path_clear, outside_bounds, path_clearance
 from formulations.subproblem import Params, Shape, SubProblem
 from rho_bench.planners.cg1 import DEFAULT_BETA as CG1_BETA
-from rho_bench.planners.guide import guide_route
+from rho_bench.planners.guide import GuideRoute, guide_route
 from rho_bench.planners.random_starts import random_subpaths
 from rho_bench.planners.result import IterationRecord, PlanResult, profile_from_iterations
 from rho_bench.worlds.snapshot import World
@@ -279,6 +279,52 @@ class RHOPlanner:
             obstacle (:meth:`World.check`), a world whose density holds NaN, a bad seed, or bad bounds.
         """
         cfg = self.config
+        setup = self._prepare(world, seed)
+        start = world.start
+
+        t0 = time.perf_counter()
+        for c in self._compiled.values():  # a plan starts from no carried solver state
+            reset = getattr(c, "reset", None)  # (a third-party Compiled may have none)
+            if callable(reset):
+                reset()
+        route = None
+        if cfg.guide == "route":
+            route = guide_route(world, cfg.guide_beta, cfg.guide_cell)
+            if route is None:
+                return PlanResult(
+                    planner="rho-guided", status="no_path", path=start[None, :].copy(), backend=self.name,
+                    plan_time_s=time.perf_counter() - t0,
+                    message="guide route: the grid search found no path from start to goal",
+                )
+        path, records, status, message, build, compiled = self._iterate(world, setup, route)
+        used = [r.fallback for r in records if r.fallback]
+        if used:
+            kinds = ", ".join(f"{k} {used.count(k)}" for k in ("cold", "tail", "guess") if k in used)
+            message = (message + "; " if message else "") + f"{len(used)} sub-problems fell back ({kinds})"
+        P = _dedupe(np.asarray(path))
+        plan_time = time.perf_counter() - t0 - build  # compiling a new shape is set-up, not planning
+        t_check = time.perf_counter()
+        if status == "reached":
+            status, message = _exact_check(P, world, setup.bounds, status, message)
+        path_check = time.perf_counter() - t_check
+        return PlanResult(
+            planner="rho-guided" if route is not None else ("rho" if setup.rng is not None else "rho-warm"),
+            status=status,
+            path=P,
+            plan_time_s=plan_time,
+            backend=self.name,
+            backend_form=str(getattr(compiled, "form", "") or ""),
+            build_time_s=build,
+            iterations=records,
+            message=message,
+            profile=profile_from_iterations(records, plan_time, path_check),
+            rho_init=cfg.rho_init,
+            init_samples=cfg.init_samples if setup.rng is not None else 0,
+        )
+
+    def _prepare(self, world: World, seed: int) -> _Setup:
+        """Check the input of :meth:`plan` and gather what its sub-problems share."""
+        cfg = self.config
         if not isinstance(world, World):
             raise ValueError(f"world: expected a rho_bench.worlds.World, got {type(world).__name__}")
         world.check()
@@ -297,11 +343,9 @@ class RHOPlanner:
         if cfg.density_scale == "max":
             vmax = float(dens.values.max())
             alpha = alpha / vmax if vmax > 0 else 0.0
-        start, goal = world.start, world.goal
-        d_safe = world.d_safe
-        R = circles[:, 2] + d_safe
+        R = circles[:, 2] + world.d_safe
         # the wall circles must not swallow start or goal
-        for name, p in (("start", start), ("goal", goal)):
+        for name, p in (("start", world.start), ("goal", world.goal)):
             if circles.shape[0]:
                 d = np.linalg.norm(circles[:, :2] - p, axis=1) - R
                 if np.min(d) < 0:
@@ -311,23 +355,17 @@ class RHOPlanner:
                         f"{j} at ({circles[j, 0]:.3f}, {circles[j, 1]:.3f}) (walls count as circle chains)"
                     )
         bounds = np.asarray(world.bounds, dtype=float)
-        local = circles.shape[0] > cfg.max_circles
-        build = 0.0
+        return _Setup(circles, R, alpha, bounds, circles.shape[0] > cfg.max_circles, rng)
 
-        t0 = time.perf_counter()
-        for c in self._compiled.values():  # a plan starts from no carried solver state
-            reset = getattr(c, "reset", None)  # (a third-party Compiled may have none)
-            if callable(reset):
-                reset()
-        route = None
-        if cfg.guide == "route":
-            route = guide_route(world, cfg.guide_beta, cfg.guide_cell)
-            if route is None:
-                return PlanResult(
-                    planner="rho-guided", status="no_path", path=start[None, :].copy(), backend=self.name,
-                    plan_time_s=time.perf_counter() - t0,
-                    message="guide route: the grid search found no path from start to goal",
-                )
+    def _iterate(
+        self, world: World, setup: _Setup, route: GuideRoute | None
+    ) -> tuple[list[NDArray], list[IterationRecord], str, str, float, Compiled | None]:
+        """Algorithm 2's loop: ``(path points, records, status, message, build time s, last compiled)``."""
+        cfg = self.config
+        start, goal, dens, d_safe = world.start, world.goal, world.density, world.d_safe
+        circles, R, rng = setup.circles, setup.R, setup.rng
+        build = 0.0
+        compiled: Compiled | None = None
         path: list[NDArray] = [start.copy()]
         records: list[IterationRecord] = []
         cur = start.copy()
@@ -342,23 +380,13 @@ class RHOPlanner:
             aim = goal if route is None else route.aim(cur, world, cfg.guide_lookahead, cfg.d_l + cfg.d_I)
             near_goal = d_e2g <= cfg.d_r
             reach = d_e2g if near_goal else cfg.d_l
-            sub = _circles_in_reach(circles, R, cur, reach) if local else circles
+            sub = _circles_in_reach(circles, R, cur, reach) if setup.local else circles
             compiled, took = self.compiled(Shape(cfg.n, sub.shape[0], dens.grid))
             build += took
             params = Params(
-                start=cur,
-                goal=aim,
-                d_e2g=d_e2g,
-                alpha=alpha,
-                d_I=cfg.d_I,
-                d_l=cfg.d_l,
-                d_r=cfg.d_r,
-                d_safe=d_safe,
-                circles=sub,
-                density=dens,
-                n=cfg.n,
-                bounds=bounds,
-            )
+                start=cur, goal=aim, d_e2g=d_e2g, alpha=setup.alpha, d_I=cfg.d_I, d_l=cfg.d_l, d_r=cfg.d_r,
+                d_safe=d_safe, circles=sub, density=dens, n=cfg.n, bounds=setup.bounds,
+            )  # fmt: skip
             starts = (
                 [] if rng is None else random_subpaths(compiled.subproblem, params, cfg.init_samples, rng)
             )
@@ -371,53 +399,16 @@ class RHOPlanner:
             except Exception as exc:  # a back-end that raises is a solver error, never a crash
                 status, message = "solver_error", f"{self.name} raised {type(exc).__name__}: {exc}"
                 break
-            t_rank = time.perf_counter()
-            n_cand = len(sols)
-            if n_cand == 1:  # the warm start alone: the back-end's verdict, as it always was
-                chosen = 0 if _usable(sols[0]) else -1
-            else:
-                chosen = _best_candidate([sols[-1], *sols[:-1]], compiled.subproblem, params)
-            t_rank = time.perf_counter() - t_rank
-            if chosen >= 0:
-                win = sols[-1] if chosen == 0 else sols[chosen - 1]
-                W, usable, fallback = win.waypoints, True, ""
-            else:
-                W, usable, fallback = sols[-1].waypoints, False, ""
-                if cfg.fallback:
-                    W, usable, fallback = self._fallback(compiled, params, warm, sols)
-                win = sols[-1]
+            n_cand = len(sols)  # (a fallback may append its solve)
+            win, W, usable, fallback, chosen, t_rank = self._choose(compiled, params, warm, sols)
             t_back = time.perf_counter()
             end_dist = float(np.linalg.norm(W[-1] - goal)) if np.isfinite(W).all() else float("nan")
-            inner = sum(s.solve_time_s + s.final_check_time_s for s in sols)  # the rest is set-up
-            own = [s.solver_own_time_s for s in sols if np.isfinite(s.solver_own_time_s)]
-            rec = IterationRecord(
-                sum(s.solve_time_s for s in sols),
-                sum(s.iterations for s in sols),
-                end_dist,
-                win.status,
-                model_time_s=sum(s.model_time_s for s in sols),
-                solver_time_s=sum(s.solver_time_s for s in sols),
-                solver_own_time_s=sum(own) if own else float("nan"),
-                check_time_s=sum(s.check_time_s for s in sols) + (t_rank if n_cand > 1 else 0.0),
-                solver_calls=sum(s.solver_calls for s in sols),
-                setup_time_s=max(t_back - t_setup - inner - (t_rank if n_cand > 1 else 0.0), 0.0),
-                fallback=fallback,
-                candidates=n_cand,
-                solves=len(sols),
-                chosen=chosen,
-            )
+            rank = t_rank if n_cand > 1 else 0.0
+            rec = _iteration_record(sols, win, end_dist, fallback, n_cand, chosen, rank, t_back - t_setup)
             sol = sols[-1]
             records.append(rec)
             if not usable:
-                if sol.status in ("max_iterations", "timeout"):  # a cap is not a proof of infeasibility
-                    status = sol.status
-                elif sol.status in ("infeasible",) or (np.isfinite(W).all() and not sol.feasible):
-                    status = "infeasible"
-                else:
-                    status = "solver_error"
-                message = f"iteration {c}: sub-problem {sol.status} (violation {sol.violation:.3g} m)" + (
-                    f": {sol.message}" if sol.message else ""
-                )
+                status, message = _failure(sol, W, c)
                 break
             if end_dist <= cfg.d_s:
                 path.extend(W[1:])
@@ -450,37 +441,31 @@ class RHOPlanner:
         else:
             status = "max_iterations"
             message = f"iteration cap {cfg.max_iterations} reached before the goal"
-        used = [r.fallback for r in records if r.fallback]
-        if used:
-            kinds = ", ".join(f"{k} {used.count(k)}" for k in ("cold", "tail", "guess") if k in used)
-            message = (message + "; " if message else "") + f"{len(used)} sub-problems fell back ({kinds})"
-        P = _dedupe(np.asarray(path))
-        plan_time = time.perf_counter() - t0 - build  # compiling a new shape is set-up, not planning
-        t_check = time.perf_counter()
-        if status == "reached" and not is_path_clear(P, world.obstacles, d_safe):
-            clr = path_clearance(P, world.obstacles)
-            k = int(np.argmin(clr))
-            status = "infeasible"
-            message = f"exact check failed: segment {k} keeps {clr[k]:.6f} m < d_safe = {d_safe} m"
-        out = outside_bounds(P, bounds)
-        if status == "reached" and out > 1e-6:
-            status = "infeasible"
-            message = f"exact check failed: the path leaves the map bounds {tuple(bounds)} by {out:.6f} m"
-        path_check = time.perf_counter() - t_check
-        return PlanResult(
-            planner="rho-guided" if route is not None else ("rho" if rng is not None else "rho-warm"),
-            status=status,
-            path=P,
-            plan_time_s=plan_time,
-            backend=self.name,
-            backend_form=str(getattr(compiled, "form", "") or ""),
-            build_time_s=build,
-            iterations=records,
-            message=message,
-            profile=profile_from_iterations(records, plan_time, path_check),
-            rho_init=cfg.rho_init,
-            init_samples=cfg.init_samples if rng is not None else 0,
-        )
+        return path, records, status, message, build, compiled
+
+    def _choose(
+        self, compiled: Compiled, params: Params, warm: NDArray | None, sols: list[SubSolution]
+    ) -> tuple[SubSolution, NDArray, bool, str, int, float]:
+        """The winning candidate: ``(solution, waypoints, usable, fallback, chosen, ranking time s)``.
+
+        ``chosen`` is 0 for the warm start, ``i`` for the i-th random start, -1 for none (then the
+        fallback of ``RHOConfig.fallback`` may still give usable waypoints; it may append to ``sols``).
+        """
+        t_rank = time.perf_counter()
+        if len(sols) == 1:  # the warm start alone: the back-end's verdict, as it always was
+            chosen = 0 if _usable(sols[0]) else -1
+        else:
+            chosen = _best_candidate([sols[-1], *sols[:-1]], compiled.subproblem, params)
+        t_rank = time.perf_counter() - t_rank
+        if chosen >= 0:
+            win = sols[-1] if chosen == 0 else sols[chosen - 1]
+            W, usable, fallback = win.waypoints, True, ""
+        else:
+            W, usable, fallback = sols[-1].waypoints, False, ""
+            if self.config.fallback:
+                W, usable, fallback = self._fallback(compiled, params, warm, sols)
+            win = sols[-1]
+        return win, W, usable, fallback, chosen, t_rank
 
     def _fallback(
         self, compiled: Compiled, params: Params, warm: NDArray | None, sols: list[SubSolution]
@@ -526,6 +511,81 @@ class RHOPlanner:
             if (d2 >= (R + 1e-6) ** 2).all():
                 nxt = last + h * u
         return np.concatenate([W[2:].reshape(-1), nxt])
+
+
+@dataclass(frozen=True)
+class _Setup:
+    """What the sub-problems of one :meth:`RHOPlanner.plan` share."""
+
+    circles: NDArray  # (k, 3) obstacle circles, walls as circle chains: x, y, radius (m)
+    R: NDArray  # (k,) their clearances radius + d_safe (m)
+    alpha: float  # α of eq. 31, divided by the density's maximum with density_scale="max"
+    bounds: NDArray  # the map bounds (m)
+    local: bool  # only the circles within reach per sub-problem (more than max_circles)
+    rng: np.random.Generator | None  # the random initial sub-paths' (rho_init="random")
+
+
+def _iteration_record(
+    sols: list[SubSolution],
+    win: SubSolution,
+    end_dist: float,
+    fallback: str,
+    n_cand: int,
+    chosen: int,
+    rank_s: float,
+    elapsed_s: float,
+) -> IterationRecord:
+    """One sub-problem's record from its solves ``sols`` (candidates, then any fallback solve).
+
+    ``rank_s`` is the time spent ranking the candidates (s; 0 for one candidate), ``elapsed_s`` the
+    sub-problem's wall time up to the choice (s): what the solves and the ranking leave is set-up.
+    """
+    inner = sum(s.solve_time_s + s.final_check_time_s for s in sols)  # the rest is set-up
+    own = [s.solver_own_time_s for s in sols if np.isfinite(s.solver_own_time_s)]
+    return IterationRecord(
+        sum(s.solve_time_s for s in sols),
+        sum(s.iterations for s in sols),
+        end_dist,
+        win.status,
+        model_time_s=sum(s.model_time_s for s in sols),
+        solver_time_s=sum(s.solver_time_s for s in sols),
+        solver_own_time_s=sum(own) if own else float("nan"),
+        check_time_s=sum(s.check_time_s for s in sols) + rank_s,
+        solver_calls=sum(s.solver_calls for s in sols),
+        setup_time_s=max(elapsed_s - inner - rank_s, 0.0),
+        fallback=fallback,
+        candidates=n_cand,
+        solves=len(sols),
+        chosen=chosen,
+    )
+
+
+def _failure(sol: SubSolution, W: NDArray, c: int) -> tuple[str, str]:
+    """The plan's (status, message) when sub-problem ``c`` left no usable sub-path ``W``."""
+    if sol.status in ("max_iterations", "timeout"):  # a cap is not a proof of infeasibility
+        status = sol.status
+    elif sol.status in ("infeasible",) or (np.isfinite(W).all() and not sol.feasible):
+        status = "infeasible"
+    else:
+        status = "solver_error"
+    message = f"iteration {c}: sub-problem {sol.status} (violation {sol.violation:.3g} m)" + (
+        f": {sol.message}" if sol.message else ""
+    )
+    return status, message
+
+
+def _exact_check(P: NDArray, world: World, bounds: NDArray, status: str, message: str) -> tuple[str, str]:
+    """(status, message) after the exact check of a reached path ``P`` (N, 2): clearance, map bounds."""
+    d_safe = world.d_safe
+    if not is_path_clear(P, world.obstacles, d_safe):
+        clr = path_clearance(P, world.obstacles)
+        k = int(np.argmin(clr))
+        return "infeasible", f"exact check failed: segment {k} keeps {clr[k]:.6f} m < d_safe = {d_safe} m"
+    out = outside_bounds(P, bounds)
+    if out > 1e-6:
+        where = f"the path leaves the map bounds {tuple(bounds)} by {out:.6f} m"
+        return "infeasible", f"exact check failed: {where}"
+    return status, message
 
 
 def _usable(sol: SubSolution) -> bool:
