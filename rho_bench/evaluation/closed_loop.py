@@ -303,6 +303,124 @@ class _Pursuit:
         return self.point_at(self.s + self.lookahead)
 
 
+def _orca_world(
+    start: NDArray[np.float64], n_people: int, obstacles: Obstacles, cfg: ClosedLoopConfig
+) -> tuple[pyrvo.RVOSimulator, int, list[int]]:
+    """ORCA's simulator with the robot at ``start`` (m), ``n_people`` parked people and the
+    obstacles as polygons: ``(simulator, robot id, people's ids)``."""
+    sim = pyrvo.RVOSimulator(
+        cfg.dt,
+        cfg.neighbor_dist,
+        int(cfg.max_neighbors),
+        cfg.time_horizon,
+        cfg.time_horizon_obst,
+        cfg.robot_radius + cfg.avoid_margin,
+        cfg.v0,
+    )
+    robot = sim.add_agent((float(start[0]), float(start[1])))
+    tethered = cfg.crowd_mode == "tethered"
+    people = []
+    for k in range(n_people):
+        # Strict replay overwrites people's ORCA result every step, so they need look at no
+        # neighbours and (almost) no obstacles; the robot sees them as neighbours either way.
+        people.append(
+            sim.add_agent(
+                (_PARK + 10.0 * k, _PARK),
+                cfg.neighbor_dist,
+                int(cfg.max_neighbors) if tethered else 0,
+                cfg.time_horizon,
+                cfg.time_horizon_obst if tethered else 1e-3,
+                cfg.person_radius,
+                cfg.person_max_speed,
+            )
+        )
+    for poly in _obstacle_polygons(obstacles, int(cfg.polygon_sides)):
+        sim.add_obstacle(poly)
+    sim.process_obstacles()
+    return sim, robot, people
+
+
+class _PlacedCrowd:
+    """The replayed people in ORCA's simulator: present ones placed (strict) or pulled (tethered)."""
+
+    def __init__(
+        self, sim: pyrvo.RVOSimulator, people: list[int], replay: CrowdReplay, cfg: ClosedLoopConfig
+    ) -> None:
+        self.sim, self.people, self.replay, self.cfg = sim, people, replay, cfg
+        self.tethered = cfg.crowd_mode == "tethered"
+        self.present = np.zeros(replay.n_people, dtype=bool)
+
+    def place(self, t: float) -> NDArray[np.float64]:
+        """Update the people for time ``t``; return the positions (P, 2) of those present."""
+        sim, people, cfg, tethered, present = self.sim, self.people, self.cfg, self.tethered, self.present
+        fr = self.replay.frame(t)
+        idx, data = (np.zeros(0, dtype=np.int64), np.zeros((0, 4))) if fr is None else fr
+        now = np.zeros(self.replay.n_people, dtype=bool)
+        now[idx] = True
+        for k in np.flatnonzero(present & ~now):
+            sim.set_agent_position(people[k], (_PARK + 10.0 * k, _PARK))
+            sim.set_agent_velocity(people[k], (0.0, 0.0))
+            sim.set_agent_pref_velocity(people[k], (0.0, 0.0))
+        pos = data[:, :2].copy()
+        was = present.copy()
+        for j, (k, (x, y, vx, vy)) in enumerate(zip(idx.tolist(), data.tolist(), strict=True)):
+            a = people[k]
+            if not tethered or not was[k]:
+                sim.set_agent_position(a, (x, y))
+                sim.set_agent_velocity(a, (vx, vy))
+                if tethered:
+                    sim.set_agent_pref_velocity(a, (vx, vy))
+                continue
+            q = sim.get_agent_position(a)
+            qx, qy = q.x, q.y
+            px = vx + (x - qx) / cfg.tether_time
+            py = vy + (y - qy) / cfg.tether_time
+            sp = (px * px + py * py) ** 0.5
+            if sp > cfg.person_max_speed:
+                px, py = px * cfg.person_max_speed / sp, py * cfg.person_max_speed / sp
+            sim.set_agent_pref_velocity(a, (px, py))
+            pos[j] = (qx, qy)
+        present[:] = now
+        return pos
+
+
+class _Contacts:
+    """The robot's smallest gap to a person and its collisions (counted once per contact)."""
+
+    def __init__(self, obstacles: Obstacles, cfg: ClosedLoopConfig) -> None:
+        self.obstacles, self.cfg = obstacles, cfg
+        self.min_gap = np.inf
+        self.n_person = self.n_obst = 0
+        self.in_person = self.in_obst = False
+
+    def update(self, pos: NDArray, crowd_xy: NDArray) -> None:
+        """Take the robot at ``pos`` (m) among the people at ``crowd_xy`` (P, 2) (m)."""
+        cfg = self.cfg
+        g_p = np.inf
+        if crowd_xy.shape[0]:
+            d = float(np.min(np.linalg.norm(crowd_xy - pos, axis=1)))
+            g_p = d - cfg.robot_radius - cfg.person_radius
+        g_o = float(self.obstacles.distance_to_points(pos)[0]) - cfg.robot_radius
+        self.min_gap = min(self.min_gap, g_p)
+        self.n_person += int(g_p < 0 and not self.in_person)
+        self.n_obst += int(g_o < 0 and not self.in_obst)
+        self.in_person, self.in_obst = g_p < 0, g_o < 0
+
+
+def _pref_velocity(
+    pursuit: _Pursuit, pos: NDArray, goal: NDArray, cfg: ClosedLoopConfig
+) -> NDArray[np.float64]:
+    """The robot's preferred velocity (m/s): ``v0`` towards the pure-pursuit target, or the last
+    step onto the goal."""
+    target = pursuit.target(pos)
+    to_goal = goal - pos
+    if np.linalg.norm(goal - target) < 1e-9 and np.linalg.norm(to_goal) < cfg.v0 * cfg.dt:
+        return to_goal / cfg.dt
+    d = target - pos
+    nd = float(np.linalg.norm(d))
+    return cfg.v0 * d / nd if nd > 1e-12 else np.zeros(2)
+
+
 def run_closed_loop(
     path: ArrayLike,
     obstacles: Obstacles,
@@ -338,106 +456,22 @@ def run_closed_loop(
     pursuit = _Pursuit(p, cfg.lookahead)
     goal = p[-1]
     timeout = cfg.timeout_s if cfg.timeout_s is not None else 3.0 * pursuit.length / cfg.v0 + 20.0
-
-    sim = pyrvo.RVOSimulator(
-        cfg.dt,
-        cfg.neighbor_dist,
-        int(cfg.max_neighbors),
-        cfg.time_horizon,
-        cfg.time_horizon_obst,
-        cfg.robot_radius + cfg.avoid_margin,
-        cfg.v0,
-    )
-    robot = sim.add_agent((float(p[0, 0]), float(p[0, 1])))
-    tethered = cfg.crowd_mode == "tethered"
-    people = []
-    for k in range(replay.n_people):
-        # Strict replay overwrites people's ORCA result every step, so they need look at no
-        # neighbours and (almost) no obstacles; the robot sees them as neighbours either way.
-        people.append(
-            sim.add_agent(
-                (_PARK + 10.0 * k, _PARK),
-                cfg.neighbor_dist,
-                int(cfg.max_neighbors) if tethered else 0,
-                cfg.time_horizon,
-                cfg.time_horizon_obst if tethered else 1e-3,
-                cfg.person_radius,
-                cfg.person_max_speed,
-            )
-        )
-    for poly in _obstacle_polygons(obstacles, int(cfg.polygon_sides)):
-        sim.add_obstacle(poly)
-    sim.process_obstacles()
-
-    present = np.zeros(replay.n_people, dtype=bool)
-
-    def place_crowd(t: float) -> NDArray[np.float64]:
-        """Update the people for time ``t``; return the positions (P, 2) of those present."""
-        fr = replay.frame(t)
-        idx, data = (np.zeros(0, dtype=np.int64), np.zeros((0, 4))) if fr is None else fr
-        now = np.zeros(replay.n_people, dtype=bool)
-        now[idx] = True
-        for k in np.flatnonzero(present & ~now):
-            sim.set_agent_position(people[k], (_PARK + 10.0 * k, _PARK))
-            sim.set_agent_velocity(people[k], (0.0, 0.0))
-            sim.set_agent_pref_velocity(people[k], (0.0, 0.0))
-        pos = data[:, :2].copy()
-        was = present.copy()
-        for j, (k, (x, y, vx, vy)) in enumerate(zip(idx.tolist(), data.tolist(), strict=True)):
-            a = people[k]
-            if not tethered or not was[k]:
-                sim.set_agent_position(a, (x, y))
-                sim.set_agent_velocity(a, (vx, vy))
-                if tethered:
-                    sim.set_agent_pref_velocity(a, (vx, vy))
-                continue
-            q = sim.get_agent_position(a)
-            qx, qy = q.x, q.y
-            px = vx + (x - qx) / cfg.tether_time
-            py = vy + (y - qy) / cfg.tether_time
-            sp = (px * px + py * py) ** 0.5
-            if sp > cfg.person_max_speed:
-                px, py = px * cfg.person_max_speed / sp, py * cfg.person_max_speed / sp
-            sim.set_agent_pref_velocity(a, (px, py))
-            pos[j] = (qx, qy)
-        present[:] = now
-        return pos
-
-    def gaps(pos: NDArray, crowd_xy: NDArray) -> tuple[float, float]:
-        g_person = np.inf
-        if crowd_xy.shape[0]:
-            d = float(np.min(np.linalg.norm(crowd_xy - pos, axis=1)))
-            g_person = d - cfg.robot_radius - cfg.person_radius
-        g_obst = float(obstacles.distance_to_points(pos)[0]) - cfg.robot_radius
-        return g_person, g_obst
+    sim, robot, people = _orca_world(p[0], replay.n_people, obstacles, cfg)
+    placed = _PlacedCrowd(sim, people, replay, cfg)
+    contacts = _Contacts(obstacles, cfg)
 
     pos = p[0].copy()
     t = float(t0)
     traj = [(t, pos[0], pos[1])]
     stalled = 0.0
-    min_gap = np.inf
-    n_person = n_obst = 0
-    in_person = in_obst = False
     crowd_ended = False
     arrived = np.linalg.norm(pos - goal) <= cfg.goal_tol
-    crowd_xy = place_crowd(t)
-    g_p, g_o = gaps(pos, crowd_xy)
-    min_gap = min(min_gap, g_p)
-    in_person, in_obst = g_p < 0, g_o < 0
-    n_person += int(in_person)
-    n_obst += int(in_obst)
+    contacts.update(pos, placed.place(t))
     n_steps = int(np.ceil(timeout / cfg.dt - 1e-9))
     for _ in range(n_steps):
         if arrived:
             break
-        target = pursuit.target(pos)
-        to_goal = goal - pos
-        if np.linalg.norm(goal - target) < 1e-9 and np.linalg.norm(to_goal) < cfg.v0 * cfg.dt:
-            pref = to_goal / cfg.dt
-        else:
-            d = target - pos
-            nd = float(np.linalg.norm(d))
-            pref = cfg.v0 * d / nd if nd > 1e-12 else np.zeros(2)
+        pref = _pref_velocity(pursuit, pos, goal, cfg)
         sim.set_agent_pref_velocity(robot, (float(pref[0]), float(pref[1])))
         sim.do_step()
         t += cfg.dt
@@ -449,14 +483,10 @@ def run_closed_loop(
             stalled += cfg.dt
         if replay.n_people and t > replay.end_time + 0.5 * replay.frame_dt:
             crowd_ended = True
-        crowd_xy = place_crowd(t)
-        g_p, g_o = gaps(pos, crowd_xy)
-        min_gap = min(min_gap, g_p)
-        n_person += int(g_p < 0 and not in_person)
-        n_obst += int(g_o < 0 and not in_obst)
-        in_person, in_obst = g_p < 0, g_o < 0
+        contacts.update(pos, placed.place(t))
         traj.append((t, pos[0], pos[1]))
         arrived = np.linalg.norm(pos - goal) <= cfg.goal_tol
+    n_person, n_obst = contacts.n_person, contacts.n_obst
     if arrived:
         status = "reached" if n_person + n_obst == 0 else "collision"
         arrival = t - t0
@@ -466,7 +496,7 @@ def run_closed_loop(
         status=status,
         arrival_time_s=float(arrival),
         time_stalled_s=float(stalled),
-        min_person_gap_m=float(min_gap),
+        min_person_gap_m=float(contacts.min_gap),
         person_collisions=int(n_person),
         obstacle_collisions=int(n_obst),
         sim_time_s=float(t - t0),
