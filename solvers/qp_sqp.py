@@ -315,12 +315,11 @@ class QPCompiled(CompiledBase):
         k = self.k
         x = prepare_warm_start(sp, params, warm_start)
         self._clock = clock = SolveClock()
-        start, goal = params.start, params.goal
         beta = params.beta
         S, L = params.step_max, params.length_max
         O = np.ascontiguousarray(params.circles[:, :2])
         R = np.ascontiguousarray(params.clearance)
-        goal = np.ascontiguousarray(goal, dtype=float)
+        goal = np.ascontiguousarray(params.goal, dtype=float)
         kappa = self.margin
         mu = opt.penalty
         field_ = SplineField.of(params.density)
@@ -335,13 +334,7 @@ class QPCompiled(CompiledBase):
         cur = 0  # the kernels' buffer slot holding the current iterate's geometry
 
         lo, hi = params.box(k)  # the map bounds on the free waypoints (±inf if none)
-        x = np.clip(x, lo, hi)
-        W = np.vstack([start, x.reshape(k, 2)])
-        D, ell, E, dist, V, f = kern.point(W, cur, O, R, S, L, goal, beta, density, field_)
-        if V > 0:  # infeasible warm start (e.g. the bounds shrank near the goal): start afresh
-            x = sp.initial_guess(params)
-            W = np.vstack([start, x.reshape(k, 2)])
-            D, ell, E, dist, V, f = kern.point(W, cur, O, R, S, L, goal, beta, density, field_)
+        W, (D, ell, E, dist, V, f) = self._first_point(params, np.clip(x, lo, hi), goal, O, R, field_)
         phi = f + mu * V
         rho = 0.5 * S if opt.trust_radius is None else opt.trust_radius
         rho_max = 2.0 * S
@@ -366,15 +359,7 @@ class QPCompiled(CompiledBase):
             G, h, ss, ee, i_len = kern.rows(
                 W, D, ell, E, dist, goal, O, R, S, L, kappa, reach, opt.reach, use_len, nv
             )
-            n_step = ss.size
-            xw = W[1:].reshape(-1)
-            np.maximum(lo - xw, -rho, out=lb[: 2 * k])  # trust box ∩ map bounds
-            np.minimum(hi - xw, rho, out=ub[: 2 * k])
-            if use_len:
-                lb[2 * k : 2 * k + k] = 0.0
-                ub[2 * k : 2 * k + k] = 2.0 * S + 1.0
-            lb[isig] = 0.0
-            ub[isig] = V + S + 1.0  # a bounded slack keeps interior-point solvers well scaled
+            _step_bounds(lb, ub, W, lo, hi, rho, S, V, use_len)
             z, zrow = self._qp(P, q, G, h, lb, ub, S, it)
             if z is None:
                 qp_failures += 1
@@ -390,13 +375,7 @@ class QPCompiled(CompiledBase):
             v_model = max(sigma, float((R[None, :] - dist).max()) if dist is not None else 0.0, 0.0)
             pred = -dq + mu * (V - v_model)
             step_inf = float(np.max(np.abs(dx))) if dx.size else 0.0
-            lam_new = None
-            if zrow is not None:
-                lam_new = np.zeros(k + 1)
-                if n_step:
-                    lam_new[:k] = np.bincount(ss, weights=zrow[:n_step] * c_e[ee], minlength=k)
-                if use_len:
-                    lam_new[k] = zrow[i_len]
+            lam_new = None if zrow is None else _row_duals(zrow, ss, ee, c_e, i_len if use_len else None, k)
             if pred <= opt.ftol * (1.0 + abs(f)) or step_inf <= opt.xtol:
                 status = "optimal" if V <= 1e-9 else "infeasible"
                 if lam_new is not None:
@@ -434,6 +413,22 @@ class QPCompiled(CompiledBase):
             status = "feasible"
         # cost and exact violation of the returned point: the formulation's (finish)
         return finish(sp, params, xs, status, it, t0, self.build_time_s, message, clock=clock)
+
+    def _first_point(
+        self, params: Params, x: NDArray, goal: NDArray, O: NDArray, R: NDArray, field_: SplineField
+    ) -> tuple[NDArray, tuple]:
+        """The SQP's first iterate ``W`` (n, 2) (m) from the clipped warm start ``x`` (or the
+        formulation's initial guess if ``x`` violates a constraint) and its geometry from
+        ``kern.point`` in buffer slot 0: ``(D, ell, E, dist, V, f)``."""
+        k, kern = self.k, self._kern
+        S, L, beta, density = params.step_max, params.length_max, params.beta, params.density
+        W = np.vstack([params.start, x.reshape(k, 2)])
+        geometry = kern.point(W, 0, O, R, S, L, goal, beta, density, field_)
+        if geometry[4] > 0:  # infeasible warm start (e.g. the bounds shrank near the goal): start afresh
+            x = self.subproblem.initial_guess(params)
+            W = np.vstack([params.start, x.reshape(k, 2)])
+            geometry = kern.point(W, 0, O, R, S, L, goal, beta, density, field_)
+        return W, geometry
 
     def _qp(self, P, q, G, h, lb, ub, scale: float = 1.0, iteration: int = 0):
         """Solve the QP in units of ``scale`` (m): ``Δ = scale · z``; rows divided by ``scale``.
@@ -545,6 +540,46 @@ def _daqp_solve_function() -> Callable[..., Any] | None:
     except ImportError:  # pragma: no cover - qpsolvers lists daqp only when it imports
         return None
     return daqp.solve
+
+
+def _step_bounds(
+    lb: NDArray,
+    ub: NDArray,
+    W: NDArray,
+    lo: NDArray,
+    hi: NDArray,
+    rho: float,
+    S: float,
+    V: float,
+    use_len: bool,
+) -> None:
+    """Fill the QP's variable bounds ``lb``, ``ub`` (nv,) in place: the steps of the free waypoints
+    of ``W`` (n, 2) within the trust box ``±rho`` (m) and the map bounds ``lo``, ``hi`` (2k,) (m); the
+    step lengths (with ``use_len``) in ``[0, 2 S + 1]``; the violation slack (last) in ``[0, V + S + 1]``."""
+    k = W.shape[0] - 1
+    xw = W[1:].reshape(-1)
+    np.maximum(lo - xw, -rho, out=lb[: 2 * k])  # trust box ∩ map bounds
+    np.minimum(hi - xw, rho, out=ub[: 2 * k])
+    if use_len:
+        lb[2 * k : 2 * k + k] = 0.0
+        ub[2 * k : 2 * k + k] = 2.0 * S + 1.0
+    lb[-1] = 0.0
+    ub[-1] = V + S + 1.0  # a bounded slack keeps interior-point solvers well scaled
+
+
+def _row_duals(
+    zrow: NDArray, ss: NDArray, ee: NDArray, c_e: NDArray, i_len: int | None, k: int
+) -> NDArray:
+    """The step multipliers (k) and the length multiplier (0 without the length row ``i_len``) from
+    the QP's row multipliers ``zrow``: step rows ``ss`` (their segment) and ``ee`` (their polygon
+    edge, of offset ``c_e``) come first."""
+    lam = np.zeros(k + 1)
+    n_step = ss.size
+    if n_step:
+        lam[:k] = np.bincount(ss, weights=zrow[:n_step] * c_e[ee], minlength=k)
+    if i_len is not None:
+        lam[k] = zrow[i_len]
+    return lam
 
 
 def _polygon_edges(vertex_angles_deg: tuple[float, ...]) -> tuple[NDArray, NDArray]:
