@@ -55,6 +55,19 @@ def _build() -> Any:
 
     jit = nb.njit(cache=True, nogil=True, fastmath=False, boundscheck=False, error_model="numpy")
 
+    class _K:
+        pass
+
+    k = _K()
+    for name, fn in {**_grid_loops(jit, np), **_kalman_loops(jit, np)}.items():
+        setattr(k, name, fn)
+    k.np = np
+    return k
+
+
+def _grid_loops(jit: Any, np: Any) -> dict[str, Any]:
+    """The per-cell loops (FreMEn prediction, evidence store, OLM mass), compiled with ``jit``."""
+
     @jit
     def fremen_predict(mu, ac, as_, idx, cw, sw, out):  # pragma: no cover - compiled
         """out = max(μ + Σ_i ac_i cos(ω_{idx_i} t) + as_i sin(ω_{idx_i} t), 0), terms in order
@@ -111,6 +124,12 @@ def _build() -> Any:
             acc += wf_seen[c] * m
             out[c] = m * unseen_f[c]
         return acc
+
+    return {"fremen_predict": fremen_predict, "store": store, "olm_mass": olm_mass}
+
+
+def _kalman_loops(jit: Any, np: Any) -> dict[str, Any]:
+    """The per-track 4 × 4 Kalman loops (prediction, Joseph-form update), compiled with ``jit``."""
 
     @jit
     def kalman_predict(x, p, f, qm, x2, p2):  # pragma: no cover - compiled
@@ -175,14 +194,4 @@ def _build() -> Any:
                     p2[t, j, i] = v
                 p2[t, i, i] = 0.5 * (p2[t, i, i] + p2[t, i, i])
 
-    class _K:
-        pass
-
-    k = _K()
-    k.fremen_predict = fremen_predict
-    k.store = store
-    k.olm_mass = olm_mass
-    k.kalman_predict = kalman_predict
-    k.kalman_update = kalman_update
-    k.np = np
-    return k
+    return {"kalman_predict": kalman_predict, "kalman_update": kalman_update}
