@@ -36,7 +36,7 @@ import math
 from pathlib import Path
 
 import numpy as np
-from scipy import stats
+import pandas as pd
 
 from rho_bench.commands import COMMANDS
 from rho_bench.commands.arguments import add_cache_arguments, nonneg_int
@@ -45,6 +45,7 @@ from rho_bench.experiments.config import MAX_SEED, MAX_SEEDS, validate_specs
 from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.tasks import execute
 from rho_bench.report.paper import TABLE_I
+from rho_bench.report.stats import mean_ci
 from rho_bench.worlds.catalog import RECORDED_PREFIX
 from rho_bench.worlds.memories import MEMORIES, MEMORY_NAMES, OLMS
 
@@ -105,12 +106,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _ci95(v: np.ndarray) -> float:
-    if v.size < 2:
-        return float("nan")
-    return float(stats.t.ppf(0.975, v.size - 1) * v.std(ddof=1) / math.sqrt(v.size))
-
-
 def run(args: argparse.Namespace) -> int:
     """Run the evaluation on the task road (task ``memory-eval``) and print the table (or JSON)."""
     if not 1 <= args.seeds <= MAX_SEEDS:
@@ -163,7 +158,7 @@ def run(args: argparse.Namespace) -> int:
         print("(estimate and ground truth both normalised to sum 1 over the grid, Remark 1)")
         print(f"{'memory':<28}{'RMSE':>12}{'± 95% CI':>12}{'paper':>10}")
         for k, v in means.items():
-            ci = _ci95(v)
+            ci = mean_ci(v)[1]
             paper = TABLE_I.get(k, {}).get(args.scenario.removesuffix("-symmetric").removesuffix("-paper"))
             ps = f"{paper:.4f}" if paper is not None else "-"
             cis = "-" if math.isnan(ci) else f"{ci:.5f}"
@@ -178,11 +173,10 @@ def _plot(rows: list[dict], names: tuple[str, ...], path: str, scenario: str) ->
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt  # noqa: PLC0415
 
+    from rho_bench.report.figures import error_curves  # noqa: PLC0415 - matplotlib only when asked
+
     fig, ax = plt.subplots(figsize=(7, 4))
-    tau = np.asarray(json.loads(rows[0]["curve_t"]), dtype=float)
-    for k in names:
-        e = np.mean([json.loads(r[f"curve_rmse_{k}"]) for r in rows], axis=0)
-        ax.plot(tau, e, label=k)
+    error_curves(ax, pd.DataFrame(rows), names)
     ax.set_xlabel("time since the anomaly was observed (s)")
     ax.set_ylabel("RMSE (normalised maps)")
     n = len(rows)

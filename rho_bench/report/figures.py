@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -19,12 +20,13 @@ from memory.fusion import combine  # noqa: E402
 from rho_bench.experiments.snapshots import read_snapshot  # noqa: E402
 from rho_bench.report.plots import plot_paths  # noqa: E402
 from rho_bench.report.stats import charged_times, mean_ci  # noqa: E402
-from rho_bench.report.tables import plan_runs, rmse_columns  # noqa: E402
+from rho_bench.report.tables import plan_runs, rmse_columns, row_yardsticks  # noqa: E402
 
 __all__ = [
     "fusion_surface",
     "performance_profile",
     "case1_error_curves",
+    "error_curves",
     "path_example",
     "case2_example",
     "memory_map_example",
@@ -86,6 +88,30 @@ def performance_profile(df: pd.DataFrame, path: Path, experiment: str, scenario:
     return _save(fig, path)
 
 
+def error_curves(ax: Any, runs: pd.DataFrame, memories: Sequence[str]) -> None:
+    """Draw on ``ax`` each memory's error curve, the mean over the rows of ``runs`` (paper Fig. 9).
+
+    ``runs`` holds memory-eval rows: ``curve_t`` (JSON list of times, s) and per memory
+    ``curve_rmse_<memory>`` (JSON list of RMSE values, one per time). A row whose curve is missing
+    or of another length than the first row's is left out; a memory without any curve is not drawn.
+    """
+    for name in memories:
+        ccol = "curve_rmse_" + name
+        if ccol not in runs:
+            continue
+        curves, ts = [], None
+        for t_raw, c_raw in zip(runs["curve_t"], runs[ccol], strict=True):
+            if not isinstance(t_raw, str) or not isinstance(c_raw, str):
+                continue
+            t, c = np.asarray(json.loads(t_raw), float), np.asarray(json.loads(c_raw), float)
+            if ts is None:
+                ts = t
+            if t.shape == ts.shape:
+                curves.append(c)
+        if curves and ts is not None:
+            ax.plot(ts, np.mean(curves, axis=0), label=name)
+
+
 def case1_error_curves(df: pd.DataFrame, path: Path) -> Path | None:
     """Paper Fig. 9: RMSE over time per memory (mean over seeds), Anomaly 1 and 2.
 
@@ -98,21 +124,7 @@ def case1_error_curves(df: pd.DataFrame, path: Path) -> Path | None:
     fig, axes = plt.subplots(1, len(scens), figsize=(6.0 * len(scens), 3.8), squeeze=False, layout="tight")
     for ax, scen in zip(axes[0], scens, strict=True):
         g = runs[runs["scenario"] == scen]
-        for col in rmse_columns(g):
-            ccol = "curve_" + col
-            if ccol not in g:
-                continue
-            curves, ts = [], None
-            for t_raw, c_raw in zip(g["curve_t"], g[ccol], strict=True):
-                if not isinstance(t_raw, str) or not isinstance(c_raw, str):
-                    continue
-                t, c = np.asarray(json.loads(t_raw), float), np.asarray(json.loads(c_raw), float)
-                if ts is None:
-                    ts = t
-                if t.shape == ts.shape:
-                    curves.append(c)
-            if curves and ts is not None:
-                ax.plot(ts, np.mean(curves, axis=0), label=col[5:])
+        error_curves(ax, g, [col[5:] for col in rmse_columns(g)])
         ax.set_xlabel("time (s)")
         ax.set_ylabel("RMSE vs ground truth")
         ax.set_title(scen)
@@ -203,7 +215,7 @@ def case2_example(
         return None
     runs = runs[(runs["scenario"] == "case2") & runs["path"].notna() & (runs["crowd"] == crowd)]
     if "yardstick" in runs:
-        runs = runs[runs["yardstick"].fillna("weidmann") == yardstick]
+        runs = runs[row_yardsticks(runs) == yardstick]
     rho = runs["planner"].isin(RHO_PLANNERS) & ~runs["label"].str.contains("+", regex=False)
     runs = runs[rho | runs["label"].isin(_FRAMEWORK_BASELINES)]
     ok = runs[runs["status"] == "reached"]
@@ -288,7 +300,7 @@ def corridor_timeline(df: pd.DataFrame, path: Path, scenario: str = "case3-corri
     runs = runs[runs["success"].fillna(False).astype(bool)]
     if not len(runs):
         return None
-    yard = runs["yardstick"].fillna("weidmann") if "yardstick" in runs else pd.Series("weidmann", runs.index)
+    yard = row_yardsticks(runs)
     runs = runs.assign(yardstick=yard)
     ysticks = sorted(runs["yardstick"].unique())
     fig, axes = plt.subplots(

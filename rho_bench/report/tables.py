@@ -21,6 +21,8 @@ __all__ = [
     "Table",
     "PLAN_TASKS",
     "plan_runs",
+    "row_yardsticks",
+    "UNNAMED_YARDSTICK",
     "run_overview",
     "solver_summary",
     "reference_rho",
@@ -184,11 +186,22 @@ CLOSED_LOOP = "closed-loop"
 #: The two forms of RHO each baseline is paired with in Table II.
 RHO_FORMS = ("rho", "rho-guided")
 
+#: The yardstick of a row that names none: rows written before the yardstick was a run option were
+#: all scored with the Weidmann speed-density curve.
+UNNAMED_YARDSTICK = "weidmann"
+
+
+def row_yardsticks(runs: pd.DataFrame) -> pd.Series:
+    """Each row's yardstick name (column ``yardstick``), :data:`UNNAMED_YARDSTICK` where it names none."""
+    if "yardstick" not in runs:
+        return pd.Series(UNNAMED_YARDSTICK, runs.index)
+    return runs["yardstick"].fillna(UNNAMED_YARDSTICK)
+
 
 def _case2_by_yardstick(runs: pd.DataFrame) -> pd.DataFrame:
     """Case 2 plan rows, one per (scenario, yardstick, label, crowd, seed), with the closed loop as a
     third yardstick (its arrival time as ``travel_time_s``; a plan that did not arrive counts as failed)."""
-    yard = runs["yardstick"].fillna("weidmann") if "yardstick" in runs else pd.Series("weidmann", runs.index)
+    yard = row_yardsticks(runs)
     runs = runs.assign(yardstick=yard)
     parts = [runs]
     if "closed_loop_time_s" in runs:
@@ -370,7 +383,7 @@ def _planner_of(label: str) -> str:
 
 
 def _with_yardstick(runs: pd.DataFrame) -> pd.DataFrame:
-    yard = runs["yardstick"].fillna("weidmann") if "yardstick" in runs else pd.Series("weidmann", runs.index)
+    yard = row_yardsticks(runs)
     return runs.assign(yardstick=yard)
 
 
