@@ -4,7 +4,8 @@ A new back-end, built-in or from the ``rho_bench.backends`` entry-point group, i
 checks by being registered: honest statuses on seeded sub-problems (a success claim passes the
 exact 1e-6 m check; cost and violation are the formulation's), the cost within 1 % of the best
 back-end on convex-like cases, determinism of one compiled object, ``ValueError`` for bad input,
-``solver_error`` for a solver that raises, no silent success when the solver reports an error
+``solver_error`` for a solver that raises (inside a built-in or template back-end; for any
+back-end, a plan whose solves raise ends ``solver_error``), no silent success when the solver reports an error
 (e.g. refused data), strict frozen options, and start == goal solved.
 """
 
@@ -167,8 +168,9 @@ def test_bad_input_raises_value_error(name):
         c.solve("not params")  # type: ignore[arg-type]
 
 
-def _make_raise(c, monkeypatch):
-    """Patch the solver call underneath ``c`` to raise (per family), or the template's hook."""
+def _make_raise(c, monkeypatch) -> None:
+    """Patch the solver call underneath ``c`` to raise: per built-in family, else the template's hook
+    (:class:`solvers.base.CompiledBase` ``_solve``)."""
 
     def boom(*args, **kwargs):
         raise RuntimeError("solver exploded")
@@ -190,19 +192,68 @@ def _make_raise(c, monkeypatch):
         monkeypatch.setattr(c, "_cold", boom)
         monkeypatch.setattr(c, "_warm", boom)
         monkeypatch.setattr(c, "_fallbacks", [(label, boom) for label, _ in c._fallbacks])
-    elif isinstance(c, CompiledBase):
-        monkeypatch.setattr(c, "_solve", boom)
     else:
-        pytest.skip(f"{name}: no known solver call to patch")
+        assert isinstance(c, CompiledBase), name
+        monkeypatch.setattr(c, "_solve", boom)
 
 
-@pytest.mark.parametrize("name", BACKENDS)
+#: The back-ends whose solver call underneath is known: the built-in families and the template's.
+INSIDE_KNOWN = [
+    n
+    for n in BACKENDS
+    if n.startswith(("qp-", "cvxpy-", "cvxpygen-", "casadi-")) or isinstance(solvers.get(n), BackendBase)
+]
+
+
+@pytest.mark.parametrize("name", INSIDE_KNOWN)
 def test_a_solver_that_raises_is_solver_error(name, monkeypatch):
+    """The solver underneath raising is the sub-solution's ``solver_error``, with the reason."""
     c = solvers.get(name).compile(SP)  # a fresh object: the patch must not touch the shared one
     _make_raise(c, monkeypatch)
     sol = c.solve(CASES[("general", 1)])
     assert sol.status == "solver_error" and not sol.success, (sol.status, sol.message)
     assert "solver exploded" in sol.message
+
+
+class _RaisingCompiled:
+    """A back-end's compiled object whose ``solve`` raises (the rest is the real object's)."""
+
+    def __init__(self, inner) -> None:
+        self.inner = inner
+        self.subproblem = inner.subproblem
+        self.calls = 0
+
+    def solve(self, params, warm_start=None):
+        self.calls += 1
+        raise RuntimeError("solver exploded")
+
+
+class _RaisingBackend:
+    """The back-end ``inner`` with every compiled object's ``solve`` wrapped to raise."""
+
+    def __init__(self, inner) -> None:
+        self.inner = inner
+        self.name = inner.name
+        self.compiled: list[_RaisingCompiled] = []
+
+    def compile(self, subproblem):
+        self.compiled.append(_RaisingCompiled(self.inner.compile(subproblem)))
+        return self.compiled[-1]
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_a_backend_that_raises_is_a_solver_error_of_the_plan(name):
+    """Any registered back-end (a third-party one included) whose solve raises: the plan ends
+    ``solver_error`` naming the back-end and the exception, never a crash."""
+    from rho_bench.planners.rho import RHOPlanner
+    from rho_bench.worlds.random_map import random_world
+
+    backend = _RaisingBackend(solvers.get(name))
+    res = RHOPlanner(backend).plan(random_world(seed=1))
+    assert backend.compiled and backend.compiled[0].calls == 1  # the first solve ended the plan
+    assert res.status == "solver_error" and not res.success, (res.status, res.message)
+    assert f"{name} raised RuntimeError: solver exploded" in res.message, res.message
+    assert res.backend == name and res.path.shape == (1, 2)
 
 
 @pytest.mark.parametrize("name", BACKENDS)

@@ -102,12 +102,17 @@ STRUGGLING: dict[str, str] = {
 }
 
 
-def backend_params(names: list[str]) -> list:
-    """``names`` as pytest parameters, the :data:`STRUGGLING` ones marked as expected to fail."""
+def backend_params(names: list[str], failing: tuple[str, ...]) -> list:
+    """``names`` as pytest parameters, those in ``failing`` (:data:`STRUGGLING` back-ends measured to
+    fail the test at hand) marked as expected to fail, strictly: a struggling back-end that starts to
+    pass the test is reported (XPASS fails), so its entry here is removed rather than left stale."""
     import pytest
 
+    unknown = [n for n in failing if n not in STRUGGLING]
+    if unknown:
+        raise ValueError(f"failing: {unknown} are not in STRUGGLING (give the reason there)")
     return [
-        pytest.param(n, marks=pytest.mark.xfail(reason=STRUGGLING[n], strict=False)) if n in STRUGGLING else n
+        pytest.param(n, marks=pytest.mark.xfail(reason=STRUGGLING[n], strict=True)) if n in failing else n
         for n in names
     ]
 

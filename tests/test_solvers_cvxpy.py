@@ -73,7 +73,7 @@ def test_registered_names_and_dpp() -> None:
             assert model.c == min(c, slots)
 
 
-@pytest.mark.parametrize("name", backend_params(BACKENDS))
+@pytest.mark.parametrize("name", backend_params(BACKENDS, failing=("cvxpy-osqp", "cvxpy-proxqp")))
 def test_solves_seeded_subproblems_exactly_feasible(name: str, compiled: dict) -> None:
     comp = compiled[name]
     sp = comp.subproblem
@@ -94,7 +94,7 @@ def test_solves_seeded_subproblems_exactly_feasible(name: str, compiled: dict) -
         assert again.success and cold.cost - 1e-3 * cold.cost <= again.cost <= cold.cost + 1e-9
 
 
-@pytest.mark.parametrize("name", backend_params(BACKENDS))
+@pytest.mark.parametrize("name", backend_params(BACKENDS, failing=("cvxpy-proxqp",)))
 def test_hard_starts(name: str, compiled: dict) -> None:
     """An infeasible warm start (through obstacles), waypoints piled on wp_1 and a near-goal sub-problem."""
     comp = compiled[name]
