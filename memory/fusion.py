@@ -14,7 +14,7 @@ that do not broadcast raise a ``ValueError`` naming the argument).
   a = 0, b = 1, denominator 0) is defined as ``a``: trust the sensor (the first argument).
 - :func:`combine` — both steps.
 
-Two basic probability assignments (BPA) turn a map into masses (see DESIGN.md):
+Three basic probability assignments (BPA) turn a map into masses:
 
 - ``normalized`` — the paper's eq. 19: m(C) = p̂, a Remark-1 normalised map (values ~ 1/cells; how
   :class:`memory.PPUM` normalises each source, eq. 14 as printed or one shared normaliser, is its

@@ -17,7 +17,7 @@ and takes sensor data through :meth:`CrowdMemory.observe` ``(detections (N, 2) m
 t s)``, which runs the tracker and the working memory internally (``observe_tracks`` takes
 already-tracked people instead).
 
-How PPUM fuses (our reading of Algorithm 1, see DESIGN.md): each cell keeps its latest WM
+How PPUM fuses (our reading of Algorithm 1, see the report's fidelity section): each cell keeps its latest WM
 evidence — the WM's people in the cell (and, for the printed ``normalized`` reading, its p̂_s), the
 sensor weight w_s = (e^{Σγ} + 1)/2 of that observation and its time — and is overwritten when the
 cell is seen again. ``estimate(t)`` fuses that evidence with the OLM's prediction *at t* by
