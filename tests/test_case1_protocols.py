@@ -72,6 +72,7 @@ def test_bad_protocol_names_the_key():
         parse_scenario(data)
 
 
+@pytest.mark.slow  # simulates a crowd with JuPedSim
 def test_simulation_records_who_the_attractor_holds():
     s = _short("case1-anomaly1")
     df = simulate_cached(s, 0, None, True, None)
@@ -87,6 +88,7 @@ def test_simulation_records_who_the_attractor_holds():
     assert regular.attrs["attracted"] == [] and attracted_at(regular, 45.0).size == 0
 
 
+@pytest.mark.slow  # simulates a crowd with JuPedSim
 def test_paper_protocol_feeds_only_the_attracted_people():
     s = _short("case1-anomaly1-paper")
     log: list = []
@@ -119,6 +121,7 @@ def test_paper_protocol_feeds_only_the_attracted_people():
     assert not np.allclose(res.errors["ppum"], robot.errors["ppum"])
 
 
+@pytest.mark.slow  # simulates a crowd with JuPedSim
 def test_cli_runs_the_paper_scenario(tmp_path, capsys):
     text = (resources.files("rho_bench.worlds") / "scenarios" / "case1-anomaly2-paper.toml").read_text()
     text = text.replace("duration = 120.0", "duration = 50.0").replace("window = 80.0 ", "window = 8.0 ")
@@ -157,6 +160,7 @@ def _fed(protocol: str, names=("pum", "ppum", "pum-occupancy", "ppum-chosen")):
     return df, rec, log, grid
 
 
+@pytest.mark.slow  # simulates a crowd with JuPedSim
 def test_paper_feed_gives_pum_the_exact_positions_and_ppum_noisy_ones():
     df, rec, log, grid = _fed("paper")
     xc, yc = np.meshgrid(grid.x_centers, grid.y_centers)
@@ -183,6 +187,7 @@ def test_paper_feed_gives_pum_the_exact_positions_and_ppum_noisy_ones():
     assert n > 0
 
 
+@pytest.mark.slow  # simulates a crowd with JuPedSim
 def test_symmetric_feed_gives_everyone_the_noisy_positions_and_ppum_the_same_as_the_paper_feed():
     _, paper, _, _ = _fed("paper")
     _, sym, log, _ = _fed("paper-symmetric")
@@ -196,6 +201,7 @@ def test_symmetric_feed_gives_everyone_the_noisy_positions_and_ppum_the_same_as_
         feed_anomalous([], None, None, [], np.random.default_rng(0), 0.1, protocol="robot")
 
 
+@pytest.mark.slow  # simulates a crowd with JuPedSim
 def test_symmetric_protocol_keeps_the_former_numbers_and_the_paper_feed_moves_only_pum():
     names = tuple(SYMMETRIC_PINNED)
     sym = memory_errors(_short("case1-anomaly1-paper-symmetric"), 0, names).mean()

@@ -22,6 +22,7 @@ def _case2(crowd: int = 30):
     return load_scenario("case2").with_crowd(crowd)
 
 
+@pytest.mark.slow  # simulates a crowd with JuPedSim
 def test_same_seed_same_crowd():
     scn = _case2(30)
     a = simulate(scn, 3, duration=4.0)
@@ -96,6 +97,7 @@ def test_case2_roaming_is_the_old_room():
     assert b.replace(name="case2", source=a.source) == a
 
 
+@pytest.mark.slow  # simulates a crowd with JuPedSim
 def test_a_congested_patch_forms():
     """60 people, 20 s: some spot holds >= 1.5 people/m² over several m² (σ = 0.5 m truth)."""
     scn = _case2(60)

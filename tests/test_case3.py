@@ -55,6 +55,7 @@ def test_case3_scenarios_as_documented():
     assert a.off == 600.0 and corridor.duration >= 1200.0 + 60.0
 
 
+@pytest.mark.slow  # simulates a crowd with JuPedSim
 def test_corridor_anomaly_on_then_removed_at_10_min():
     scn = load_scenario("case3-corridor")
     sched = attractor_schedule(scn, 0, anomaly=True)
@@ -71,6 +72,7 @@ def test_corridor_anomaly_on_then_removed_at_10_min():
     assert a == (15.0, 3.0) and int(near.sum()) > 0
 
 
+@pytest.mark.slow  # simulates a crowd with JuPedSim
 def test_city_flows_cross_the_start_goal_line_on_seed_0():
     # a shortened run (16 min): the sweep's first path sample is at 15 min
     inst = instances.make_instance("case3-city", 0, memory="truth", t_plan=900.0, duration=960.0)
@@ -96,6 +98,7 @@ def _segment_distance(p, q, a, b) -> float:
     return min(point_seg(p, a, b), point_seg(q, a, b), point_seg(a, p, q), point_seg(b, p, q))
 
 
+@pytest.mark.slow  # simulates a crowd with JuPedSim
 def test_city_plan_json_lists_every_wall_and_the_path_clears_them(capsys):
     args = ["plan", "--scenario", "case3-city", "--planner", "astar", "--duration", "300"]
     args += ["--t-plan", "60", "--no-closed-loop", "--json"]
@@ -119,6 +122,7 @@ def test_city_plan_json_lists_every_wall_and_the_path_clears_them(capsys):
     assert np.all((path[:, 0] >= xmin) & (path[:, 0] <= xmax) & (path[:, 1] >= ymin) & (path[:, 1] <= ymax))
 
 
+@pytest.mark.slow  # simulates a crowd with JuPedSim
 def test_incremental_feed_equals_a_replay():
     scn = load_scenario("case3-corridor")
     ev = dataclasses.replace(scn.evaluation, observe_at=20.0, observe_for=200.0, train_runs=1)

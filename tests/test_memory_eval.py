@@ -20,6 +20,7 @@ def short_case1():
     return s.replace(duration=62.0, evaluation=ev)
 
 
+@pytest.mark.slow  # simulates a crowd with JuPedSim
 def test_memory_errors_line_up(short_case1):
     res = memory_errors(short_case1, 0)
     means = res.mean()
@@ -36,6 +37,7 @@ def test_rmse_shapes():
         rmse(np.zeros((2, 2)), np.zeros((3, 2)))
 
 
+@pytest.mark.slow  # simulates a crowd with JuPedSim
 def test_cli_json(short_case1, tmp_path, capfd):
     p = tmp_path / "short.toml"
     import tomllib  # noqa: F401  (the file is written from the built-in text)

@@ -38,6 +38,7 @@ def test_registry_lists_the_three_kinds(capsys):
     assert isinstance(wm.make_olm_model("whyte", 10.0), WarpedHypertime)
 
 
+@pytest.mark.slow  # simulates a crowd with JuPedSim
 def test_the_olm_kind_changes_the_fit_and_the_result(short_case1):
     fits = {k: wm.fit_olm(short_case1, 0, sigma=0.5, olm=k) for k in ("fremen", "whyte", "mean")}
     t = 44.0
@@ -62,6 +63,7 @@ def test_unknown_olm_names_the_key(short_case1):
     assert main(["memory-eval", "--scenario", "case1-anomaly1", "--olm", "nope"]) == 2
 
 
+@pytest.mark.slow  # simulates a crowd with JuPedSim
 def test_the_kind_is_part_of_the_cache_key(short_case1, world_cache_dir: Path):
     olm_dir = world_cache_dir / "olm"
 
@@ -84,6 +86,7 @@ def test_the_kind_is_part_of_the_cache_key(short_case1, world_cache_dir: Path):
     assert np.array_equal(fresh.model.predict(times), hit.model.predict(times))  # bit-identical
 
 
+@pytest.mark.slow  # simulates a crowd with JuPedSim
 def test_cli_olm_whyte_end_to_end(tmp_path, capsys):
     text = (resources.files("rho_bench.worlds") / "scenarios" / "case1-anomaly1.toml").read_text()
     text = text.replace("duration = 120.0", "duration = 50.0").replace("window = 80.0 ", "window = 8.0 ")

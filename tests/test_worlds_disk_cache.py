@@ -66,6 +66,7 @@ def _assert_tables_identical(a: pd.DataFrame, b: pd.DataFrame) -> None:
 
 
 # ---- hits are exact -----------------------------------------------------------------------
+@pytest.mark.slow  # simulates a crowd with JuPedSim
 def test_simulation_hit_is_identical_to_a_fresh_build(cache: Path) -> None:
     scn = load_scenario("case1-anomaly1")
     build = Counter(lambda: simulate(scn, 5, duration=T_SHORT, anomaly=True, layout_seed=5))
@@ -79,6 +80,7 @@ def test_simulation_hit_is_identical_to_a_fresh_build(cache: Path) -> None:
     _assert_tables_identical(first, fresh)
 
 
+@pytest.mark.slow  # simulates a crowd with JuPedSim
 def test_olm_hit_is_identical_to_a_fresh_fit(cache: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     scn = load_scenario("case2").with_crowd(30)
     fresh = wm.fit_olm(scn, 2, runs=2, duration=T_SHORT, sigma=0.3)
@@ -218,6 +220,7 @@ def _forget_in_process() -> None:
     instances.clear_feeds()  # the memories fed in this process (they hold their OLM)
 
 
+@pytest.mark.slow  # simulates a crowd with JuPedSim
 def test_cli_cache_flags(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     _forget_in_process()
     argv = ["plan", "--scenario", "case2", "--crowd", "30", "--seed", "1", "--planner", "cg1"]

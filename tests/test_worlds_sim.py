@@ -14,6 +14,7 @@ def corridor():
     return load_scenario("case1-anomaly1")
 
 
+@pytest.mark.slow  # simulates a crowd with JuPedSim
 def test_table_columns_and_sampling(corridor):
     df = simulate(corridor, 0, duration=12.0)
     assert list(df.columns) == ["t", "id", "x", "y", "vx", "vy"]
@@ -25,6 +26,7 @@ def test_table_columns_and_sampling(corridor):
     assert 0.5 < float(np.median(sp[sp > 0])) < 2.0
 
 
+@pytest.mark.slow  # simulates a crowd with JuPedSim
 def test_same_seed_bit_identical_different_seed_differs(corridor):
     a = simulate(corridor, 3, duration=20.0)
     b = simulate(corridor, 3, duration=20.0)
@@ -33,6 +35,7 @@ def test_same_seed_bit_identical_different_seed_differs(corridor):
     assert not (len(a) == len(c) and np.array_equal(a[["x", "y"]].to_numpy(), c[["x", "y"]].to_numpy()))
 
 
+@pytest.mark.slow  # simulates a crowd with JuPedSim
 def test_attractor_raises_density_within_its_radius(corridor):
     att = corridor.attractors[0]
     grid = corridor.make_grid()
@@ -45,6 +48,7 @@ def test_attractor_raises_density_within_its_radius(corridor):
     assert dens[True] > 1.3 * dens[False]
 
 
+@pytest.mark.slow  # simulates a crowd with JuPedSim
 def test_case2_instance_truth_and_obstacles():
     inst = make_instance("case2", 0, crowd=30, memory="truth", duration=6.0, t_plan=5.0)
     assert inst.obstacles.n_circles == 15
@@ -60,6 +64,7 @@ def test_case2_instance_truth_and_obstacles():
         make_instance("case2", 0, memory="truth", duration=1.0, t_plan=5.0)
 
 
+@pytest.mark.slow  # simulates a crowd with JuPedSim
 def test_case2_instance_with_ppum_memory():
     inst = make_instance("case2", 2, crowd=30, memory="ppum", duration=8.0, t_plan=8.0)
     v = inst.world.density.values
