@@ -17,7 +17,6 @@ import math
 
 import numpy as np
 import pytest
-from test_solvers_cases import backend_params
 
 import solvers
 from formulations import Params, Shape, SubProblem, is_path_clear
@@ -27,9 +26,9 @@ from rho_bench.planners.rho import RHOConfig, RHOPlanner
 from rho_bench.worlds.random_map import random_world
 
 BACKENDS = solvers.available()
-#: Back-ends known to fail some sub-problems (tests/test_solvers_cases.py): timed, their status kept,
-#: marked as expected to fail rather than dropped.
-PARAMS = backend_params(BACKENDS)
+#: Every back-end, the struggling ones of tests/test_solvers_cases.py included: each solves this
+#: warm sub-problem (measured: cvxpy-highs, cvxpy-osqp and cvxpy-proxqp pass it).
+PARAMS = BACKENDS
 WORLD = random_world(0)
 CFG = RHOConfig()
 
