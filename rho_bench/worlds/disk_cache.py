@@ -88,6 +88,7 @@ SIM_MODULES = (
     "rho_bench.worlds.crowd_sim",
     "rho_bench.worlds.geometry",
     "rho_bench.worlds.scenario",
+    "rho_bench.worlds.scenario_schema",
     "rho_bench.worlds.trajectories",
     "rho_bench.worlds.disk_cache",
 )
