@@ -3,6 +3,8 @@ corrupt entries are rebuilt, --no-cache bypasses, concurrent writers leave one v
 
 from __future__ import annotations
 
+import ast
+import importlib.util
 import json
 import os
 import subprocess
@@ -154,6 +156,32 @@ def test_olm_key_includes_the_fit_function_source() -> None:
     b = dc.code_version(dc.SIM_MODULES + dc.OLM_MODULES, olm_fitting._FIT_CODE[:-1])
     assert a != b and len(a) == 64
     assert a == dc.code_version(dc.SIM_MODULES + dc.OLM_MODULES, olm_fitting._FIT_CODE)
+
+
+def _world_imports(module: str) -> set[str]:
+    """The ``rho_bench.worlds`` modules ``module``'s source imports (read with ``ast``)."""
+    spec = importlib.util.find_spec(module)
+    assert spec is not None and spec.origin is not None
+    out: set[str] = set()
+    for node in ast.walk(ast.parse(Path(spec.origin).read_text(encoding="utf-8"))):
+        names = [node.module or ""] if isinstance(node, ast.ImportFrom) else []
+        names += [a.name for a in node.names] if isinstance(node, ast.Import) else []
+        out |= {n for n in names if n.startswith("rho_bench.worlds.")}
+    return out
+
+
+def test_every_worlds_module_the_simulation_imports_is_in_the_sim_key() -> None:
+    # a module split out of crowd_sim or scenario must join SIM_MODULES, or editing it would
+    # leave stale simulations in the cache
+    seen: set[str] = set()
+    todo = ["rho_bench.worlds.crowd_sim"]
+    while todo:
+        m = todo.pop()
+        if m not in seen:
+            seen.add(m)
+            todo += sorted(_world_imports(m))
+    assert {"rho_bench.worlds.crowd_run", "rho_bench.worlds.scenario_schema"} <= seen
+    assert seen <= set(dc.SIM_MODULES), sorted(seen - set(dc.SIM_MODULES))
 
 
 # ---- corruption ---------------------------------------------------------------------------

@@ -86,6 +86,7 @@ FORMAT = 1
 #: Modules whose source makes a simulated crowd table.
 SIM_MODULES = (
     "rho_bench.worlds.crowd_sim",
+    "rho_bench.worlds.crowd_run",
     "rho_bench.worlds.geometry",
     "rho_bench.worlds.scenario",
     "rho_bench.worlds.scenario_schema",
