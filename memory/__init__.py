@@ -9,6 +9,7 @@ limits documented in :mod:`memory._checks`.
 """
 
 from memory._checks import MAX_ARRAY_ELEMENTS, MAX_GRID_CELLS, ArgumentTypeError
+from memory.crowd_memory import CrowdMemory
 from memory.fremen import FreMEn
 from memory.fusion import (
     BPA_MODES,
@@ -24,7 +25,10 @@ from memory.gmm import normalize, rasterize_gmm, rasterize_gmm_dense, truncation
 from memory.grid import DensityMap, Grid, SplineData, as_points
 from memory.hypertime import WarpedHypertime, warp_time
 from memory.kalman import KalmanCV
-from memory.memories import PPUM, PUM, CountModel, CrowdMemory, OfflineMemory, OfflineOnly, StaticCounts
+from memory.offline import CountModel, OfflineMemory, StaticCounts
+from memory.offline_only import OfflineOnly
+from memory.ppum import PPUM
+from memory.pum import PUM
 from memory.tracker import MultiTargetTracker, Tracks
 from memory.working import WorkingMemory
 

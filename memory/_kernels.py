@@ -87,7 +87,7 @@ def _grid_loops(jit: Any, np: Any) -> dict[str, Any]:
 
     @jit
     def store(fov, in_view, warm_up, seen, ev_counts, counts, ev_t, t, ev_w, w, wf_seen, unseen_f, nz):
-        """One sensor step's evidence (see ``memory.memories._Observing._store`` and
+        """One sensor step's evidence (see ``memory.crowd_memory._Observing._store`` and
         ``PPUM._store_extra``/``_refresh``); returns how many entries of ``nz`` it filled."""
         n_nz = 0
         for c in range(fov.shape[0]):

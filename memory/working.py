@@ -207,7 +207,7 @@ class WorkingMemory:
 
         ``counts / grid_total``: sums to 1 when the whole mixture lies in view, less when part of it
         falls outside the view (that part is no evidence but stays in Remark 1's normaliser; our
-        reading, see :mod:`memory.memories`). All zeros when nobody is tracked.
+        reading, see :mod:`memory.ppum`). All zeros when nobody is tracked.
         """
         if self.grid_total <= 0.0:
             return self.grid.zeros()

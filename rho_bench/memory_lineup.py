@@ -190,7 +190,7 @@ def make_olm_model(olm: str, t_max: float | None, order: int = FREMEN_ORDER) -> 
 # ---- PPUM's readings ------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class PPUMReading:
-    """One reading of PPUM's fusion (see :mod:`memory.memories` and :mod:`memory.fusion`).
+    """One reading of PPUM's fusion (see :mod:`memory.ppum` and :mod:`memory.fusion`).
 
     Attributes
     ----------
