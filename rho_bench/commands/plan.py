@@ -44,7 +44,7 @@ from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.tasks import TASKS, execute
 from rho_bench.planners.registry import PLANNERS, parse_planners
 from rho_bench.planners.result import PROFILE_EXTRA, PROFILE_PARTS
-from rho_bench.planners.rho import MAX_ITERATIONS, RHOConfig
+from rho_bench.planners.rho_config import MAX_ITERATIONS, RHOConfig
 from solvers import DEFAULT_BACKEND
 
 __all__ = ["register", "main", "build_specs", "plan_rows"]

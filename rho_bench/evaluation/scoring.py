@@ -28,7 +28,7 @@ from rho_bench.evaluation.metrics import density_integral, path_metrics, weighte
 from rho_bench.evaluation.travel_time import travel_time, travel_time_static
 from rho_bench.evaluation.yardsticks import DEFAULT_YARDSTICK, make_yardstick
 from rho_bench.planners.result import PlanResult
-from rho_bench.planners.rho import RHOConfig
+from rho_bench.planners.rho_config import RHOConfig
 from rho_bench.worlds.instances import Instance
 from rho_bench.worlds.snapshot import World
 

@@ -181,7 +181,7 @@ def validate_specs(specs: list[RunSpec]) -> None:
     """Check every run's names against the registries and this machine, before anything runs.
 
     Tasks, planners, memories, scenarios and yardsticks must be registered; a planner's options must
-    pass its own check (RHO: every :class:`~rho_bench.planners.rho.RHOConfig` field); back-ends in
+    pass its own check (RHO: every :class:`~rho_bench.planners.rho_config.RHOConfig` field); back-ends in
     ``solvers.available()``; a run's scenario must be of a kind its task accepts
     (:attr:`~rho_bench.experiments.tasks.TaskKind.scenario_kinds`; a recorded scene
     ``recorded:<dataset>/<scene>`` is checked to exist in the data folder).

@@ -1,6 +1,7 @@
 """Planners, the second floor of :mod:`rho_bench`: the receding-horizon driver over any back-end
-(:mod:`~rho_bench.planners.rho`) and the grid baselines (A*, CG1, CG2), all taking a
-:class:`~rho_bench.worlds.snapshot.World` and returning a :class:`PlanResult`.
+(:mod:`~rho_bench.planners.rho`, its parameters in :mod:`~rho_bench.planners.rho_config`) and the
+grid baselines (A*, CG1, CG2), all taking a :class:`~rho_bench.worlds.snapshot.World` and returning
+a :class:`PlanResult`.
 
 :data:`PLANNERS` (:mod:`rho_bench.planners.registry`) names them with the memory each plans on. A new
 planner is one module plus one registry line. Imports :mod:`rho_bench.worlds` only (and
@@ -10,7 +11,8 @@ planner is one module plus one registry line. Imports :mod:`rho_bench.worlds` on
 from rho_bench.planners import astar, cg1, cg2
 from rho_bench.planners.registry import PLANNERS, PlannerKind, parse_planners, planner_memory, run_planner
 from rho_bench.planners.result import STATUSES, IterationRecord, PlanResult
-from rho_bench.planners.rho import RHOConfig, RHOPlanner, plan_rho
+from rho_bench.planners.rho import RHOPlanner, plan_rho
+from rho_bench.planners.rho_config import RHOConfig
 
 __all__ = [
     "PLANNERS",

@@ -22,7 +22,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
-from rho_bench.planners import astar, cg1, cg2, rho
+from rho_bench.planners import astar, cg1, cg2, rho, rho_config
 from rho_bench.planners.result import PlanResult
 from rho_bench.registry import Registry
 from rho_bench.worlds.snapshot import World
@@ -80,13 +80,13 @@ class PlannerKind:
 PLANNERS: Registry[PlannerKind] = Registry("planner", "rho_bench.planners")
 
 
-_RHO_FIELDS = frozenset(f.name for f in fields(rho.RHOConfig))
+_RHO_FIELDS = frozenset(f.name for f in fields(rho_config.RHOConfig))
 
 
-def _rho_config(options: Mapping[str, Any]) -> rho.RHOConfig:
-    """The :class:`~rho_bench.planners.rho.RHOConfig` of ``options`` (its fields; the rest is for the
+def _rho_config(options: Mapping[str, Any]) -> rho_config.RHOConfig:
+    """The :class:`~rho_bench.planners.rho_config.RHOConfig` of ``options`` (its fields; the rest is for the
     back-end); ValueError naming a bad field."""
-    return rho.RHOConfig(**{k: v for k, v in options.items() if k in _RHO_FIELDS})
+    return rho_config.RHOConfig(**{k: v for k, v in options.items() if k in _RHO_FIELDS})
 
 
 def _fixed(planner: str, key: str, value: Any, options: Mapping[str, Any]) -> dict[str, Any]:
@@ -99,8 +99,8 @@ def _fixed(planner: str, key: str, value: Any, options: Mapping[str, Any]) -> di
 
 
 def _plan_rho(world: World, backend: str = DEFAULT_BACKEND, seed: int = 0, **options: Any) -> PlanResult:
-    """RHO; ``options`` that are :class:`~rho_bench.planners.rho.RHOConfig` fields configure the planner,
-    the others go to the back-end; ``seed`` seeds the random initial sub-paths."""
+    """RHO; ``options`` that are :class:`~rho_bench.planners.rho_config.RHOConfig` fields configure the
+    planner, the others go to the back-end; ``seed`` seeds the random initial sub-paths."""
     config = _rho_config(options)
     planner = rho.RHOPlanner(backend, config, **{k: v for k, v in options.items() if k not in _RHO_FIELDS})
     return planner.plan(world, seed)

@@ -70,7 +70,7 @@ class IterationRecord:
         Building the next warm start (s): the shifted sub-path.
     fallback : str
         ``""`` when the sub-problem's own solution was used; otherwise what the safeguard of
-        :class:`~rho_bench.planners.rho.RHOConfig` (``fallback``) used instead: ``"cold"`` (a second
+        :class:`~rho_bench.planners.rho_config.RHOConfig` (``fallback``) used instead: ``"cold"`` (a second
         solve from the initial guess), ``"tail"`` (the warm start, exactly feasible) or ``"guess"``
         (the formulation's feasible initial guess).
     candidates : int

@@ -181,7 +181,7 @@ ELEMENTS: tuple[Element, ...] = (
 
 def _rho(field: str) -> Callable[[], str]:
     def value() -> str:
-        from rho_bench.planners.rho import RHOConfig
+        from rho_bench.planners.rho_config import RHOConfig
 
         return f"{getattr(RHOConfig(), field):g}"
 
