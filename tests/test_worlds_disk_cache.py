@@ -134,7 +134,7 @@ def test_a_change_of_code_or_library_version_misses(cache: Path, monkeypatch: py
     real = dc._module_source
 
     def edited(name: str) -> bytes:
-        return real(name) + (b"\n# edited\n" if name == "rho_bench.worlds.crowd_sim" else b"")
+        return real(name) + (b"\nEDITED = 1\n" if name == "rho_bench.worlds.crowd_sim" else b"")
 
     dc._code_version.cache_clear()
     monkeypatch.setattr(dc, "_module_source", edited)
