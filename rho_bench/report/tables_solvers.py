@@ -1,0 +1,95 @@
+"""Report tables of runs and solvers: runs per status, the solver comparison, pytest-benchmark rows."""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+
+from rho_bench.report.table_kit import Table, fmt_num, label_key, plan_runs, sgm_plan_time, succeeded
+
+__all__ = ["run_overview", "solver_summary", "benchmark_tables"]
+
+
+def run_overview(df: pd.DataFrame) -> list[Table]:
+    """Runs per experiment and status."""
+    if not len(df):
+        return []
+    counts = df.groupby(["experiment", "status"]).size().unstack(fill_value=0)
+    counts = counts.reindex(sorted(counts.columns), axis=1)
+    out = counts.reset_index()
+    out.insert(1, "runs", counts.sum(axis=1).to_numpy())
+    return [Table("Runs per experiment and status", out.astype(str))]
+
+
+def _group_name(experiment: str, scenario: object, crowd: object) -> str:
+    s = f"{experiment} / {scenario}"
+    if crowd is not None and not (isinstance(crowd, float) and math.isnan(crowd)):
+        s += f" / crowd {int(crowd)}"
+    return s
+
+
+def solver_summary(df: pd.DataFrame) -> list[Table]:
+    """Per planner/back-end: success rate, SGM plan time (normalised, failures charged the limit),
+    mean eq. 31 cost, length and travel times over successful runs; one table per experiment, scenario
+    and crowd size."""
+    runs = plan_runs(df)
+    tables: list[Table] = []
+    if not len(runs):
+        return tables
+    keys = ["experiment", "scenario", "crowd"]
+    for (exp, scen, crowd), g in runs.groupby(keys, dropna=False, sort=True):
+        rows = []
+        sgms = {label: sgm_plan_time(h) for label, h in g.groupby("label")}
+        best = min((v for v in sgms.values() if math.isfinite(v)), default=math.nan)
+        for label in sorted(sgms, key=label_key):
+            h = g[g["label"] == label]
+            ok = succeeded(h)
+            good = h[ok]
+            rows.append(
+                {
+                    "solver": label,
+                    "runs": len(h),
+                    "success %": fmt_num(100.0 * ok.mean(), 1),
+                    "SGM plan time (s)": fmt_num(sgms[label], 4),
+                    "SGM normalised": fmt_num(sgms[label] / best if best > 0 else math.nan, 2),
+                    "eq. 31 cost": fmt_num(good["eq31_cost"].mean(), 2),
+                    "length (m)": fmt_num(good["path_length_m"].mean(), 2),
+                    "travel time (s)": fmt_num(good["travel_time_s"].mean(), 2),
+                    "closed loop (s)": fmt_num(good["closed_loop_time_s"].mean(), 2),
+                }
+            )
+        title = (
+            f"Solvers on {_group_name(exp, scen, crowd)}: success, shifted geometric mean of plan time "
+            f"(shift 10 ms, failures charged the time limit, best = 1.00), means over successful runs"
+        )
+        tables.append(Table(title, pd.DataFrame(rows)))
+    return tables
+
+
+def benchmark_tables(df: pd.DataFrame) -> list[Table]:
+    """pytest-benchmark rows (see :mod:`rho_bench.report.benchmark_json`): one table per group."""
+    if not len(df) or "bench_rounds" not in df:
+        return []
+    runs = df[df["task"] == "benchmark"]
+    tables = []
+    for group, g in runs.groupby("scenario", sort=True):
+        rows = []
+        for _, r in g.sort_values(["label", "run_key"]).iterrows():
+            rows.append(
+                {
+                    "benchmark": r["run_key"].rsplit("::", 1)[-1],
+                    "label": r["label"],
+                    "median (ms)": fmt_num(1e3 * r["plan_time_s"], 3),
+                    "mean (ms)": fmt_num(1e3 * r["bench_mean_s"], 3),
+                    "stddev (ms)": fmt_num(1e3 * r["bench_stddev_s"], 3),
+                    "rounds": int(r["bench_rounds"]),
+                    "status": r["status"],
+                    "cost": fmt_num(r["eq31_cost"], 3) if r["eq31_cost"] is not None else "–",
+                    "length (m)": fmt_num(r["path_length_m"], 3) if r["path_length_m"] is not None else "–",
+                }
+            )
+        tables.append(
+            Table(f"pytest-benchmark group {group}: round times and extra_info", pd.DataFrame(rows))
+        )
+    return tables
