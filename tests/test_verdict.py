@@ -47,3 +47,8 @@ def test_tables_use_one_yardstick_and_show_the_detours():
     seeds = oracle_seeds(_frame())
     assert list(seeds.frame["cg1 detour (m)"])[:4] == ["2.8"] * 4  # 4 m off the diagonal, measured across it
     assert list(seeds.frame["rho d_l (m)"])[0] == "10"
+
+
+def test_rows_without_paths_give_no_detours():
+    seeds = oracle_seeds(_frame().drop(columns=["path"]))
+    assert set(seeds.frame["cg1 detour (m)"]) == {"–"} and list(seeds.frame["rho T (s)"])[0] == "100.0"

@@ -165,9 +165,10 @@ def oracle_seeds(df: pd.DataFrame, crowd: int = 100) -> Table | None:
     r, w, c = (_one(rows, pm, crowd) for pm in (("rho", "truth"), ("rho-warm", "truth"), ("cg1", "truth")))
     if not len(r) or not len(c):
         return None
+    has_paths = "path" in r.columns and "path" in c.columns  # a results.csv export drops the paths
     recs = []
     for s in sorted(set(r.index) & set(c.index)):
-        pr = json.loads(r.at[s, "path"])
+        pr = json.loads(r.at[s, "path"]) if has_paths else [[math.nan] * 2]
         start, goal = np.asarray(pr[0], float), np.asarray(pr[-1], float)
         d_l = run_options(r.at[s, "options"]).get("d_l", math.nan)
         rec = {
@@ -178,8 +179,8 @@ def oracle_seeds(df: pd.DataFrame, crowd: int = 100) -> Table | None:
             "rho − cg1 (s)": _dt(r, c, s),
             "rho length (m)": f"{r.at[s, 'path_length_m']:.1f}",
             "cg1 length (m)": f"{c.at[s, 'path_length_m']:.1f}",
-            "rho detour (m)": f"{_max_detour(r.at[s, 'path'], start, goal):.1f}",
-            "cg1 detour (m)": f"{_max_detour(c.at[s, 'path'], start, goal):.1f}",
+            "rho detour (m)": f"{_max_detour(r.at[s, 'path'], start, goal):.1f}" if has_paths else "–",
+            "cg1 detour (m)": f"{_max_detour(c.at[s, 'path'], start, goal):.1f}" if has_paths else "–",
             "rho d_l (m)": f"{float(d_l):g}" if isinstance(d_l, int | float) else "–",
         }  # fmt: skip
         recs.append(rec)
