@@ -82,8 +82,8 @@ ELEMENTS: tuple[Element, ...] = (
             AS_PRINTED, "constant-velocity Kalman filter per person (x, y, vx, vy), position block of P_k "
             "as each component's covariance, equal weights"),
     Element("eq. 10–12 (tracking)", "“the sensor tracking each pedestrian's movements independently”",
-            OUR_ADDITION, "data association (gated Hungarian), track birth after 2 hits and death after "
-            "misses; the paper gives no tracker"),
+            OUR_ADDITION, "data association (gated Hungarian), track birth and death (memory/tracker.py: "
+            "birth_hits, death_misses); the paper gives no tracker"),
     # ---- OLM (Section II-B)
     Element("Section II-B", "the OLM predicts by Warped Hypertime (Vintr 2019)", OUR_READING,
             "FreMEn per cell by default (hours of history cannot fit hypertime's weekly periods; see "
@@ -264,7 +264,7 @@ def used_parameters(df: pd.DataFrame) -> pd.DataFrame:
         if vals:
             rows.append({"planner": planner, "memory": memory,
                          **{k: ", ".join(sorted(vals[k])) for k in ROW_PARAMETERS if k in vals}})  # fmt: skip
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows).fillna("")
 
 
 def fidelity_tables(df: pd.DataFrame | None = None) -> list[Table]:
