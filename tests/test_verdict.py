@@ -52,3 +52,12 @@ def test_tables_use_one_yardstick_and_show_the_detours():
 def test_rows_without_paths_give_no_detours():
     seeds = oracle_seeds(_frame().drop(columns=["path"]))
     assert set(seeds.frame["cg1 detour (m)"]) == {"–"} and list(seeds.frame["rho T (s)"])[0] == "100.0"
+
+
+def test_the_sentence_says_slower_and_whether_the_ci_excludes_zero():
+    from rho_bench.report.verdict import verdict_sentences
+
+    rows = _frame()[lambda d: d["yardstick"] == "robot-crowd"]
+    text = verdict_sentences(rows, [(("rho", "truth"), ("cg1", "truth"))], [100])
+    assert text.startswith("rho+truth against cg1+truth: at crowd 100 4.9 % faster (paired +4.8 ±")
+    assert "4 seeds; the 95 % CI includes 0" in text

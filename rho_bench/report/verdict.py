@@ -131,6 +131,27 @@ def _table(rows: pd.DataFrame, pairs, title: str, note: str) -> Table | None:
     return Table(title, pd.DataFrame(recs), note)
 
 
+def verdict_sentences(rows: pd.DataFrame, pairs, crowds: list[int]) -> str:
+    """One generated sentence per comparison of ``pairs`` at each crowd: faster or slower by the
+    paper's estimator, the paired mean with its CI, and whether that CI excludes 0."""
+    out = []
+    for rho, bench in pairs:
+        parts = []
+        for crowd in crowds:
+            c = comparison(rows, rho, bench, crowd)
+            if not c or not c["pairs"]:
+                continue
+            m, h, n = c["ts_paired"]
+            word = "faster" if c["ts_ratio"] > 0 else "slower"
+            sure = ("the 95 % CI excludes 0" if math.isfinite(h) and abs(m) > h
+                    else "the 95 % CI includes 0")  # fmt: skip
+            parts.append(f"at crowd {crowd} {abs(100 * c['ts_ratio']):.1f} % {word} (paired "
+                         f"{100 * m:+.1f} ± {100 * h:.1f} %, {n} seeds; {sure})")  # fmt: skip
+        if parts:
+            out.append(f"{_label(rho)} against {_label(bench)}: " + "; ".join(parts) + ".")
+    return " ".join(out)
+
+
 def _max_detour(path_json: Any, start: np.ndarray, goal: np.ndarray) -> float:
     """Largest distance (m) of a stored path's vertices from the straight start–goal line."""
     try:
@@ -207,11 +228,13 @@ def verdict_tables(df: pd.DataFrame) -> list[Table]:
                 out.append(Table(f"{exp}: {t.title}", t.frame, t.note))
         return out
     out = []
+    crowds = [int(c) for c in sorted(rows["crowd"].dropna().unique())]
     t = _table(
         rows,
         ORACLE,
         f"The oracle: RHO forms vs CG1, all on the truth at planning time ({YARDSTICK})",
-        "rho is Algorithm 2 as printed (random initial waypoints); rho-warm and rho-guided are ours.",
+        "rho is Algorithm 2 as printed (random initial waypoints); rho-warm and rho-guided are ours. "
+        + verdict_sentences(rows, ORACLE[:2], crowds),
     )
     if t is not None:
         out.append(t)
@@ -220,7 +243,10 @@ def verdict_tables(df: pd.DataFrame) -> list[Table]:
         FRAMEWORKS,
         f"The frameworks: RHO on PPUM (as printed, and the chosen fusion) vs A*, "
         f"CG1 + OLM, CG2 + PUM ({YARDSTICK})",
-        "The paper's T_s (Table II) is its RHO + PPUM against each benchmark on its own memory.",
+        "The paper's T_s (Table II) is its RHO + PPUM against each benchmark on its own memory. "
+        + verdict_sentences(
+            rows, [p for p in FRAMEWORKS if p[0] in (("rho", "ppum"), ("rho", "ppum-chosen"))], crowds
+        ),
     )
     if t is not None:
         out.append(t)
