@@ -252,8 +252,18 @@ FIDELITY_DEFAULTS: dict[str, float] = {"alpha": 0.3, "d_l": 5.0, "init_samples":
 STAGE1_K: float = 4.0
 
 
+#: The smallest value each key can take: a winner there is on the domain's edge, not the grid's.
+DOMAIN_MIN: dict[str, float] = {"init_samples": 1.0}
+
+
 def _edges(chosen: dict[str, float], cands: list[JointCandidate]) -> dict[str, str]:
-    return {k: e for k in chosen if (e := on_edge(chosen, cands, k)) is not None}
+    """The grid edges the winner sits on (rule 4), leaving out the lower bounds of the domain."""
+    return {
+        k: e
+        for k in chosen
+        if (e := on_edge(chosen, cands, k)) is not None
+        and not (e == "low" and chosen[k] <= DOMAIN_MIN.get(k, -1))
+    }
 
 
 def select_fidelity(rows: pd.DataFrame) -> dict[str, dict]:
