@@ -204,8 +204,12 @@ def test_symmetric_feed_gives_everyone_the_noisy_positions_and_ppum_the_same_as_
 def test_symmetric_protocol_keeps_the_former_numbers_and_the_paper_feed_moves_only_pum():
     names = tuple(SYMMETRIC_PINNED)
     sym = memory_errors(_short("case1-anomaly1-paper-symmetric"), 0, names).mean()
+    # The pins were written on one CPU. The OLM's fit (FreMEn keeps the strongest spectral components: a
+    # thresholded choice) moves with BLAS round-off: measured with OPENBLAS_CORETYPE=Sandybridge and 2
+    # threads, every pinned mean moved by <= 9.1e-4 relative, so they hold to 5e-3 on any CPU. The
+    # comparisons below are within one process and stay exact.
     for k, v in SYMMETRIC_PINNED.items():
-        assert sym[k] == pytest.approx(v, rel=1e-9), k
+        assert sym[k] == pytest.approx(v, rel=5e-3), k
     paper = memory_errors(_short("case1-anomaly1-paper"), 0, names).mean()
     for k in names:
         if k == "pum":

@@ -123,7 +123,7 @@ def test_frozen_constants_are_the_recorded_datas_fit():
     assert f.t_free_s == pytest.approx(ROBOT_CROWD_NINE_FIT["t_free_straight_s"], rel=1e-12)
     # the registered yardstick is that fit
     m = make_yardstick("robot-crowd", 1.0)
-    assert m.v0 == f.v0 and m.kappa == f.kappa
+    assert m.v0 == pytest.approx(f.v0, rel=1e-12) and m.kappa == pytest.approx(f.kappa, rel=1e-12)  # LS: BLAS
     # every variant was read at its own fixed point, or its fit left the physical range
     for v, d in rec["variants"].items():
         assert d["converged"] or not nine.fits[v.split("-")[0] if v.startswith("power") else v].physical, v
