@@ -277,6 +277,12 @@ class PPUM(_Observing):
             if total > 0:
                 fused_nz *= target / total
                 np.minimum(fused_nz, 1.0, out=fused_nz)
+        return self._compose(t, s, nz, m_f, fused_nz)
+
+    def _compose(self, t: float, s: NDArray[np.bool_], nz, m_f: NDArray[np.float64], fused_nz) -> DensityMap:
+        """The estimate from the OLM's masses ``m_f`` (flat, per cell) and the fused masses of the
+        non-empty evidence cells ``nz``: m_f on never-seen cells, the fused mass on ``nz``, 0 on the rest
+        of the seen area; with ageing, every seen cell relaxes to m_f as its evidence ages."""
         if self.ageing_tau is None:
             out = m_f * self._unseen_f
             out[nz] = fused_nz
@@ -299,15 +305,7 @@ class PPUM(_Observing):
         total = float(c_f.sum())
         m_f = c_f / total if total > 0 else np.zeros_like(c_f)
         fused_nz = _fuse(self.ev_mass.ravel()[nz], m_f[nz], w, self.balance_rule)
-        if self.ageing_tau is None:
-            out = m_f * self._unseen_f
-            out[nz] = fused_nz
-        else:
-            fused = np.zeros_like(m_f)
-            fused[nz] = fused_nz
-            age = np.maximum(t - np.where(s, self.ev_t.ravel(), t), 0.0)
-            out = np.where(s, m_f + np.exp(-age / self.ageing_tau) * (fused - m_f), m_f)
-        return DensityMap._trusted(self.grid, out.reshape(self.grid.shape), t)
+        return self._compose(t, s, nz, m_f, fused_nz)
 
     def _estimate_cells(self, t: float, nz, ev, w) -> DensityMap:
         """:meth:`estimate` without ageing (normalised and occupancy BPA), on the cells that need it:

@@ -41,8 +41,10 @@ __all__ = [
 #: The memory a run builds for a planner that reads no crowd (A*): the ground truth, the
 #: cheapest world (no training runs); the planner never looks at it.
 NO_MEMORY = "truth"
-#: K of ``rho`` (random initial sub-paths per sub-problem) when a run sets no ``init_samples``:
-#: provisional, to be chosen by the development-seed rule.
+#: K of ``rho`` (random initial sub-paths per sub-problem) when a run sets no ``init_samples``. 4 is
+#: also what the rule of ``case2-fidelity-dev.toml`` chose for ``rho`` on PPUM, its own memory; that
+#: rule chose α and the horizon per memory too, and ``case2-fidelity.toml`` passes those values as run
+#: options, while the defaults of :class:`RHOConfig` (α 0.3, d_l 5 m) stay the library's.
 RHO_INIT_SAMPLES: int = 4
 
 

@@ -19,6 +19,7 @@ import json
 import math
 import sys
 from dataclasses import asdict, dataclass
+from typing import TypeVar
 
 import pandas as pd
 
@@ -70,6 +71,22 @@ def _option(options: object, key: str) -> float | None:
     return None if v is None else float(v)
 
 
+#: A candidate of either rule (:class:`Candidate`, :class:`JointCandidate`).
+C = TypeVar("C", "Candidate", "JointCandidate")
+
+
+def _tied(cands: list[C]) -> list[C]:
+    """Rules 1–3 up to the tie-break: the admissible candidates (if none, those with the most plans
+    reached) whose mean travel time is within 1 % of the lowest."""
+    pool = [c for c in cands if c.admissible]
+    if not pool:
+        most = max(c.reached for c in cands)
+        pool = [c for c in cands if c.reached == most]
+    pool = [c for c in pool if math.isfinite(c.mean_travel_time_s)] or pool
+    best = min(c.mean_travel_time_s for c in pool)
+    return [c for c in pool if c.mean_travel_time_s <= best * 1.01]
+
+
 def select(
     rows: pd.DataFrame, planner: str, option: str, default: float, where: dict[str, float] | None = None
 ) -> tuple[float, list[Candidate]]:
@@ -109,13 +126,7 @@ def select(
         allowed = math.ceil(0.01 * len(g))
         mean = float(g.loc[ok, "travel_time_s"].mean()) if ok.any() else float("nan")
         cands.append(Candidate(float(v), len(g), int(ok.sum()), mean, len(g) - int(ok.sum()) <= allowed))
-    pool = [c for c in cands if c.admissible]
-    if not pool:
-        most = max(c.reached for c in cands)
-        pool = [c for c in cands if c.reached == most]
-    pool = [c for c in pool if math.isfinite(c.mean_travel_time_s)] or pool
-    best = min(c.mean_travel_time_s for c in pool)
-    tied = [c for c in pool if c.mean_travel_time_s <= best * 1.01]
+    tied = _tied(cands)
     chosen = min(tied, key=lambda c: (abs(math.log(c.value / default)), c.mean_travel_time_s))
     return chosen.value, sorted(cands, key=lambda c: c.value)
 
@@ -211,13 +222,7 @@ def select_joint(
         allowed = math.ceil(0.01 * len(g))
         cands.append(JointCandidate(dict(zip(keys, map(float, vals), strict=True)), len(g), int(ok.sum()),
                                     mean, solves, len(g) - int(ok.sum()) <= allowed))  # fmt: skip
-    pool = [c for c in cands if c.admissible]
-    if not pool:
-        most = max(c.reached for c in cands)
-        pool = [c for c in cands if c.reached == most]
-    pool = [c for c in pool if math.isfinite(c.mean_travel_time_s)] or pool
-    best = min(c.mean_travel_time_s for c in pool)
-    tied = [c for c in pool if c.mean_travel_time_s <= best * 1.01]
+    tied = _tied(cands)
     near = tie_keys or keys
 
     def tie(c: JointCandidate) -> tuple[float, float, float]:
