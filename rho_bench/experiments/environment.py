@@ -7,9 +7,11 @@ import json
 import os
 import platform
 import socket
+import subprocess
 from importlib import metadata
+from pathlib import Path
 
-__all__ = ["PACKAGES", "environment_info", "package_versions", "cpu_name"]
+__all__ = ["PACKAGES", "environment_info", "package_versions", "cpu_name", "git_state"]
 
 #: Packages whose versions are recorded with every row.
 PACKAGES: tuple[str, ...] = (
@@ -83,12 +85,50 @@ def _proc_cpuinfo_brand(path: str = "/proc/cpuinfo") -> str:
     return ""
 
 
+def git_state(root: str | os.PathLike[str] | None = None) -> tuple[str, bool | None]:
+    """The code's commit and whether its tracked files differ from it.
+
+    Parameters
+    ----------
+    root : path, optional
+        A folder inside the checkout (default: this package's source folder).
+
+    Returns
+    -------
+    (str, bool or None)
+        The full commit hash and ``True`` when a tracked file is modified (``git status
+        --porcelain --untracked-files=no`` prints anything); ``("", None)`` when the code is not a
+        git checkout (an installed wheel) or git is missing: a row then says it cannot tell.
+    """
+    where = Path(root) if root is not None else Path(__file__).resolve().parent
+    try:
+        commit = subprocess.run(
+            ["git", "-C", str(where), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10
+        )
+        if commit.returncode != 0:
+            return "", None
+        status = subprocess.run(
+            ["git", "-C", str(where), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            timeout=30,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return "", None
+    dirty = bool(status.stdout.strip()) if status.returncode == 0 else None
+    return commit.stdout.strip(), dirty
+
+
 @functools.cache
-def environment_info() -> dict[str, str]:
-    """Columns ``host``, ``cpu``, ``python`` and ``versions`` (a JSON object) for result rows."""
+def environment_info() -> dict[str, str | bool | None]:
+    """Columns ``host``, ``cpu``, ``python``, ``versions`` (a JSON object), ``git_commit`` and
+    ``git_dirty`` (see :func:`git_state`) for result rows, computed once per process."""
+    commit, dirty = git_state()
     return {
         "host": socket.gethostname(),
         "cpu": cpu_name(),
         "python": platform.python_version(),
         "versions": json.dumps(package_versions(), sort_keys=True),
+        "git_commit": commit,
+        "git_dirty": dirty,
     }

@@ -84,6 +84,8 @@ COLUMNS: dict[str, pa.DataType] = {
     "cpu": pa.string(),
     "python": pa.string(),
     "versions": pa.string(),
+    "git_commit": pa.string(),
+    "git_dirty": pa.bool_(),
 }
 
 
