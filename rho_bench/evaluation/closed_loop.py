@@ -251,6 +251,30 @@ class CrowdReplay:
         lo, hi = self._bounds[k], self._bounds[k + 1]
         return self._agent[lo:hi], self._data[lo:hi]
 
+    def rows_between(
+        self, t_lo: float, t_hi: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+        """The frames covering ``[t_lo, t_hi]`` (s): those inside it and the nearest one on each side.
+
+        Returns
+        -------
+        times : ndarray, shape (F,)
+            Frame times (s), increasing.
+        frame : ndarray of int, shape (R,)
+            For each person row, its frame (index into ``times``).
+        agent : ndarray of int, shape (R,)
+            Agent index of each row (one per person of the table).
+        xy : ndarray, shape (R, 2)
+            Positions (m).
+        """
+        if self.times.size == 0:
+            return np.zeros(0), np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 2))
+        lo = max(int(np.searchsorted(self.times, t_lo, side="right")) - 1, 0)
+        hi = min(int(np.searchsorted(self.times, t_hi, side="left")), self.times.size - 1)
+        a, b = self._bounds[lo], self._bounds[hi + 1]
+        frame = np.repeat(np.arange(hi - lo + 1), np.diff(self._bounds[lo : hi + 2]))
+        return self.times[lo : hi + 1], frame, self._agent[a:b], self._data[a:b, :2]
+
     @property
     def end_time(self) -> float:
         """Time of the last frame (s); -inf without people."""

@@ -31,6 +31,7 @@ __all__ = [
     "weighted_length",
     "density_integral",
     "min_clearance",
+    "turn_angles",
     "max_turn_angle",
     "is_success",
     "path_metrics",
@@ -111,19 +112,28 @@ def min_clearance(path: ArrayLike, obstacles: Obstacles) -> float:
     return float(path_clearance(_as_path(path), obstacles).min())
 
 
-def max_turn_angle(path: ArrayLike) -> float:
-    """Largest heading change (degrees, in [0, 180]) at an interior vertex; 0 for a straight path.
+def turn_angles(path: ArrayLike) -> NDArray[np.float64]:
+    """Heading change (rad, in [0, π]) at each interior vertex, zero-length segments skipped.
 
-    Zero-length segments are skipped.
+    Shape ``(M,)`` with ``M`` the number of non-zero segments minus one (empty for a straight
+    two-point path or a point).
     """
     p = _as_path(path)
     d = np.diff(p, axis=0)
     d = d[np.linalg.norm(d, axis=1) > 1e-12]
     if d.shape[0] < 2:
-        return 0.0
+        return np.zeros(0)
     u = d / np.linalg.norm(d, axis=1)[:, None]
-    cosang = np.clip(np.sum(u[:-1] * u[1:], axis=1), -1.0, 1.0)
-    return float(np.degrees(np.arccos(cosang)).max())
+    return np.arccos(np.clip(np.sum(u[:-1] * u[1:], axis=1), -1.0, 1.0))
+
+
+def max_turn_angle(path: ArrayLike) -> float:
+    """Largest heading change (degrees, in [0, 180]) at an interior vertex; 0 for a straight path.
+
+    Zero-length segments are skipped (:func:`turn_angles`).
+    """
+    a = turn_angles(path)
+    return float(np.degrees(a).max()) if a.size else 0.0
 
 
 def is_success(
