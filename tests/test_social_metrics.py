@@ -202,3 +202,98 @@ def test_exact_zone_time_agrees_with_fine_sampling_of_the_tables_rule():
         assert e.at(r)[1] == pytest.approx(0.01 * np.count_nonzero(dmin < r), abs=0.05)
     assert e.min_distance_m <= dmin.min() + 1e-12
     assert e.min_distance_m == pytest.approx(dmin.min(), abs=0.03)
+
+
+def _head_on():
+    """A person walking head-on along the robot's line at 1.5 m/s, sampled every 0.1 s."""
+    rows = [(k * 0.1, 1, 12.0 - 1.5 * k * 0.1, 1.0, -1.5, 0.0) for k in range(150)]
+    return pd.DataFrame(rows, columns=["t", "id", "x", "y", "vx", "vy"])
+
+
+def test_closed_loop_meets_people_where_the_loop_placed_them():
+    from formulations.obstacles import Obstacles
+    from rho_bench.evaluation.closed_loop import ClosedLoopConfig, run_closed_loop
+
+    table = _head_on()
+    path = np.array([[1.0, 1.0], [12.0, 1.0]])
+    for mode in ("tethered", "positions"):
+        run = run_closed_loop(path, Obstacles(), table, config=ClosedLoopConfig(crowd_mode=mode))
+        pp = run.people_placed
+        assert pp.shape[1] == 4 and pp.shape[0] > 10
+        t = run.trajectory[pp[:, 0].astype(int), 0]
+        x_table = 12.0 - 1.5 * np.round(t / 0.1) * 0.1
+        off_table = np.max(np.hypot(pp[:, 2] - x_table, pp[:, 3] - 1.0))
+        met = encounters_at_samples(run.trajectory, pp[:, 0], pp[:, 1], pp[:, 2:])
+        # the exact closest approach is at most the loop's own sampled one (gap + both radii)
+        gap_centres = run.min_person_gap_m + 0.3 + 0.25
+        assert gap_centres - 0.05 <= met.min_distance_m <= gap_centres + 1e-9
+        on_table = encounters(run.trajectory, table)
+        if mode == "positions":  # strict replay: placed exactly where the table has them
+            assert off_table < 1e-9
+            assert met.min_distance_m == pytest.approx(on_table.min_distance_m, abs=0.05)
+        else:  # tethered: the person gave way, so the table would report a closer encounter
+            assert off_table > 0.2
+            assert on_table.min_distance_m < met.min_distance_m - 0.1
+        assert met.at(PERSONAL)[0] == 1
+
+
+def test_score_plan_social_columns():
+    from formulations.obstacles import Obstacles
+    from rho_bench.evaluation.closed_loop import ClosedLoopConfig
+    from rho_bench.evaluation.scoring import Scoring, score_plan
+    from rho_bench.planners.result import PlanResult
+    from rho_bench.worlds import World
+
+    grid = Grid.from_bounds(0, 20, 0, 20, 0.2)
+    xy = grid.centers()
+    blob = np.exp(-np.sum((xy - [10.0, 10.0]) ** 2, axis=-1) / (2 * 1.2**2)) * 2.5
+    truth = DensityMap(grid, blob, 0.0)
+    # three people standing at (10, 10), (10.3, 10), (10.6, 10): 0, 0.21 and 0.42 m off the diagonal
+    crowd = pd.DataFrame(
+        [(k * 0.5, i, 10.0 + 0.3 * i, 10.0) for k in range(200) for i in range(3)],
+        columns=["t", "id", "x", "y"],
+    )
+    model = TravelTimeModel(v0=1.0)
+    scoring = Scoring(
+        truth=lambda t: truth,
+        t0=0.0,
+        obstacles=Obstacles(),
+        d_safe=0.5,
+        yardstick="weidmann",
+        travel=model,
+        crowd=CrowdReplay(crowd.assign(vx=0.0, vy=0.0)),
+        closed_loop=ClosedLoopConfig(v0=1.0),
+        time_step=0.5,
+    )
+    world = World(Obstacles(), truth, (1.0, 1.0), (19.0, 19.0), 0.5, 0.0)
+    path = np.array([[1.0, 1.0], [19.0, 19.0]])
+    plan = PlanResult(planner="straight", status="reached", path=path, plan_time_s=0.0)
+    row = score_plan(plan, world, scoring)
+    assert row["path_efficiency"] == pytest.approx(1.0) and row["path_irregularity_rad"] == pytest.approx(0.0)
+    assert row["social_min_distance_m"] == pytest.approx(0.0, abs=1e-9)
+    assert row["social_intimate_people"] == 3 and row["social_personal_people"] == 3
+    # Intimate zone: the union of the three chords along the diagonal, driven at the pieces' speeds.
+    s0 = 9.0 * math.sqrt(2.0)
+    offsets = [(0.0, 0.0), (0.3 / math.sqrt(2), 0.3 / math.sqrt(2)), (0.6 / math.sqrt(2), 0.6 / math.sqrt(2))]
+    lo = min(s0 + a - math.sqrt(0.45**2 - h**2) for a, h in offsets)
+    hi = max(s0 + a + math.sqrt(0.45**2 - h**2) for a, h in offsets)
+    tt = travel_time(path, lambda t: truth, 0.0, model, time_step=0.5)
+    ends = np.cumsum(tt.lengths)
+    starts = ends - tt.lengths
+    expected = float(np.sum(np.clip(np.minimum(ends, hi) - np.maximum(starts, lo), 0, None) / tt.speeds))
+    assert hi - lo == pytest.approx(1.0586, abs=1e-3)
+    assert row["social_intimate_s"] == pytest.approx(expected, rel=1e-9)
+    assert row["social_intimate_s"] > (hi - lo) / model.v0  # slowed by the crowd
+    # The closed loop ran and is scored against the people where it placed them.
+    clean = row["closed_loop_status"] == "reached" and row["closed_loop_collisions"] == 0
+    assert row["closed_loop_success"] == clean
+    for zone in ("intimate", "personal"):
+        assert isinstance(row[f"closed_loop_{zone}_people"], int) and row[f"closed_loop_{zone}_s"] >= 0.0
+    assert row["closed_loop_personal_people"] >= 1
+    # No crowd: geometry only.
+    L = np.array([[1.0, 1.0], [19.0, 1.0], [19.0, 19.0]])
+    bare = Scoring(**{**scoring.__dict__, "crowd": None})
+    row = score_plan(PlanResult(planner="L", status="reached", path=L, plan_time_s=0.0), world, bare)
+    assert row["path_irregularity_rad"] == pytest.approx(math.pi / 2)
+    assert row["path_efficiency"] == pytest.approx(1 / math.sqrt(2))
+    assert not any(k.startswith("social_") or k.startswith("closed_loop_s") for k in row)

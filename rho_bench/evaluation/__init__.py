@@ -6,6 +6,8 @@
 - :mod:`~rho_bench.evaluation.travel_time` — the corridor travel-time estimator;
 - :mod:`~rho_bench.evaluation.metrics` — path metrics (length, eq. 31 cost, clearance, ...);
 - :mod:`~rho_bench.evaluation.closed_loop` — the ORCA closed loop through a replayed crowd;
+- :mod:`~rho_bench.evaluation.social` — social-navigation metrics (people met in the intimate and
+  personal zones, time in them, minimum distance; path efficiency and irregularity);
 - :mod:`~rho_bench.evaluation.memory_errors` and :mod:`~rho_bench.evaluation.real_crowds` — memory
   errors against ground truth (Case 1, the recorded ATC crowd, any recorded scene
   ``recorded:<dataset>/<scene>``).

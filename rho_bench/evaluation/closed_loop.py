@@ -24,8 +24,10 @@ ends (or when the table ends: ``crowd_ended``). The robot avoids with an ORCA ra
 
 Measured: arrival time (s after departure), time stalled (speed below ``stall_fraction · v0``),
 minimum surface gap to a person (centre distance minus both radii, m), collisions with people and
-obstacles (count of contact onsets), timeout. ``success`` is arrival **without any collision** — a
-run that touched anyone or anything is never a success, even if it reaches the goal afterwards.
+obstacles (count of contact onsets), timeout, and where every present person was placed at every
+step (``people_placed``: what the robot met, for the social metrics). ``success`` is arrival
+**without any collision** — a run that touched anyone or anything is never a success, even if it
+reaches the goal afterwards.
 """
 
 from __future__ import annotations
@@ -161,6 +163,11 @@ class ClosedLoopResult:
         The run outlasted the trajectory table (people were absent from then on).
     trajectory : ndarray, shape (K, 3)
         ``t, x, y`` of the robot (s, m, m), departure included.
+    people_placed : ndarray, shape (R, 4)
+        ``k, agent, x, y``: every person present at step ``k`` (the row of :attr:`trajectory`), their
+        agent index in the replay and the position (m) the loop placed them at — in tethered mode
+        where ORCA moved them, not their table position. What the robot actually met
+        (:func:`rho_bench.evaluation.social.encounters_at_samples` scores it).
     """
 
     status: str
@@ -172,6 +179,7 @@ class ClosedLoopResult:
     sim_time_s: float
     crowd_ended: bool
     trajectory: NDArray[np.float64] = field(repr=False)
+    people_placed: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 4)), repr=False)
 
     @property
     def collisions(self) -> int:
@@ -189,7 +197,7 @@ class ClosedLoopResult:
         return self.status == "timeout"
 
     def to_dict(self) -> dict:
-        """JSON-ready summary (trajectory left out)."""
+        """JSON-ready summary (trajectory and placed people left out)."""
         return {
             "status": self.status,
             "success": self.success,
@@ -373,9 +381,11 @@ class _PlacedCrowd:
         self.sim, self.people, self.replay, self.cfg = sim, people, replay, cfg
         self.tethered = cfg.crowd_mode == "tethered"
         self.present = np.zeros(replay.n_people, dtype=bool)
+        self.idx = np.zeros(0, dtype=np.int64)
 
     def place(self, t: float) -> NDArray[np.float64]:
-        """Update the people for time ``t``; return the positions (P, 2) of those present."""
+        """Update the people for time ``t``; return the positions (P, 2) of those present (their agent
+        indices are left in :attr:`idx`)."""
         sim, people, cfg, tethered, present = self.sim, self.people, self.cfg, self.tethered, self.present
         fr = self.replay.frame(t)
         idx, data = (np.zeros(0, dtype=np.int64), np.zeros((0, 4))) if fr is None else fr
@@ -405,6 +415,7 @@ class _PlacedCrowd:
             sim.set_agent_pref_velocity(a, (px, py))
             pos[j] = (qx, qy)
         present[:] = now
+        self.idx = idx
         return pos
 
 
@@ -443,6 +454,14 @@ def _pref_velocity(
     d = target - pos
     nd = float(np.linalg.norm(d))
     return cfg.v0 * d / nd if nd > 1e-12 else np.zeros(2)
+
+
+def _placed_rows(met: list[tuple[int, NDArray[np.int64], NDArray[np.float64]]]) -> NDArray[np.float64]:
+    """``(R, 4)`` rows ``k, agent, x, y`` of the people placed at each step (``(k, agents, xy)``)."""
+    if not met:
+        return np.zeros((0, 4))
+    ks = np.repeat([m[0] for m in met], [m[2].shape[0] for m in met])
+    return np.column_stack([ks, np.concatenate([m[1] for m in met]), np.vstack([m[2] for m in met])])
 
 
 def run_closed_loop(
@@ -490,7 +509,15 @@ def run_closed_loop(
     stalled = 0.0
     crowd_ended = False
     arrived = np.linalg.norm(pos - goal) <= cfg.goal_tol
-    contacts.update(pos, placed.place(t))
+    met: list[tuple[int, NDArray[np.int64], NDArray[np.float64]]] = []
+
+    def meet(k: int, pos: NDArray[np.float64], crowd_xy: NDArray[np.float64]) -> None:
+        """The robot at ``pos`` (m), trajectory row ``k``, among the placed people ``crowd_xy``."""
+        contacts.update(pos, crowd_xy)
+        if crowd_xy.shape[0]:
+            met.append((k, placed.idx, crowd_xy))
+
+    meet(0, pos, placed.place(t))
     n_steps = int(np.ceil(timeout / cfg.dt - 1e-9))
     for _ in range(n_steps):
         if arrived:
@@ -507,7 +534,7 @@ def run_closed_loop(
             stalled += cfg.dt
         if replay.n_people and t > replay.end_time + 0.5 * replay.frame_dt:
             crowd_ended = True
-        contacts.update(pos, placed.place(t))
+        meet(len(traj), pos, placed.place(t))
         traj.append((t, pos[0], pos[1]))
         arrived = np.linalg.norm(pos - goal) <= cfg.goal_tol
     n_person, n_obst = contacts.n_person, contacts.n_obst
@@ -526,4 +553,5 @@ def run_closed_loop(
         sim_time_s=float(t - t0),
         crowd_ended=crowd_ended,
         trajectory=np.asarray(traj, dtype=float),
+        people_placed=_placed_rows(met),
     )

@@ -25,6 +25,14 @@ from formulations.obstacles import Obstacles, outside_bounds
 from memory.grid import DensityMap
 from rho_bench.evaluation.closed_loop import ClosedLoopConfig, CrowdReplay, run_closed_loop
 from rho_bench.evaluation.metrics import density_integral, path_metrics, weighted_length
+from rho_bench.evaluation.social import (
+    encounters,
+    encounters_at_samples,
+    open_loop_trajectory,
+    path_efficiency,
+    path_irregularity,
+    zone_columns,
+)
 from rho_bench.evaluation.travel_time import travel_time, travel_time_static
 from rho_bench.evaluation.yardsticks import DEFAULT_YARDSTICK, make_yardstick
 from rho_bench.planners.result import PlanResult
@@ -138,6 +146,23 @@ def score_plan(
         space–time at the yardstick's speed: what :func:`~rho_bench.evaluation.calibration.run_time`
         re-weighs under another fit), ``closed_loop_time_s`` (None unless the robot arrived) and
         ``closed_loop_*`` summary columns when the closed loop ran.
+
+        Social-navigation columns (:mod:`rho_bench.evaluation.social`; zones are centre distances
+        robot–person, intimate < 0.45 m, personal < 1.2 m; "people" are distinct people met):
+
+        - every plan: ``path_efficiency`` (straight line between the path's ends / path length, 1 for
+          a straight path, NaN without length) and ``path_irregularity_rad`` (total absolute heading
+          change, rad);
+        - with a crowd table (``scoring.crowd``), **open loop** — the planned path driven at the speeds
+          of the row's yardstick from ``t0`` (the pieces of ``travel_time_s``), among the people as
+          the table has them (they do not react): ``social_min_distance_m`` (smallest centre
+          distance, m; inf if nobody was present), ``social_intimate_people``,
+          ``social_personal_people``, ``social_intimate_s``, ``social_personal_s`` (time, s, with at
+          least one person in the zone);
+        - when the closed loop ran, against the people **where the loop placed them** (tethered:
+          moved by ORCA): ``closed_loop_success`` (arrived with zero collisions),
+          ``closed_loop_intimate_people``, ``closed_loop_personal_people``, ``closed_loop_intimate_s``,
+          ``closed_loop_personal_s`` over the robot's whole run (to arrival or timeout).
     """
     path = result.path
     truth0 = scoring.truth(scoring.t0)
@@ -166,16 +191,26 @@ def score_plan(
         "free_time_s": tt.free_s,
         "corridor_length_m": tt.length_m,
         "corridor_load": float(np.sum(tt.lengths * tt.rho)),
+        "path_efficiency": path_efficiency(path),
+        "path_irregularity_rad": path_irregularity(path),
         "closed_loop_time_s": None,
     }
+    if scoring.crowd is not None:
+        enc = encounters(open_loop_trajectory(path, tt, scoring.t0), scoring.crowd)
+        out["social_min_distance_m"] = enc.min_distance_m
+        out.update(zone_columns(enc, "social"))
     if out["success"] and outside_bounds(path, world.bounds) > 1e-6:  # a path must stay on the map
         out["success"] = False
     if result.status == "reached" and not out["success"]:
         out["status"], out["message"] = "infeasible", REJECTED
     if closed_loop and out["success"] and scoring.crowd is not None:
-        cl = run_closed_loop(path, scoring.obstacles, scoring.crowd, scoring.t0, scoring.closed_loop)
-        cl = cl.to_dict()
+        run = run_closed_loop(path, scoring.obstacles, scoring.crowd, scoring.t0, scoring.closed_loop)
+        placed = run.people_placed
+        met = encounters_at_samples(run.trajectory, placed[:, 0], placed[:, 1], placed[:, 2:])
+        cl = run.to_dict()
         out["closed_loop_time_s"] = cl.get("arrival_time_s")
+        out["closed_loop_success"] = bool(run.success)
+        out.update(zone_columns(met, "closed_loop"))
         for k in ("status", "collisions", "min_person_gap_m", "time_stalled_s", "crowd_ended"):
             if k in cl:
                 out[f"closed_loop_{k}"] = cl[k] if not isinstance(cl[k], dict | list) else json.dumps(cl[k])

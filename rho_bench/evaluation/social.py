@@ -55,6 +55,8 @@ __all__ = [
     "path_irregularity",
 ]
 
+#: (interval, person) cells per block of :func:`encounters_at_samples` (keeps temporaries in cache).
+_BLOCK = 8192
 #: Hall's proxemic zones as centre-distance radii (m): the default radii of :func:`encounters`.
 ZONES: dict[str, float] = {"intimate": 0.45, "personal": 1.2}
 
@@ -180,58 +182,76 @@ def encounters_at_samples(
         return Encounters(rr, (0,) * len(rr), (0.0,) * len(rr), float("inf"), duration)
     if not np.all(np.isfinite(pxy)):
         raise ValueError("xy: person positions must be finite")
-    ids, col = np.unique(pid, return_inverse=True)
-    S, P = r.shape[0], ids.size
-    present = np.zeros((S, P), dtype=bool)
-    present[k, col] = True
-    rel = np.zeros((S, P, 2))
-    rel[k, col] = pxy - r[k, 1:]  # person minus robot (m)
-    d2_points = np.where(present, np.einsum("spi,spi->sp", rel, rel), np.inf)
-    closest2 = d2_points.min(axis=0)  # (P,) squared, from the samples themselves
-    both = present[:-1] & present[1:]  # (S-1, P): linear over the interval
-    a = rel[:-1]
-    d = rel[1:] - a
-    A = np.einsum("spi,spi->sp", d, d)
-    B = 2.0 * np.einsum("spi,spi->sp", a, d)
-    C = np.einsum("spi,spi->sp", a, a)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        u_star = np.clip(np.where(A > 0, -B / (2.0 * A), 0.0), 0.0, 1.0)
-    seg_min2 = np.where(both, np.maximum(C + u_star * (B + u_star * A), 0.0), np.inf)
-    if seg_min2.size:
-        closest2 = np.minimum(closest2, seg_min2.min(axis=0))
+    col, P = _columns(pid)
+    S = r.shape[0]
+    flat = k * P + col  # (sample, person) cells; flat indexing (numpy's 2-index path is slow)
+    present = np.zeros(S * P, dtype=bool)
+    present[flat] = True
+    present = present.reshape(S, P)
+    rx, ry = np.zeros(S * P), np.zeros(S * P)
+    rx[flat] = pxy[:, 0] - r[k, 1]  # person minus robot (m)
+    ry[flat] = pxy[:, 1] - r[k, 2]
+    rx, ry = rx.reshape(S, P), ry.reshape(S, P)
+    closest2 = np.where(present, rx * rx + ry * ry, np.inf).min(axis=0)  # (P,), at the samples
     dt = np.diff(r[:, 0])  # (S-1,)
-    people, times = [], []
-    for radius in rr:
-        people.append(int(np.count_nonzero(closest2 < radius * radius)))
-        times.append(_zone_time(A, B, C, both, dt, radius))
-    return Encounters(rr, tuple(people), tuple(times), float(np.sqrt(closest2.min())), duration)
+    times = [0.0] * len(rr)
+    step = max(_BLOCK // max(P, 1), 1)  # intervals per block: the temporaries stay in cache
+    for s0 in range(0, S - 1, step):
+        s1 = min(s0 + step, S - 1)
+        ax, ay, pa = rx[s0:s1], ry[s0:s1], present[s0:s1]
+        dx, dy = rx[s0 + 1 : s1 + 1] - ax, ry[s0 + 1 : s1 + 1] - ay
+        both = pa & present[s0 + 1 : s1 + 1]  # linear over the interval
+        A = dx * dx + dy * dy
+        B = 2.0 * (ax * dx + ay * dy)
+        C = ax * ax + ay * ay
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u_star = np.clip(np.where(A > 0, -B / (2.0 * A), 0.0), 0.0, 1.0)
+        seg_min2 = np.where(both, np.maximum(C + u_star * (B + u_star * A), 0.0), np.inf)
+        closest2 = np.minimum(closest2, seg_min2.min(axis=0))
+        for n, radius in enumerate(rr):
+            r2 = radius * radius
+            i, j = np.nonzero(seg_min2 < r2)  # the few (interval, person) pairs that enter the zone
+            if i.size:
+                times[n] += _zone_time(A[i, j], B[i, j], C[i, j] - r2, i, dt[s0:s1])
+    people = tuple(int(np.count_nonzero(closest2 < radius * radius)) for radius in rr)
+    return Encounters(rr, people, tuple(times), float(np.sqrt(closest2.min())), duration)
 
 
-def _zone_time(A: NDArray, B: NDArray, C: NDArray, both: NDArray, dt: NDArray, radius: float) -> float:
-    """Measure (s) of the union over people of ``{u ∈ [0, 1] : A u² + B u + C < r²}`` per interval."""
+def _columns(pid: NDArray) -> tuple[NDArray[np.int64], int]:
+    """Dense column ``(R,)`` of each person id and the number of distinct ids (no sort for small ints)."""
+    if pid.dtype.kind in "iuf" and pid.size:
+        ip = pid.astype(np.int64)
+        lo, hi = int(ip.min()), int(ip.max())
+        if np.array_equal(ip, pid) and lo >= 0 and hi < 4 * pid.size + 1024:
+            used = np.zeros(hi + 1, dtype=bool)
+            used[ip] = True
+            remap = np.cumsum(used) - 1
+            return remap[ip], int(remap[-1]) + 1
+    _, col = np.unique(pid, return_inverse=True)
+    return col.reshape(-1), int(col.max()) + 1
+
+
+def _zone_time(A: NDArray, B: NDArray, c: NDArray, row: NDArray, dt: NDArray) -> float:
+    """Measure (s) of the union over people of ``{u ∈ [0, 1] : A u² + B u + c < 0}`` per interval.
+
+    One entry per (interval ``row``, person) pair whose closest approach is inside the zone, so the
+    set is a non-empty interval ``[u0, u1]`` of the interval's fraction ``u``; ``dt`` (s) per row.
+    """
     if A.size == 0:
         return 0.0
-    c = C - radius * radius
-    disc = B * B - 4.0 * A * c
     quad = A > 0
     with np.errstate(divide="ignore", invalid="ignore"):
-        sq = np.sqrt(np.where(quad & (disc > 0), disc, 0.0))
-        u0 = np.where(quad, (-B - sq) / (2.0 * A), 0.0)
-        u1 = np.where(quad, (-B + sq) / (2.0 * A), 1.0)
-    inside = both & np.where(quad, disc > 0, c < 0)
-    u0 = np.where(inside, np.clip(u0, 0.0, 1.0), 1.0)
-    u1 = np.where(inside, np.clip(u1, 0.0, 1.0), 1.0)
-    rows = np.flatnonzero(inside.any(axis=1))
-    if rows.size == 0:
-        return 0.0
-    u0, u1 = u0[rows], u1[rows]
-    order = np.argsort(u0, axis=1)
-    s0 = np.take_along_axis(u0, order, axis=1)
-    s1 = np.take_along_axis(u1, order, axis=1)
-    reach = np.maximum.accumulate(s1, axis=1)  # furthest end covered by the earlier-starting ones
-    prev = np.concatenate([np.zeros((rows.size, 1)), reach[:, :-1]], axis=1)
-    union = np.sum(np.maximum(s1 - np.maximum(s0, prev), 0.0), axis=1)
-    return float(np.sum(union * dt[rows]))
+        sq = np.sqrt(np.maximum(B * B - 4.0 * A * c, 0.0))
+        u0 = np.clip(np.where(quad, (-B - sq) / (2.0 * A), 0.0), 0.0, 1.0)
+        u1 = np.clip(np.where(quad, (-B + sq) / (2.0 * A), 1.0), 0.0, 1.0)
+    order = np.lexsort((u0, row))
+    # Offset each interval's fractions by 2·row: sorted starts, a running maximum of the ends never
+    # reaches into the next interval, so one pass gives the union length of every interval at once.
+    s0 = 2.0 * row[order] + u0[order]
+    s1 = 2.0 * row[order] + u1[order]
+    prev = np.concatenate([[-np.inf], np.maximum.accumulate(s1)[:-1]])
+    covered = np.maximum(s1 - np.maximum(s0, prev), 0.0)
+    return float(np.sum(covered * dt[row[order]]))
 
 
 def encounters(
@@ -268,12 +288,15 @@ def encounters(
     if f_times.size == 0:
         return encounters_at_samples(robot, [], [], np.zeros((0, 2)), radii)
     # Dense frames (F, P) of the people seen in the window, then each sample in its frame bracket.
-    ids, col = np.unique(agent, return_inverse=True)
-    F, P = f_times.size, ids.size
-    fpres = np.zeros((F, P), dtype=bool)
-    fpres[f_of_row, col] = True
-    fxy = np.zeros((F, P, 2))
-    fxy[f_of_row, col] = pxy
+    col, P = _columns(agent)
+    F = f_times.size
+    flat = f_of_row * P + col
+    fpres = np.zeros(F * P, dtype=bool)
+    fpres[flat] = True
+    fpres = fpres.reshape(F, P)
+    fxy = np.zeros((F * P, 2))
+    fxy[flat] = pxy
+    fxy = fxy.reshape(F, P, 2)
     k = np.clip(np.searchsorted(f_times, t, side="right") - 1, 0, F - 1)
     exact = f_times[k] == t
     k1 = np.minimum(k + 1, F - 1)
@@ -283,7 +306,7 @@ def encounters(
     pres = inside[:, None] & fpres[k] & (exact[:, None] | fpres[k1])
     pos = (1.0 - w)[:, None, None] * fxy[k] + w[:, None, None] * fxy[k1]
     s_idx, p_idx = np.nonzero(pres)
-    return encounters_at_samples(robot, s_idx, ids[p_idx], pos[s_idx, p_idx], radii)
+    return encounters_at_samples(robot, s_idx, p_idx, pos.reshape(-1, 2)[s_idx * P + p_idx], radii)
 
 
 def timed_path(path: ArrayLike, times: ArrayLike) -> NDArray[np.float64]:
