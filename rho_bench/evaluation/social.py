@@ -8,7 +8,10 @@ an ``(K, 3)`` array ``t, x, y`` (s, m, m), linear between its samples.
 sample time of the table, where it is sampled; strictly between two consecutive sample times ``T_k <
 T_{k+1}`` of the table, linearly interpolated if the person is sampled at both, absent otherwise. So a
 person exists only between their first and last sample and a gap in a track (a sample time of the
-table at which the person is missing) is never bridged.
+table at which the person is missing) is never bridged. The rule presumes a table on common sample
+times, as the simulated worlds and the resampled recordings
+(:func:`rho_bench.evaluation.real_crowds.resample`) are: raw per-person time stamps must be resampled
+first, or people would exist only at their own instants.
 
 **Encounters** (Vintr et al., IROS 2020: the people a robot meets along its path; the radii are
 Hall's proxemic zones as centre distances, intimate < 0.45 m and personal < 1.2 m): for each radius
