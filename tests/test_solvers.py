@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from reference_check import cap_findings, case_id, load_cases, mismatches
 from test_solvers_cases import CASES, STRUGGLING, make_case, subproblem
 
 import solvers
@@ -42,7 +43,8 @@ def test_every_family_registered():
     for name in qp_sqp.EXCLUDED:
         assert f"qp-{name}" not in BACKENDS
     # every solver the owner named is in the race (they are all installed by pyproject.toml)
-    for name in ("qp-osqp", "qp-proxqp", "qp-highs", "cvxpy-osqp", "cvxpy-proxqp", "cvxpy-highs"):
+    named = ("osqp", "proxqp", "highs", "qpalm")
+    for name in [f"{family}-{s}" for family in ("qp", "cvxpy") for s in named]:
         assert name in BACKENDS, (name, solvers.excluded().get(name))
 
 
@@ -116,6 +118,23 @@ def test_solver_exception_becomes_error_status(monkeypatch):
     sol = solvers.get("qp-quadprog").compile(_SP).solve(_PARAMS[0])
     assert sol.status == "solver_error" and "solver exploded" in sol.message
     assert not sol.success
+
+
+QP_DAQP_REFERENCE = [c for c in load_cases() if c["world"] == "random" and c["backend"] == "qp-daqp"]
+
+
+@pytest.mark.parametrize("case", QP_DAQP_REFERENCE, ids=case_id)
+@pytest.mark.parametrize("name", [n for n in ("qp-qpalm",) if n in BACKENDS])
+def test_qpalm_plans_hold_to_the_qp_daqp_references(name, case):
+    """QPALM's tolerance was chosen so (``SOLVER_DEFAULTS``' rule): its plans on the stored qp-daqp
+    maps hold to those references by the cross-CPU rule, ending every sub-problem on its own test."""
+    from rho_bench.planners.registry import run_planner
+    from rho_bench.worlds.random_map import random_world
+
+    world = random_world(case["seed"])
+    r = run_planner(case["planner"], world, name, **case.get("options", {}))
+    assert mismatches(r, case, world) == []
+    assert cap_findings(r) == []
 
 
 def test_qp_options_are_validated():

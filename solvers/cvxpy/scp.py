@@ -43,14 +43,19 @@ assignment and ``Problem.solve(warm_start=...)``. The model itself lives in
 :mod:`solvers.cvxpy.model` (this family's internal helper).
 
 Registered: ``cvxpy-clarabel``, ``cvxpy-ecos``, ``cvxpy-scs`` (conic model), ``cvxpy-piqp``,
-``cvxpy-daqp``, ``cvxpy-osqp``, ``cvxpy-proxqp``, ``cvxpy-highs`` (QP model). OSQP runs polished (ADMM
-tolerance 1e-3, as in :mod:`solvers.qp.sqp`: at 1e-6 it hit its cap on most models and solved 2 of
-the 4 conformance sub-problems), with an iteration cap, adaptive ρ, and CVXPY's warm start of its
+``cvxpy-daqp``, ``cvxpy-osqp``, ``cvxpy-proxqp``, ``cvxpy-highs``, ``cvxpy-qpalm`` (QP model). OSQP runs
+polished (ADMM tolerance 1e-3, as in :mod:`solvers.qp.sqp`: at 1e-6 it hit its cap on most models and
+solved 2 of the 4 conformance sub-problems), with an iteration cap, adaptive ρ, and CVXPY's warm start of its
 primal and dual from the previous solve; ProxQP
 is solved cold (CVXPY 1.9.3's warm path calls proxsuite's ``update()`` with arguments it rejects)
 and reports most elastic models primal infeasible; HiGHS once aborted the process after a failure
 (``free(): invalid pointer``), which is why experiment runs are isolated in child processes. They are
-in the race anyway: a solver that struggles shows it in its success rate. Left out (see
+in the race anyway: a solver that struggles shows it in its success rate. ``cvxpy-qpalm``: OSQP's rule
+(most of the 4 conformance sub-problems solved, then fewest convex solves) ties at 4/4 in 4 for
+``eps_abs = eps_rel`` of 1e-3, 1e-5, 1e-6 (margin twice it) and CVXPY's own 1e-8 / 1e-9 (1e-4: 7
+solves); our tie-break, as for ``qp-qpalm``: the plans on random maps 0-2 that agree with
+``cvxpy-daqp``'s (the same QP model, solved exactly) by the rule of tests/reference_check.py, most, then
+the loosest: 0/3, 1/3, 1/3 and 2/3, so CVXPY's own settings. Left out (see
 :data:`EXCLUDED`): SCIPY (LP only) and ECOS_BB (ECOS again), which cannot solve these models at all.
 """
 
@@ -131,6 +136,8 @@ SOLVERS: dict[str, SolverSpec] = {
     ),
     "PROXQP": SolverSpec("qp", {"eps_abs": 1e-9, "eps_rel": 0.0, "max_iter": 10000}, warm_start=False),
     "HIGHS": SolverSpec("qp", {}, 2e-7),
+    # CVXPY's own QPALM settings (eps_abs 1e-8, eps_rel 1e-9), chosen by OSQP's rule (module docstring)
+    "QPALM": SolverSpec("qp", cold_first=True),  # its warm start is the previous solve's (x, y)
 }
 
 #: CVXPY solvers that cannot solve these models at all, with the reason (CVXPY 1.9.3).
