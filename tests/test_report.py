@@ -209,16 +209,26 @@ def test_benchmark_json_rows_feed_the_report(tmp_path):
                     "median": t,
                     "rounds": 5,
                 },
-                "extra_info": {"planner": "rho", "backend": b, "status": s, "cost": 30.0, "length": 27.5},
+                "extra_info": {
+                    "planner": "rho", "backend": b, "status": s, "cost": 30.0, "length": 27.5,
+                    **({"form_case": case, "form": form} if case else {}),
+                },
             }
-            for b, t, s in (("qp-daqp", 0.05, "reached"), ("cvxpy-clarabel", 0.4, "stalled"))
+            for b, t, s, case, form in (
+                ("qp-daqp", 0.05, "reached", "default", "C (gcc 12; 2 cached)"),
+                ("cvxpy-clarabel", 0.4, "stalled", None, None),
+                ("qp-daqp", 0.11, "reached", "numpy", "numpy"),
+            )
         ],
-    }
+    }  # fmt: skip
     df = benchmark_rows(doc)
-    assert list(df.label) == ["rho/qp-daqp", "rho/cvxpy-clarabel"]
-    assert list(df.success) == [True, False]
+    # the pinned form is a case of its own, labelled; the form that ran is beside each time
+    assert list(df.label) == ["rho/qp-daqp", "rho/cvxpy-clarabel", "rho/qp-daqp [numpy]"]
+    assert list(df.backend_form) == ["C (gcc 12; 2 cached)", "", "numpy"]
+    assert list(df.success) == [True, False, True]
     md = write_report(df, out=tmp_path / "rep", command="c", figures=False).read_text()
     assert "Bench CPU" in md and "pytest-benchmark group plan:random" in md
+    assert "| rho/qp-daqp | C (gcc 12; 2 cached) | 50.000 |" in md and "| rho/qp-daqp [numpy] | numpy |" in md
     # the failed back-end is charged the group's largest round time (0.8 s)
     ratio = shifted_geometric_mean([0.8]) / shifted_geometric_mean([0.05])
     assert f"| {ratio:.2f} |" in md

@@ -7,8 +7,12 @@ Recipe::
 
 Each benchmark becomes one row: ``experiment = "benchmark"``, ``scenario`` = its group,
 ``label`` = ``extra_info["label"]``, else ``planner/backend`` from ``extra_info``, else the
-benchmark's name; ``plan_time_s`` = the median round time (s); ``status`` = ``extra_info["status"]``
-(``"ok"`` if absent); ``eq31_cost`` / ``path_length_m`` from ``extra_info["cost"]`` / ``["length"]``.
+benchmark's name, with `` [<form case>]`` appended for a case other than ``default``
+(``extra_info["form_case"]``: the tests' pinned ``numpy`` / ``interpreted`` forms, so that two forms
+never share a label); ``backend_form`` = ``extra_info["form"]``, the form that ran (e.g.
+``"C (gcc ...)"``, ``"numpy"``; empty if not given); ``plan_time_s`` = the median round time (s);
+``status`` = ``extra_info["status"]`` (``"ok"`` if absent); ``eq31_cost`` / ``path_length_m`` from
+``extra_info["cost"]`` / ``["length"]``.
 The charged time of a failed benchmark is ``extra_info["time_limit_s"]`` if given, else the largest
 round time seen in its group.
 """
@@ -53,6 +57,9 @@ def benchmark_rows(data: dict[str, Any]) -> pd.DataFrame:
         backend = info.get("backend")
         label = info.get("label") or (f"{planner}/{backend}" if planner and backend else planner or backend)
         label = label or str(b.get("name"))
+        case = info.get("form_case")
+        if case and case != "default" and not info.get("label"):
+            label = f"{label} [{case}]"
         status = str(info.get("status", "ok"))
         rows.append(
             {
@@ -64,6 +71,7 @@ def benchmark_rows(data: dict[str, Any]) -> pd.DataFrame:
                 "planner": planner or label,
                 "backend": backend,
                 "label": label,
+                "backend_form": str(info.get("form") or ""),
                 "status": status,
                 "success": status in SUCCESS_STATUSES or status in ("optimal", "feasible"),
                 "time_limit_s": float(info.get("time_limit_s", group_max[group])),

@@ -80,6 +80,7 @@ def benchmark_tables(df: pd.DataFrame) -> list[Table]:
                 {
                     "benchmark": r["run_key"].rsplit("::", 1)[-1],
                     "label": r["label"],
+                    "form": _form(r.get("backend_form")),
                     "median (ms)": fmt_num(1e3 * r["plan_time_s"], 3),
                     "mean (ms)": fmt_num(1e3 * r["bench_mean_s"], 3),
                     "stddev (ms)": fmt_num(1e3 * r["bench_stddev_s"], 3),
@@ -93,3 +94,8 @@ def benchmark_tables(df: pd.DataFrame) -> list[Table]:
             Table(f"pytest-benchmark group {group}: round times and extra_info", pd.DataFrame(rows))
         )
     return tables
+
+
+def _form(value: object) -> str:
+    """The form that ran (``backend_form``), or "–" when none was recorded."""
+    return value if isinstance(value, str) and value else "–"

@@ -7,7 +7,10 @@ same map, the target the fastest back-end's whole plan should meet. ``extra_info
 cost (``eq31_cost``), length, inner iterations and, for whole plans, the plan's time split
 (``profile_<part>_s``, :attr:`PlanResult.profile`). In the normal suite (``--benchmark-disable``) each
 benchmark runs once and its result is checked; back-ends outside the ``qp`` family then run only the
-sub-problem (their whole plans are covered by ``tests/test_planner_rho.py``).
+sub-problem (their whole plans are covered by ``tests/test_planner_rho.py``). The forms are what
+users run (:mod:`forms`: ``default`` with the C kernels and CasADi's generated C; the tests' pinned
+``numpy`` and ``interpreted`` forms as their own cases, ``[name-numpy]``), the form that ran in
+``extra_info["form"]``; CasADi's C (seconds to compile per shape) runs only with timing enabled.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import math
 
 import numpy as np
 import pytest
+from forms import DEFAULT, compiles_c, forms_of, use_form
 
 import solvers
 from formulations import Params, Shape, SubProblem, is_path_clear
@@ -29,6 +33,8 @@ BACKENDS = solvers.available()
 #: Every back-end, the struggling ones of tests/test_solvers_cases.py included: each solves this
 #: warm sub-problem (measured: cvxpy-highs, cvxpy-osqp and cvxpy-proxqp pass it).
 PARAMS = BACKENDS
+#: (back-end, form case) for every back-end and form.
+FORMS = [(n, f) for n in PARAMS for f in forms_of(n)]
 WORLD = random_world(0)
 CFG = RHOConfig()
 
@@ -103,22 +109,42 @@ def _warm_case(name: str):
     return compiled, p1, warm
 
 
-@pytest.mark.parametrize("name", PARAMS)
-def test_subproblem_warm(benchmark, name):
+def _form_id(case: tuple[str, str]) -> str:
+    return case[0] if case[1] == DEFAULT else f"{case[0]}-{case[1]}"
+
+
+def _use(benchmark, monkeypatch, name: str, form: str) -> None:
+    """The form case's environment; CasADi's C only when timing (it compiles for seconds)."""
+    if benchmark.disabled and compiles_c(name, form):
+        pytest.skip(f"{name}: CasADi's C compiles per shape (seconds); runs with --benchmark-only")
+    use_form(monkeypatch, name, form)
+    benchmark.extra_info["form_case"] = form
+
+
+@pytest.mark.parametrize(("name", "form"), FORMS, ids=map(_form_id, FORMS))
+def test_subproblem_warm(benchmark, monkeypatch, name, form):
+    _use(benchmark, monkeypatch, name, form)
     compiled, p1, warm = _warm_case(name)
     compiled.solve(p1, warm)  # first call outside the timing (lazy set-up in some back-ends)
     benchmark.group = name
     sol = benchmark(compiled.solve, p1, warm)
     benchmark.extra_info.update(
-        {"kind": "subproblem", "status": sol.status, "cost": sol.cost, "iterations": sol.iterations}
+        {
+            "kind": "subproblem",
+            "form": compiled.form,
+            "status": sol.status,
+            "cost": sol.cost,
+            "iterations": sol.iterations,
+        }
     )
     assert sol.success, (sol.status, sol.message)
 
 
-@pytest.mark.parametrize("name", BACKENDS)
-def test_whole_plan(benchmark, name):
+@pytest.mark.parametrize(("name", "form"), FORMS, ids=map(_form_id, FORMS))
+def test_whole_plan(benchmark, monkeypatch, name, form):
     if benchmark.disabled and not name.startswith("qp-"):
         pytest.skip("whole plans of this family run in tests/test_planner_rho.py; here only when timing")
+    _use(benchmark, monkeypatch, name, form)
     planner = RHOPlanner(name)
     planner.plan(WORLD)  # compile outside the timing
     benchmark.group = name
@@ -126,6 +152,7 @@ def test_whole_plan(benchmark, name):
     benchmark.extra_info.update(
         {
             "kind": "plan",
+            "form": r.backend_form,
             "status": r.status,
             "cost": eq31_cost(r.path, WORLD.goal, WORLD.density, CFG.alpha),
             "length_m": r.length_m,
