@@ -1,4 +1,4 @@
-"""Compiled per-cell loops of the memory's sensor-rate path (numba, opt-in), numpy otherwise.
+"""Compiled per-cell loops of the memory's sensor-rate path: C by default, numba opt-in, numpy otherwise.
 
 Each sensor step of a PPUM passes over every cell of the grid a dozen times in numpy (the OLM's
 FreMEn prediction, the evidence store, the fusion) and runs small batched 4 × 4 products for the
@@ -9,20 +9,25 @@ are the same floats, except for sums over the cells (sequential here, pairwise i
 Kalman gain (a closed-form 2 × 2 inverse here, an LU solve in numpy): last-bit differences
 (``tests/test_memory_pinned.py`` holds both paths to 1e-9 relative).
 
-Opt-in: set ``RHO_BENCH_NUMBA=1`` (and install numba, the ``fast`` extra). Measured here (2 cores,
-load average ~7.5 from other work; ``tests/benchmarks/test_bench_memory.py``, group
-``memory-wm-ppum``, best of 300 rounds), one PPUM sensor step for 100 people on 200 × 200 cells
-takes 1.15 ms with the loops against 1.70 ms without (the truncated rasterisation alone: 0.17 ms),
+:func:`kernels` is what every caller asks: the numba loops when opted in (``RHO_BENCH_NUMBA=1`` and
+numba installed, the ``fast`` extra), else the same loops in C (:mod:`memory._ckernels`: the default
+where a C compiler works; ``RHO_BENCH_MEMORY_KERNELS=numpy`` pins numpy), else None (numpy).
+Numba measured here (2 cores, load average ~7.5 from other work; ``tests/benchmarks/test_bench_memory.py``,
+group ``memory-wm-ppum``, best of 300 rounds): one PPUM sensor step for 100 people on 200 × 200 cells
+took 1.15 ms with the loops against 1.70 ms without (the truncated rasterisation alone: 0.17 ms),
 but a process pays ~0.7-0.9 s to import numba and ~1-1.5 s more to set up and load the cached
 machine code: it pays off only after several thousand sensor steps in one process (a long
-sweep's worker), never for one ``rho-bench plan`` call; hence not the default.
-Compiled code is cached on disk next to this file (numba's ``cache=True``).
+sweep's worker), never for one ``rho-bench plan`` call; hence opt-in. The C library costs a
+compile once per machine (cached) and a ``dlopen`` per process.
+Numba's compiled code is cached on disk next to this file (numba's ``cache=True``).
 """
 
 from __future__ import annotations
 
 import os
 from typing import Any
+
+from memory import _ckernels
 
 __all__ = ["available", "kernels"]
 
@@ -31,12 +36,19 @@ _TRIED = False
 
 
 def available() -> bool:
-    """Whether the compiled loops can be used (imports numba on the first call)."""
-    return kernels() is not None
+    """Whether the numba loops are in use (imports numba on the first call)."""
+    return _numba() is not None
 
 
 def kernels() -> Any:
-    """The namespace of compiled loops, or None (``RHO_BENCH_NUMBA`` unset or not 1, or no numba);
+    """The compiled loops the callers use: numba's (opted in), else the C ones
+    (:func:`memory._ckernels.loops`), else None (numpy)."""
+    k = _numba()
+    return k if k is not None else _ckernels.loops()
+
+
+def _numba() -> Any:
+    """The namespace of numba loops, or None (``RHO_BENCH_NUMBA`` unset or not 1, or no numba);
     decided once per process."""
     global _KERNELS, _TRIED
     if not _TRIED:

@@ -142,6 +142,7 @@ class FreMEn:
             self._idx = idx
         self._omega_cand = 2.0 * np.pi / cand
         self._const = None  # _constant_components, found on first use
+        self._sums = None  # _grid_sums, found on first use
         # a cos(ωt − φ) = (a cos φ) cos ωt + (a sin φ) sin ωt: cos ωt and sin ωt are needed only for the
         # n_periods candidates, then gathered per cell.
         self._ac = self._amp * np.cos(self._phase)
@@ -251,6 +252,46 @@ class FreMEn:
         out = np.empty(cells.shape[0])
         self._evaluate(t, cells, out)
         return out
+
+    def predict_total(self, t: float) -> tuple[float, float]:
+        """Σ over all cells of ``predict(t)`` without predicting every cell: ``(total, bound)``.
+
+        ``total`` is the sum of the *unclipped* predictions, in closed form per candidate frequency
+        (Σ μ + Σ_i Σ_k (Σ_{cells picking k} a_c) cos ω_k t + (Σ b_c) sin ω_k t, a few dozen terms);
+        the clipped sum lies in ``[total, total + bound]``: a cell's prediction can go negative (and
+        be clipped to 0) by at most ``max(0, Σ_i |(a_i, b_i)| − μ)``, plus the rounding of each cell's
+        own evaluation (4 ε (μ + Σ_i |(a_i, b_i)|)). The caller decides whether ``bound`` is small
+        enough (:meth:`memory.offline.OfflineMemory.total`).
+        """
+        self._check_fitted()
+        t = ck.scalar(t, "t", "s")
+        mu_sum, a_sums, b_sums, bound = self._grid_sums()
+        if not self.order:
+            return mu_sum, bound
+        ang = self._omega_cand * t
+        return float(mu_sum + np.sum(a_sums @ np.cos(ang)) + np.sum(b_sums @ np.sin(ang))), bound
+
+    def _grid_sums(self) -> tuple[float, NDArray[np.float64], NDArray[np.float64], float]:
+        """Σ μ, the per-(component, candidate) sums of a and b over the cells (order, n_periods), and
+        :meth:`predict_total`'s bound (cached per fit)."""
+        sums = getattr(self, "_sums", None)
+        if sums is None:
+            mu = self.mean.reshape(-1).astype(float)
+            n_cand = self._omega_cand.shape[0]
+            a_sums = np.zeros((self._idx.shape[0], n_cand))
+            b_sums = np.zeros((self._idx.shape[0], n_cand))
+            amp = np.zeros_like(mu)  # Σ_i √(a_i² + b_i²): how far below μ a cell can go
+            mag = np.zeros_like(mu)  # Σ_i |a_i| + |b_i|: the size of the terms, for their rounding
+            for i in range(self._idx.shape[0]):
+                ac, as_ = self._ac[i].reshape(-1).astype(float), self._as[i].reshape(-1).astype(float)
+                a_sums[i] = np.bincount(self._idx[i].reshape(-1), weights=ac, minlength=n_cand)
+                b_sums[i] = np.bincount(self._idx[i].reshape(-1), weights=as_, minlength=n_cand)
+                amp += np.hypot(ac, as_)
+                mag += np.abs(ac) + np.abs(as_)
+            eps = float(np.finfo(float).eps)
+            bound = float(np.maximum(amp - mu, 0.0).sum() + 4.0 * eps * (np.abs(mu) + mag).sum())
+            sums = self._sums = (float(mu.sum()), a_sums, b_sums, bound)
+        return sums
 
     def _constant_components(self) -> list[int | None]:
         """Per component, its candidate index when every cell picked the same one, else None."""

@@ -16,7 +16,12 @@ from numpy.typing import ArrayLike, NDArray
 from memory import _checks as ck
 from memory.grid import Grid
 
-__all__ = ["CountModel", "StaticCounts", "OfflineMemory"]
+__all__ = ["CountModel", "StaticCounts", "OfflineMemory", "TOTAL_RTOL"]
+
+#: :meth:`OfflineMemory.total` takes a model's closed-form total when its error bound is at most this
+#: fraction of it: far below the 1e-9 relative the pinned memory maps are held to, a few hundred times
+#: the rounding of a pairwise sum over 40 000 cells.
+TOTAL_RTOL = 1e-12
 
 
 @runtime_checkable
@@ -124,6 +129,22 @@ class OfflineMemory:
         if c.shape != cells.shape or not (c.size == 0 or (c.min() >= 0.0 and c.max() < np.inf)):
             return self.counts(t).ravel()[cells]  # the full map's checks name the problem
         return c
+
+    def total(self, t: float) -> float:
+        """Expected people on the whole grid at ``t`` (s): ``counts(t).sum()``.
+
+        A model with ``predict_total(t) -> (total, bound)`` (:class:`memory.fremen.FreMEn`) gives it
+        without predicting every cell, used when its error bound is below :data:`TOTAL_RTOL` of the
+        total (last bits of the sum; else, or with a cached map at ``t``, the map is summed).
+        """
+        t = ck.scalar(t, "t", "s")
+        if self.time_step is None and not (self._cache is not None and self._cache[0] == t):
+            part = getattr(self.model, "predict_total", None)
+            if part is not None and callable(part):
+                total, bound = part(t)
+                if np.isfinite(total) and total > 0.0 and 0.0 <= bound <= TOTAL_RTOL * total:
+                    return float(total)
+        return float(self.counts(t).sum())
 
     def _model_time(self, t: float) -> float:
         """The time the model is evaluated at for a query at ``t`` (s): ``t``, or its bin's start."""

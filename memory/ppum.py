@@ -172,6 +172,7 @@ class PPUM(_Observing):
             self._nz_buf,
         )
         self._nz = self._nz_buf[:n].copy()
+        self._update_unseen()  # the never-seen cells' indices (the estimate reads the OLM there)
         if self._printed:  # the cells the kernel just stored: in view for warm_up scans in a row
             self._store_mass(self.wm.fov & (self.in_view >= warm_up))
         self.t = t
@@ -247,7 +248,9 @@ class PPUM(_Observing):
             return self._estimate_printed(t, s, nz, w)
         ev = self.ev_counts.ravel()[nz]
         compiled = self.ageing_tau is None and self.mode in ("normalized", "occupancy")
-        kern = _kernels.kernels() if compiled else None
+        # the occupancy BPA reads the OLM on the never-seen and the evidence cells only (_estimate_cells);
+        # the shared normaliser needs Σ c_OLM and Σ w_f c_OLM over the grid (one compiled pass)
+        kern = _kernels.kernels() if compiled and self.mode == "normalized" else None
         if kern is not None:
             return self._estimate_compiled(kern, t, self.olm.counts(t).ravel(), nz, ev, w)
         if compiled:
@@ -301,6 +304,17 @@ class PPUM(_Observing):
         stored p̂_s is > 0 the fused mass of eq. 26 + 30; exactly 0 on the other seen cells (eq. 30
         with m_s = 0); m_f on never-seen cells. With ageing, seen cells relax to m_f.
         """
+        uns = self._unseen
+        if self.ageing_tau is None and 2 * (uns.size + nz.size) <= s.size:
+            # the OLM only where the fusion reads it: the never-seen cells, the evidence cells, and
+            # its total over M (OfflineMemory.total: in closed form where the model offers it)
+            total = self.olm.total(t)
+            c = self.olm.counts_at(t, np.concatenate([uns, nz]) if uns.size else nz)
+            m = c / total if total > 0 else np.zeros_like(c)
+            out = np.zeros(s.size)
+            out[uns] = m[: uns.size]
+            out[nz] = _fuse(self.ev_mass.ravel()[nz], m[uns.size :], w, self.balance_rule)
+            return DensityMap._trusted(self.grid, out.reshape(self.grid.shape), t)
         c_f = self.olm.counts(t).ravel()
         total = float(c_f.sum())
         m_f = c_f / total if total > 0 else np.zeros_like(c_f)

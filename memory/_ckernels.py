@@ -1,0 +1,131 @@
+"""The memory's sensor-rate loops in C (``_kernels.c``, beside this file): the default where C compiles.
+
+The same loops as the numba ones of :mod:`memory._kernels` (FreMEn's prediction, the evidence store,
+the OLM's mass pass, the Kalman prediction and update), each one pass in C instead of a dozen numpy
+passes, compiled once by :func:`memory.c_compiler.shared_library` (cached in ``<cache>/memory-c`` by a
+hash of the source, the compiler and :data:`FLAGS`) and called through :mod:`ctypes`. No fast-math and
+no FMA contraction: the results are the numpy code's floats except for the sums over the cells
+(sequential here) and the last bits of the Kalman gain (``tests/test_memory_pinned.py`` holds the
+maps to the pinned fingerprints at 1e-9 relative, ``tests/test_memory_c_kernels.py`` the numpy twin
+to this form). :func:`loops` exposes them with the numba loops' signatures, so each caller has one
+compiled branch. ``RHO_BENCH_MEMORY_KERNELS=numpy`` pins the numpy form (as ``RHO_BENCH_QP_KERNELS``
+does for the sequential QP); ``RHO_BENCH_NUMBA=1`` still selects the numba loops instead.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from memory.c_compiler import find_compiler, shared_library
+from memory.cache_location import artefact_dir
+
+__all__ = ["ENV_KERNELS", "FLAGS", "enabled_by_env", "load_library", "loops"]
+
+#: Environment variable that pins the numpy form (``numpy``, ``0``, ``off``, ``false``, ``no``).
+ENV_KERNELS = "RHO_BENCH_MEMORY_KERNELS"
+#: Compiler flags (part of the cache key): no fast-math, no FMA contraction.
+FLAGS: tuple[str, ...] = ("-O2", "-fno-fast-math", "-ffp-contract=off")
+_SOURCE = Path(__file__).with_name("_kernels.c")
+_OFF = {"numpy", "0", "off", "false", "no"}
+
+
+def enabled_by_env() -> bool:
+    """False if :data:`ENV_KERNELS` asks for the numpy form."""
+    return os.environ.get(ENV_KERNELS, "").strip().lower() not in _OFF
+
+
+@lru_cache(maxsize=1)
+def load_library() -> tuple[ctypes.CDLL | None, str]:
+    """The compiled loops (built on first use, then from the cache) and a description, or None and
+    why not (no compiler, or the compile failed)."""
+    compiler, why = find_compiler()
+    if compiler is None:
+        return None, why
+    folder = artefact_dir("memory-c")
+    try:
+        path, built = shared_library(_SOURCE.read_text(), "memory_kernels", compiler, FLAGS, folder)
+        try:
+            lib = ctypes.CDLL(str(path))
+        except OSError:  # a corrupt cache entry: rebuild it once
+            path.unlink(missing_ok=True)
+            path, built = shared_library(_SOURCE.read_text(), "memory_kernels", compiler, FLAGS, folder)
+            lib = ctypes.CDLL(str(path))
+    except (OSError, RuntimeError) as exc:
+        return None, f"{type(exc).__name__}: {exc}"
+    P, L, D = ctypes.c_void_p, ctypes.c_int64, ctypes.c_double
+    lib.fremen_predict.restype = None
+    lib.fremen_predict.argtypes = [P, P, P, P, L, L, P, P, P]
+    lib.store.restype = L
+    lib.store.argtypes = [P, P, L, P, P, P, P, D, P, D, P, P, P, L]
+    lib.olm_mass.restype = D
+    lib.olm_mass.argtypes = [P, D, D, L, P, P, P, L]
+    lib.kalman_predict.restype = None
+    lib.kalman_predict.argtypes = [P, P, P, P, P, P, L]
+    lib.kalman_update.restype = None
+    lib.kalman_update.argtypes = [P, P, P, D, P, P, L]
+    return lib, f"C ({compiler.version}, {' '.join(FLAGS)}; {'built' if built else 'cached'})"
+
+
+def _ptr(a: np.ndarray) -> int:
+    """The data address of a C-contiguous array of the kernel's dtype (the callers' own buffers)."""
+    if not a.flags.c_contiguous:
+        raise ValueError("memory kernels: array is not C-contiguous")
+    return a.__array_interface__["data"][0]
+
+
+class _CLoops:
+    """The C loops behind the numba loops' signatures (:mod:`memory._kernels`)."""
+
+    def __init__(self, lib: ctypes.CDLL, form: str) -> None:
+        self._lib = lib
+        self.form = form
+
+    def fremen_predict(self, mu, ac, as_, idx, cw, sw, out) -> None:
+        cw = np.ascontiguousarray(cw, dtype=float)
+        sw = np.ascontiguousarray(sw, dtype=float)
+        self._lib.fremen_predict(
+            _ptr(mu), _ptr(ac), _ptr(as_), _ptr(idx), idx.shape[0], mu.shape[0], _ptr(cw), _ptr(sw), _ptr(out)
+        )
+
+    def store(self, fov, in_view, warm_up, seen, ev_counts, counts, ev_t, t, ev_w, w, wf_seen, unseen_f, nz):
+        return int(
+            self._lib.store(
+                _ptr(fov), _ptr(in_view), int(warm_up), _ptr(seen), _ptr(ev_counts), _ptr(counts),
+                _ptr(ev_t), float(t), _ptr(ev_w), float(w), _ptr(wf_seen), _ptr(unseen_f), _ptr(nz),
+                fov.shape[0],
+            )
+        )  # fmt: skip
+
+    def olm_mass(self, c_f, inv_n, c_c, occupancy, wf_seen, unseen_f, out) -> float:
+        return float(
+            self._lib.olm_mass(
+                _ptr(c_f), float(inv_n), float(c_c), int(bool(occupancy)), _ptr(wf_seen), _ptr(unseen_f),
+                _ptr(out), c_f.shape[0],
+            )
+        )  # fmt: skip
+
+    def kalman_predict(self, x, p, f, qm, x2, p2) -> None:
+        f = np.ascontiguousarray(f, dtype=float)
+        qm = np.ascontiguousarray(qm, dtype=float)
+        self._lib.kalman_predict(_ptr(x), _ptr(p), _ptr(f), _ptr(qm), _ptr(x2), _ptr(p2), x.shape[0])
+
+    def kalman_update(self, x, p, z, r2, x2, p2) -> None:
+        self._lib.kalman_update(_ptr(x), _ptr(p), _ptr(z), float(r2), _ptr(x2), _ptr(p2), x.shape[0])
+
+
+@lru_cache(maxsize=1)
+def _c_loops() -> Any:
+    lib, form = load_library()
+    return None if lib is None else _CLoops(lib, form)
+
+
+def loops() -> Any:
+    """The C loops (numba's signatures), or None: pinned to numpy by :data:`ENV_KERNELS`, or no
+    compiler (the library is built or loaded once per process; the environment is read per call)."""
+    return _c_loops() if enabled_by_env() else None
