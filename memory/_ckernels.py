@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import weakref
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -63,6 +64,8 @@ def load_library() -> tuple[ctypes.CDLL | None, str]:
     lib.fremen_predict.argtypes = [P, P, P, P, L, L, P, P, P]
     lib.store.restype = L
     lib.store.argtypes = [P, P, L, P, P, P, P, D, P, D, P, P, P, L]
+    lib.store_mass.restype = None
+    lib.store_mass.argtypes = [P, P, L, P, D, P, L]
     lib.olm_mass.restype = D
     lib.olm_mass.argtypes = [P, D, D, L, P, P, P, L]
     lib.kalman_predict.restype = None
@@ -72,11 +75,25 @@ def load_library() -> tuple[ctypes.CDLL | None, str]:
     return lib, f"C ({compiler.version}, {' '.join(FLAGS)}; {'built' if built else 'cached'})"
 
 
+#: id(array) → (weak reference, data address): reading an address costs microseconds per array (an
+#: ``__array_interface__`` dict), so the buffers a caller passes every step (PPUM's per-cell evidence,
+#: kept as the same flat arrays) are looked up once; the weak reference makes a reused id miss.
+_ADDRESSES: dict[int, tuple[weakref.ref, int]] = {}
+
+
 def _ptr(a: np.ndarray) -> int:
     """The data address of a C-contiguous array of the kernel's dtype (the callers' own buffers)."""
+    hit = _ADDRESSES.get(id(a))
+    if hit is not None and hit[0]() is a:
+        return hit[1]
     if not a.flags.c_contiguous:
         raise ValueError("memory kernels: array is not C-contiguous")
-    return a.__array_interface__["data"][0]
+    address = a.__array_interface__["data"][0]
+    if len(_ADDRESSES) > 256:  # dead entries of short-lived arrays
+        for key in [k for k, (ref, _) in _ADDRESSES.items() if ref() is None]:
+            del _ADDRESSES[key]
+    _ADDRESSES[id(a)] = (weakref.ref(a), address)
+    return address
 
 
 class _CLoops:
@@ -101,6 +118,12 @@ class _CLoops:
                 fov.shape[0],
             )
         )  # fmt: skip
+
+    def store_mass(self, fov, in_view, warm_up, counts, total, ev_mass) -> None:
+        """ev_mass = counts / total (0 if total <= 0) on the cells in view ``warm_up`` scans in a row."""
+        self._lib.store_mass(
+            _ptr(fov), _ptr(in_view), int(warm_up), _ptr(counts), float(total), _ptr(ev_mass), fov.shape[0]
+        )
 
     def olm_mass(self, c_f, inv_n, c_c, occupancy, wf_seen, unseen_f, out) -> float:
         return float(

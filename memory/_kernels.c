@@ -53,6 +53,14 @@ int64_t store(const uint8_t *fov, int64_t *in_view, int64_t warm_up, uint8_t *se
     return n_nz;
 }
 
+/* Eq. 14's p-hat_s of this scan on the cells the store just wrote (in view for warm_up scans in a
+ * row): ev_mass = counts / total, 0 if nobody is tracked (memory/ppum.py ``_store_mass``). */
+void store_mass(const uint8_t *fov, const int64_t *in_view, int64_t warm_up, const double *counts, double total,
+                double *ev_mass, int64_t n) {
+    for (int64_t c = 0; c < n; ++c)
+        if (fov[c] && in_view[c] >= warm_up) ev_mass[c] = total > 0.0 ? counts[c] / total : 0.0;
+}
+
 /* m_f = c_f inv_n (normalised BPA) or c_f / (c_f + c_c) (occupancy BPA); out = m_f unseen_f;
  * returns sum wf_seen m_f (sequential). */
 double olm_mass(const double *c_f, double inv_n, double c_c, int64_t occupancy, const double *wf_seen,

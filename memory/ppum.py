@@ -148,6 +148,10 @@ class PPUM(_Observing):
         self.ev_mass = np.zeros(self.grid.shape)  # p̂_s of eq. 14 per cell (the printed reading only)
         self._nz_buf = np.empty(self.grid.shape[0] * self.grid.shape[1], np.int64)
         self._refresh()
+        # the evidence as the same flat arrays every step (views of the per-cell maps) for the loops
+        maps = (self.in_view, self.seen, self.ev_counts, self.ev_t, self.ev_w)
+        self._flat = tuple(a.reshape(-1) for a in maps)
+        self._flat_mass = self.ev_mass.reshape(-1)
 
     def _store(self, t: float, warm_up: int) -> None:
         kern = _kernels.kernels()
@@ -156,16 +160,19 @@ class PPUM(_Observing):
             return
         # _Observing._store + _store_extra + _refresh in one compiled pass over the cells
         w = float(source_weight(self.wm.mean_variance, self.gamma))
+        in_view, seen, ev_counts, ev_t, ev_w = self._flat
+        fov = np.ascontiguousarray(self.wm.fov).reshape(-1)
+        counts = np.ascontiguousarray(self.wm.counts, dtype=float).reshape(-1)
         n = kern.store(
-            np.ascontiguousarray(self.wm.fov).reshape(-1),
-            self.in_view.reshape(-1),
+            fov,
+            in_view,
             int(warm_up),
-            self.seen.reshape(-1),
-            self.ev_counts.reshape(-1),
-            np.ascontiguousarray(self.wm.counts, dtype=float).reshape(-1),
-            self.ev_t.reshape(-1),
+            seen,
+            ev_counts,
+            counts,
+            ev_t,
             float(t),
-            self.ev_w.reshape(-1),
+            ev_w,
             w,
             self._wf_seen,
             self._unseen_f,
@@ -174,7 +181,11 @@ class PPUM(_Observing):
         self._nz = self._nz_buf[:n].copy()
         self._update_unseen()  # the never-seen cells' indices (the estimate reads the OLM there)
         if self._printed:  # the cells the kernel just stored: in view for warm_up scans in a row
-            self._store_mass(self.wm.fov & (self.in_view >= warm_up))
+            mass = getattr(kern, "store_mass", None)  # the C loops have it, numba's not
+            if mass is not None:
+                mass(fov, in_view, warm_up, counts, self.wm.grid_total, self._flat_mass)
+            else:
+                self._store_mass(self.wm.fov & (self.in_view >= warm_up))
         self.t = t
 
     def _store_numpy(self, t: float, warm_up: int) -> None:

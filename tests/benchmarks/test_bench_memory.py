@@ -3,8 +3,11 @@
 Run: ``.venv/bin/pytest tests/benchmarks/test_bench_memory.py --benchmark-only --benchmark-enable``.
 
 - group ``memory-wm-ppum``: one sensor step of a PPUM (tracker + working memory + per-cell evidence)
-  plus ``estimate`` (OLM prediction and fusion) with 100 tracked pedestrians on a 200 × 200 grid;
-  beside it the truncated rasterisation of those 100 tracks and the dense, untruncated reference.
+  plus ``estimate`` (OLM prediction and fusion) with 100 tracked pedestrians on a 200 × 200 grid, in
+  the form users run (``default``: the C loops of :mod:`memory._ckernels` where a compiler works)
+  and the numpy twin (``numpy``, ``RHO_BENCH_MEMORY_KERNELS=numpy``), the form in
+  ``extra_info["form"]``; beside it the truncated rasterisation of those 100 tracks (the yardstick:
+  goal ≤ 2× it) and the dense, untruncated reference.
 - group ``memory-fremen``: FreMEn fit on a 200 × 200 × 1000 float32 series plus one ``predict``.
   In the plain test run (``--benchmark-disable``, the default addopts) the series is cut to
   200 × 200 × 100 unless ``RHO_BENCH_FULL`` is set; with benchmarking enabled it is always full size.
@@ -15,7 +18,17 @@ import os
 import numpy as np
 import pytest
 
-from memory import PPUM, FreMEn, Grid, OfflineMemory, WorkingMemory, rasterize_gmm, rasterize_gmm_dense
+from memory import (
+    PPUM,
+    FreMEn,
+    Grid,
+    OfflineMemory,
+    WorkingMemory,
+    _ckernels,
+    _kernels,
+    rasterize_gmm,
+    rasterize_gmm_dense,
+)
 from memory.tracker import MultiTargetTracker
 
 GRID = Grid((0.0, 0.0), 0.1, (200, 200))  # 20 m × 20 m
@@ -54,9 +67,18 @@ def olm():
     return make_olm()
 
 
+@pytest.mark.parametrize("form", ["default", "numpy"])
 @pytest.mark.parametrize("mode", ["normalized", "occupancy"])
 @pytest.mark.benchmark(group="memory-wm-ppum")
-def test_bench_wm_update_and_ppum_fusion(benchmark, olm, mode):
+def test_bench_wm_update_and_ppum_fusion(benchmark, monkeypatch, olm, mode, form):
+    if form == "numpy":
+        monkeypatch.setenv(_ckernels.ENV_KERNELS, "numpy")
+    else:
+        monkeypatch.delenv(_ckernels.ENV_KERNELS, raising=False)
+    k = _kernels.kernels()
+    benchmark.extra_info.update(
+        {"form_case": form, "form": "numpy" if k is None else getattr(k, "form", "numba"), "mode": mode}
+    )
     crowd = Crowd()
     tracker = MultiTargetTracker(r=0.05, q=0.5, birth_hits=3, death_misses=3)
     ppum = PPUM(olm, mode=mode, working_memory=WorkingMemory(GRID, tracker))
