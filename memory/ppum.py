@@ -148,10 +148,17 @@ class PPUM(_Observing):
         self.ev_mass = np.zeros(self.grid.shape)  # p̂_s of eq. 14 per cell (the printed reading only)
         self._nz_buf = np.empty(self.grid.shape[0] * self.grid.shape[1], np.int64)
         self._refresh()
-        # the evidence as the same flat arrays every step (views of the per-cell maps) for the loops
-        maps = (self.in_view, self.seen, self.ev_counts, self.ev_t, self.ev_w)
-        self._flat = tuple(a.reshape(-1) for a in maps)
-        self._flat_mass = self.ev_mass.reshape(-1)
+        self._flat: tuple[NDArray, ...] = ()
+
+    def _flat_maps(self) -> tuple[NDArray, ...]:
+        """The per-cell evidence maps (in_view, seen, ev_counts, ev_t, ev_w, ev_mass) as flat views,
+        the same objects every step (the C loops look their addresses up once); rebuilt when they
+        are no longer views of the maps (a copied memory: ``copy.deepcopy`` copies views apart)."""
+        maps = (self.in_view, self.seen, self.ev_counts, self.ev_t, self.ev_w, self.ev_mass)
+        flat = self._flat
+        if len(flat) != len(maps) or any(f.base is not m for f, m in zip(flat, maps, strict=True)):
+            flat = self._flat = tuple(m.reshape(-1) for m in maps)
+        return flat
 
     def _store(self, t: float, warm_up: int) -> None:
         kern = _kernels.kernels()
@@ -160,7 +167,7 @@ class PPUM(_Observing):
             return
         # _Observing._store + _store_extra + _refresh in one compiled pass over the cells
         w = float(source_weight(self.wm.mean_variance, self.gamma))
-        in_view, seen, ev_counts, ev_t, ev_w = self._flat
+        in_view, seen, ev_counts, ev_t, ev_w, ev_mass = self._flat_maps()
         fov = np.ascontiguousarray(self.wm.fov).reshape(-1)
         counts = np.ascontiguousarray(self.wm.counts, dtype=float).reshape(-1)
         n = kern.store(
@@ -183,7 +190,7 @@ class PPUM(_Observing):
         if self._printed:  # the cells the kernel just stored: in view for warm_up scans in a row
             mass = getattr(kern, "store_mass", None)  # the C loops have it, numba's not
             if mass is not None:
-                mass(fov, in_view, warm_up, counts, self.wm.grid_total, self._flat_mass)
+                mass(fov, in_view, warm_up, counts, self.wm.grid_total, ev_mass)
             else:
                 self._store_mass(self.wm.fov & (self.in_view >= warm_up))
         self.t = t

@@ -174,3 +174,25 @@ def test_no_compiler_falls_back_to_numpy_and_says_why(monkeypatch, tmp_path):
     finally:
         _ckernels.load_library.cache_clear()
         _ckernels._c_loops.cache_clear()
+
+
+def test_a_copied_ppum_goes_on_as_the_original():
+    """``copy.deepcopy`` (how instances hand out memories) copies the flat views the loops write
+    apart from their maps: the copy must rebuild them, and go on exactly as the original does."""
+    import copy
+
+    grid = Grid((0.0, 0.0), 0.1, (60, 80))
+    olm = _daily_olm(grid)
+    fov = np.zeros(grid.shape, bool)
+    fov[:, :60] = True
+    people = np.array([[0.5, 1.0], [1.0, 4.0], [1.5, 2.5]])
+    a = PPUM(olm)
+    for k in range(4):
+        a.observe(people + 0.01 * k, fov, 100.0 + 0.1 * k)
+    b = copy.deepcopy(a)
+    for m in (a, b):
+        for k in range(4, 8):
+            m.observe(people + 0.01 * k, fov, 100.0 + 0.1 * k)
+    np.testing.assert_array_equal(a.in_view, b.in_view)
+    assert int(b.in_view.max()) == 8
+    np.testing.assert_array_equal(a.estimate(100.75).values, b.estimate(100.75).values)
