@@ -148,6 +148,17 @@ class PPUM(_Observing):
         self.ev_mass = np.zeros(self.grid.shape)  # p̂_s of eq. 14 per cell (the printed reading only)
         self._nz_buf = np.empty(self.grid.shape[0] * self.grid.shape[1], np.int64)
         self._refresh()
+        self._flat: tuple[NDArray, ...] = ()
+
+    def _flat_maps(self) -> tuple[NDArray, ...]:
+        """The per-cell evidence maps (in_view, seen, ev_counts, ev_t, ev_w, ev_mass) as flat views,
+        the same objects every step (the C loops look their addresses up once); rebuilt when they
+        are no longer views of the maps (a copied memory: ``copy.deepcopy`` copies views apart)."""
+        maps = (self.in_view, self.seen, self.ev_counts, self.ev_t, self.ev_w, self.ev_mass)
+        flat = self._flat
+        if len(flat) != len(maps) or any(f.base is not m for f, m in zip(flat, maps, strict=True)):
+            flat = self._flat = tuple(m.reshape(-1) for m in maps)
+        return flat
 
     def _store(self, t: float, warm_up: int) -> None:
         kern = _kernels.kernels()
@@ -156,24 +167,32 @@ class PPUM(_Observing):
             return
         # _Observing._store + _store_extra + _refresh in one compiled pass over the cells
         w = float(source_weight(self.wm.mean_variance, self.gamma))
+        in_view, seen, ev_counts, ev_t, ev_w, ev_mass = self._flat_maps()
+        fov = np.ascontiguousarray(self.wm.fov).reshape(-1)
+        counts = np.ascontiguousarray(self.wm.counts, dtype=float).reshape(-1)
         n = kern.store(
-            np.ascontiguousarray(self.wm.fov).reshape(-1),
-            self.in_view.reshape(-1),
+            fov,
+            in_view,
             int(warm_up),
-            self.seen.reshape(-1),
-            self.ev_counts.reshape(-1),
-            np.ascontiguousarray(self.wm.counts, dtype=float).reshape(-1),
-            self.ev_t.reshape(-1),
+            seen,
+            ev_counts,
+            counts,
+            ev_t,
             float(t),
-            self.ev_w.reshape(-1),
+            ev_w,
             w,
             self._wf_seen,
             self._unseen_f,
             self._nz_buf,
         )
         self._nz = self._nz_buf[:n].copy()
+        self._update_unseen()  # the never-seen cells' indices (the estimate reads the OLM there)
         if self._printed:  # the cells the kernel just stored: in view for warm_up scans in a row
-            self._store_mass(self.wm.fov & (self.in_view >= warm_up))
+            mass = getattr(kern, "store_mass", None)  # the C loops have it, numba's not
+            if mass is not None:
+                mass(fov, in_view, warm_up, counts, self.wm.grid_total, ev_mass)
+            else:
+                self._store_mass(self.wm.fov & (self.in_view >= warm_up))
         self.t = t
 
     def _store_numpy(self, t: float, warm_up: int) -> None:
@@ -247,7 +266,9 @@ class PPUM(_Observing):
             return self._estimate_printed(t, s, nz, w)
         ev = self.ev_counts.ravel()[nz]
         compiled = self.ageing_tau is None and self.mode in ("normalized", "occupancy")
-        kern = _kernels.kernels() if compiled else None
+        # the occupancy BPA reads the OLM on the never-seen and the evidence cells only (_estimate_cells);
+        # the shared normaliser needs Σ c_OLM and Σ w_f c_OLM over the grid (one compiled pass)
+        kern = _kernels.kernels() if compiled and self.mode == "normalized" else None
         if kern is not None:
             return self._estimate_compiled(kern, t, self.olm.counts(t).ravel(), nz, ev, w)
         if compiled:
@@ -301,6 +322,17 @@ class PPUM(_Observing):
         stored p̂_s is > 0 the fused mass of eq. 26 + 30; exactly 0 on the other seen cells (eq. 30
         with m_s = 0); m_f on never-seen cells. With ageing, seen cells relax to m_f.
         """
+        uns = self._unseen
+        if self.ageing_tau is None and 2 * (uns.size + nz.size) <= s.size:
+            # the OLM only where the fusion reads it: the never-seen cells, the evidence cells, and
+            # its total over M (OfflineMemory.total: in closed form where the model offers it)
+            total = self.olm.total(t)
+            c = self.olm.counts_at(t, np.concatenate([uns, nz]) if uns.size else nz)
+            m = c / total if total > 0 else np.zeros_like(c)
+            out = np.zeros(s.size)
+            out[uns] = m[: uns.size]
+            out[nz] = _fuse(self.ev_mass.ravel()[nz], m[uns.size :], w, self.balance_rule)
+            return DensityMap._trusted(self.grid, out.reshape(self.grid.shape), t)
         c_f = self.olm.counts(t).ravel()
         total = float(c_f.sum())
         m_f = c_f / total if total > 0 else np.zeros_like(c_f)
