@@ -43,6 +43,7 @@ def _build_store(root) -> ResultStore:
                         eq31_cost=float(rng.uniform(30, 40)),
                         path_length_m=float(rng.uniform(25, 30)),
                         travel_time_s=float(base + crowd * 0.3 + rng.normal(0, 3)),
+                        yardstick="robot-crowd",  # the paper's times stand beside this one only
                         path=path,
                     )
                 )

@@ -22,8 +22,10 @@ from rho_bench.report.constraints import (
     report_versions,
 )
 from rho_bench.report.fidelity import fidelity_tables
+from rho_bench.report.findings import findings_section
 from rho_bench.report.maps import map_scores
 from rho_bench.report.paper import CASE2_SCENARIO, CASE3_CITY, CASE3_CORRIDOR
+from rho_bench.report.provenance import UNKNOWN_COMMIT, caption, commit_column
 from rho_bench.report.tables import (
     Table,
     benchmark_tables,
@@ -42,26 +44,47 @@ from rho_bench.report.tables import (
 )
 from rho_bench.report.verdict import verdict_tables
 
-__all__ = ["write_report", "SECTIONS"]
+__all__ = ["write_report", "SECTIONS", "SECTION_BUILDERS", "FINDINGS"]
+
+#: The opening section: the generated findings list (:mod:`rho_bench.report.findings`).
+FINDINGS = "What this benchmark found"
+
+
+#: The table sections after the findings: (heading, builder of its tables, what it says when empty).
+#: A new section is one entry here (and its heading in :data:`SECTIONS`).
+SECTION_BUILDERS: list[tuple[str, Callable[[pd.DataFrame], list[Table]], str]] = [
+    ("Runs", run_overview, "No runs in these results."),
+    (
+        "The verdict on the paper's Case 2 claim, on the paper's method",
+        verdict_tables,
+        "No Case 2 plans on the robot-crowd yardstick.",
+    ),
+    ("Fidelity to the paper", fidelity_tables, ""),
+    ("Solver comparison", solver_summary, "No plan runs in these results."),
+    ("Paper Table I: Case 1 memory error", table_i, "No Case 1 memory evaluations."),
+    ("Paper Table II: Case 2 travel time", table_ii, "No Case 2 plans with travel times."),
+    ("Crowd met: the rooms and the paths", crowd_met, "No Case 2 or Case 3 plans with room statistics."),
+    ("The map each planner got", map_scores, "No stored Case 2 or Case 3 maps with a memory's estimate."),
+    (
+        "Paper Table III: Case 3.1 corridor",
+        table_iii,
+        "No Case 3.1 (case3-corridor) plans with travel times.",
+    ),
+    ("Paper Table IV: Case 3.2 city", table_iv, "No Case 3.2 (case3-city) plans with travel times."),
+    ("Case 3: crowd met along the paths", case3_crowd_met, "No Case 3 plans with travel times."),
+    ("Memory error on other worlds", memory_tables, "No memory evaluations outside Case 1."),
+    ("Real crowds: the OLMs on long recordings", real_olm_tables, "No real-olm evaluations."),
+    ("pytest-benchmark", benchmark_tables, "No pytest-benchmark results."),
+]
+
 
 #: Section headings, in order; every report has all of them.
-SECTIONS: tuple[str, ...] = (
-    "Runs",
-    "The verdict on the paper's Case 2 claim, on the paper's method",
-    "Fidelity to the paper",
-    "Solver comparison",
-    "Paper Table I: Case 1 memory error",
-    "Paper Table II: Case 2 travel time",
-    "Crowd met: the rooms and the paths",
-    "The map each planner got",
-    "Paper Table III: Case 3.1 corridor",
-    "Paper Table IV: Case 3.2 city",
-    "Case 3: crowd met along the paths",
-    "Memory error on other worlds",
-    "Real crowds: the OLMs on long recordings",
-    "pytest-benchmark",
-    "Figures",
-)
+SECTIONS: tuple[str, ...] = (FINDINGS, *(h for h, _, _ in SECTION_BUILDERS), "Figures")
+
+
+def _commands(meta: list[dict[str, Any]]) -> dict[str, str]:
+    """The command of each experiment's last sweep (from the store's meta files)."""
+    return {str(m["experiment"]): str(m.get("command", "")) for m in meta if m.get("experiment")}
 
 
 def _meta(results: Path | None) -> list[dict[str, Any]]:
@@ -107,14 +130,36 @@ def _header(
     return lines
 
 
-def _tables(tables: list[Table], absent: str) -> list[str]:
+def _tables(tables: list[Table], absent: str, commands: dict[str, str] | None = None) -> list[str]:
     if not tables:
         return [absent, ""]
     out: list[str] = []
     for t in tables:
-        out += [f"**{t.title}**", "", to_markdown(t.frame), ""]
+        out += [f"**{t.title}**", ""]
+        if t.source is not None:
+            out += [caption(t.source, commands), ""]
+        out += [to_markdown(t.frame), ""]
         if t.note:
             out += [t.note, ""]
+    return out
+
+
+def _findings(df: pd.DataFrame, commands: dict[str, str]) -> list[str]:
+    lines, tables = findings_section(df)
+    if not lines:
+        return ["No comparison with the paper in these results.", ""]
+    return lines + [""] + _tables(tables, "", commands)
+
+
+def _with_commits(df: pd.DataFrame) -> pd.DataFrame:
+    """The rows with ``git_commit`` (``unknown`` where a row has none) and ``git_dirty`` columns."""
+    out = df.copy()
+    out["git_commit"] = commit_column(df).str.split(" ").str[0] if len(df) else pd.Series(dtype=object)
+    if "git_commit" in df:  # the full hash where stored
+        full = df["git_commit"].astype(object)
+        out["git_commit"] = full.where(full.notna() & (full.astype(str).str.len() > 0), UNKNOWN_COMMIT)
+    if "git_dirty" not in out:
+        out["git_dirty"] = None
     return out
 
 
@@ -156,46 +201,18 @@ def write_report(
     meta = _meta(src if src is not None and src.is_dir() else None)
 
     rv = report_versions(df)
+    commands = _commands(meta)
     lines = _header(df, command, meta, now, rv)
-    lines += ["## Runs", ""] + _tables(run_overview(df), "No runs in these results.")
-    lines += ["## The verdict on the paper's Case 2 claim, on the paper's method", ""] + _tables(
-        verdict_tables(df), "No Case 2 plans on the robot-crowd yardstick."
-    )
-    lines += ["## Fidelity to the paper", ""] + _tables(fidelity_tables(df), "")
-    lines += ["## Solver comparison", ""] + _tables(solver_summary(df), "No plan runs in these results.")
-    lines += ["## Paper Table I: Case 1 memory error", ""] + _tables(
-        table_i(df), "No Case 1 memory evaluations."
-    )
-    lines += ["## Paper Table II: Case 2 travel time", ""] + _tables(
-        table_ii(df), "No Case 2 plans with travel times."
-    )
-    lines += ["## Crowd met: the rooms and the paths", ""] + _tables(
-        crowd_met(df), "No Case 2 or Case 3 plans with room statistics."
-    )
-    lines += ["## The map each planner got", ""] + _tables(
-        map_scores(df), "No stored Case 2 or Case 3 maps with a memory's estimate."
-    )
-    lines += ["## Paper Table III: Case 3.1 corridor", ""] + _tables(
-        table_iii(df), "No Case 3.1 (case3-corridor) plans with travel times."
-    )
-    lines += ["## Paper Table IV: Case 3.2 city", ""] + _tables(
-        table_iv(df), "No Case 3.2 (case3-city) plans with travel times."
-    )
-    lines += ["## Case 3: crowd met along the paths", ""] + _tables(
-        case3_crowd_met(df), "No Case 3 plans with travel times."
-    )
-    lines += ["## Memory error on other worlds", ""] + _tables(
-        memory_tables(df), "No memory evaluations outside Case 1."
-    )
-    lines += ["## Real crowds: the OLMs on long recordings", ""] + _tables(
-        real_olm_tables(df), "No real-olm evaluations."
-    )
-    lines += ["## pytest-benchmark", ""] + _tables(benchmark_tables(df), "No pytest-benchmark results.")
+    lines += [f"## {FINDINGS}", ""] + _findings(df, commands)
+    for heading, build, absent in SECTION_BUILDERS:
+        lines += [f"## {heading}", ""] + _tables(build(df), absent, commands)
     lines += ["## Figures", ""]
     lines += _figures(df, out) if figures else ["Figures skipped (--no-figures).", ""]
     path = out / "report.md"
     path.write_text("\n".join(lines).rstrip() + "\n", encoding="utf-8")
-    df.drop(columns=[c for c in ("path",) if c in df.columns]).to_csv(out / "results.csv", index=False)
+    _with_commits(df).drop(columns=[c for c in ("path",) if c in df.columns]).to_csv(
+        out / "results.csv", index=False
+    )
     (out / CONSTRAINTS_FILE).write_text(constraints_text(rv), encoding="utf-8")
     return path
 

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from rho_bench.memory_lineup import CHOSEN_READING, PRINTED_READING
+from rho_bench.report.provenance import Source
 from rho_bench.report.stats import charged_times, shifted_geometric_mean
 
 __all__ = [
@@ -24,6 +26,11 @@ __all__ = [
     "UNNAMED_YARDSTICK",
     "to_markdown",
     "label_key",
+    "planner_of",
+    "memory_of",
+    "YARDSTICK_CALIBRATION",
+    "yardstick_note",
+    "memory_note",
     "plan_runs",
     "fmt_num",
     "succeeded",
@@ -47,6 +54,8 @@ class Table:
     frame: pd.DataFrame
     note: str = ""
     """A plain sentence printed under the table (empty: none)."""
+    source: Source | None = None
+    """Where its rows come from (seeds, experiments, code commits), printed as its caption line."""
 
 
 def to_markdown(frame: pd.DataFrame) -> str:
@@ -58,9 +67,73 @@ def to_markdown(frame: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
+def planner_of(label: str) -> str:
+    """The planner of a row label (``cg1+olm`` → ``cg1``; a merged ``astar = astar+ppum`` → ``astar``)."""
+    return label.split(" = ")[0].split("/")[0].split("+")[0]
+
+
+def memory_of(label: str) -> str | None:
+    """The memory a label names (``cg1+olm`` → ``olm``), None where it names none."""
+    first = label.split(" = ")[0]
+    return first.split("+", 1)[1] if "+" in first else None
+
+
 def label_key(label: str) -> tuple[int, str]:
     """The sort key of a row label: the paper's planner order (CG1, CG2, A*, RHO, ...), then the label."""
-    return (_PLANNER_ORDER.get(label.split("/")[0].split("+")[0], 9), label)
+    return (_PLANNER_ORDER.get(planner_of(label), 9), label)
+
+
+#: How each yardstick is calibrated, stated under every table that uses it.
+YARDSTICK_CALIBRATION: dict[str, str] = {
+    "robot-crowd": (
+        "robot-crowd: v0/(1+κρ) fitted once on the nine benchmark cells of the paper's Table II "
+        "(A*, CG1 + OLM, "
+        "CG2 + PUM × crowds 30/60/100, development seeds 100–109, RHO held out): the benchmarks' "
+        "closeness to the paper's times is partly by construction, RHO's is a prediction"
+    ),
+    "robot-crowd-astar": (
+        "robot-crowd-astar: the same law fitted on Table II's A* column alone: A*'s agreement with the "
+        "paper is by construction"
+    ),
+    "weidmann": (
+        "weidmann: Weidmann's pedestrian speed–density curve at the robot's speed, not fitted to the paper"
+    ),
+    "closed-loop": (
+        "closed-loop: ORCA replay of the planned path through the recorded crowd, not fitted; its time "
+        "is the arrival time of runs that arrived without contact (collisions and timeouts excluded)"
+    ),
+}
+
+
+def yardstick_note(yardstick: str) -> str:
+    """One sentence on how ``yardstick`` is calibrated (or that the report does not know)."""
+    text = YARDSTICK_CALIBRATION.get(yardstick, f"{yardstick}: calibration not described in the report")
+    return "Yardstick " + text + "."
+
+
+#: The memory each planner reads, when the label names none.
+_MEMORY_TEXT = {
+    "truth": "the ground truth at planning time",
+    "map": "the scenario's fixed map",
+    "ppum": f"PPUM as printed ({PRINTED_READING.name})",
+    "ppum-chosen": f"PPUM on the reading the Case 1 development seeds chose ({CHOSEN_READING.name})",
+    "olm": "the OLM alone (FreMEn per cell)",
+    "pum": "PUM (our reading of Ge 2023)",
+}
+
+
+def memory_note(runs: pd.DataFrame) -> str:
+    """One sentence: the memory (PPUM reading, OLM, ...) each label of ``runs`` planned on."""
+    if "memory" not in runs or not len(runs):
+        return ""
+    parts = []
+    for label, g in sorted(runs.groupby("label"), key=lambda kv: label_key(str(kv[0]))):
+        mems = sorted(str(m) for m in g["memory"].dropna().unique())
+        if planner_of(str(label)) == "astar":
+            parts.append(f"{label}: none (A* reads no memory; stored as {', '.join(mems) or '–'})")
+            continue
+        parts.append(f"{label}: " + ", ".join(_MEMORY_TEXT.get(m, m) for m in mems))
+    return "Memory each row planned on — " + "; ".join(parts) + "."
 
 
 #: The memory a planner's label leaves unsaid (its own in the planner registry, or none).

@@ -8,26 +8,31 @@ import numpy as np
 import pandas as pd
 
 from rho_bench.report import paper
-from rho_bench.report.stats import fmt_ci, mean_ci
+from rho_bench.report.identical_plans import SEP, merge_identical
+from rho_bench.report.outcomes import closed_loop_arrival_s, outcome_table, per_seed_mean_ci
+from rho_bench.report.provenance import source_of
+from rho_bench.report.stats import fmt_ci, mean_ci, ratio_of_means_ts
 from rho_bench.report.table_kit import (
     Table,
     fmt_num,
     label_key,
+    memory_note,
     plan_runs,
+    planner_of,
     row_yardsticks,
     succeeded,
     travel_times,
+    yardstick_note,
 )
 
-__all__ = ["table_iii", "table_iv", "case3_crowd_met"]
+__all__ = ["table_iii", "table_iv", "case3_crowd_met", "paired_seed_times", "sweep_time_s"]
 
 
 def _period_min(t_plan_s: pd.Series) -> pd.Series:
     return (np.ceil(t_plan_s.astype(float) / 300.0) * 5).astype(int)
 
 
-def _planner_of(label: str) -> str:
-    return label.split("/")[0].split("+")[0]
+_planner_of = planner_of
 
 
 def _with_yardstick(runs: pd.DataFrame) -> pd.DataFrame:
@@ -48,15 +53,48 @@ def _per_seed(h: pd.DataFrame) -> pd.Series:
     return t.groupby(h["seed"].to_numpy()).mean()
 
 
-def _paired_seed_ts(b: pd.DataFrame, r: pd.DataFrame) -> tuple[float, float, int]:
-    """T_s = (T_ben − T_RHO) / T_ben per (seed, planning time) where both succeeded, averaged per seed,
-    then mean ± 95 % CI over seeds (fractions) and the number of seeds."""
+def paired_seed_times(b: pd.DataFrame, r: pd.DataFrame) -> pd.DataFrame:
+    """Per seed, over the (seed, planning time) pairs where both succeeded: the benchmark's and RHO's
+    mean travel time (s) and the mean per-pair T_s; columns ``t_ben``, ``t_rho``, ``ts``, index seed."""
     tb, tr = travel_times(b, ["seed", "t_plan_s"]).align(travel_times(r, ["seed", "t_plan_s"]), join="inner")
     ok = np.isfinite(tb.to_numpy()) & np.isfinite(tr.to_numpy()) & (tb.to_numpy() > 0)
     if not ok.any():
-        return math.nan, math.nan, 0
-    ts = pd.Series((tb.to_numpy() - tr.to_numpy())[ok] / tb.to_numpy()[ok], index=tb.index[ok])
-    return mean_ci(ts.groupby(level="seed").mean())
+        return pd.DataFrame(columns=["t_ben", "t_rho", "ts"])
+    b_, r_ = tb.to_numpy()[ok], tr.to_numpy()[ok]
+    pairs = pd.DataFrame({"t_ben": b_, "t_rho": r_, "ts": (b_ - r_) / b_}, index=tb.index[ok])
+    return pairs.groupby(level="seed").mean()
+
+
+def _paired_seed_ts(b: pd.DataFrame, r: pd.DataFrame) -> tuple[float, float, int, float]:
+    """T_s = (T_ben − T_RHO) / T_ben per (seed, planning time) where both succeeded, averaged per seed,
+    then mean ± 95 % CI over seeds (fractions) and the number of seeds; and the paper's ratio of
+    means, (T̄_ben − T̄_RHO) / T̄_ben of the per-seed mean times of the same pairs."""
+    per = paired_seed_times(b, r)
+    if not len(per):
+        return math.nan, math.nan, 0, math.nan
+    m, h, n = mean_ci(per["ts"].to_numpy())
+    return m, h, n, ratio_of_means_ts(per["t_ben"].to_numpy(), per["t_rho"].to_numpy())
+
+
+def sweep_time_s(rows: pd.DataFrame) -> float:
+    """Wall time (s) from the first row's start to the last row's end (NaN without the columns)."""
+    if not len(rows) or "started_at" not in rows or "finished_at" not in rows:
+        return math.nan
+    a, b = (
+        pd.to_numeric(rows["started_at"], errors="coerce"),
+        pd.to_numeric(rows["finished_at"], errors="coerce"),
+    )
+    return float(b.max() - a.min()) if a.notna().any() and b.notna().any() else math.nan
+
+
+def _notes(g: pd.DataFrame, ystick: str, groups: list[list[str]]) -> str:
+    notes = [yardstick_note(ystick)]
+    if groups:
+        notes.append(
+            "Identical plans on every seed, shown once: " + "; ".join(SEP.join(x) for x in groups) + "."
+        )
+    notes.append(memory_note(g))
+    return " ".join(n for n in notes if n)
 
 
 def _case3_runs(df: pd.DataFrame, scenario: str) -> pd.DataFrame:
@@ -81,7 +119,8 @@ def table_iii(df: pd.DataFrame) -> list[Table]:
         return []
     runs = runs.assign(period=_period_min(runs["t_plan_s"].clip(lower=0)))
     tables = []
-    for ystick, g in runs.groupby("yardstick", sort=True):
+    for ystick, g0 in runs.groupby("yardstick", sort=True):
+        g, groups = merge_identical(g0)
         refs = _rho_refs(g)
         labels = sorted(g["label"].unique(), key=label_key)
         rows = []
@@ -100,19 +139,30 @@ def table_iii(df: pd.DataFrame) -> list[Table]:
                     planner = _planner_of(label)
                     if planner.startswith("rho"):
                         continue
-                    tm, th, _ = _paired_seed_ts(sel[sel["label"] == label], sel[sel["label"] == ref])
-                    row[f"T_s {_planner_of(ref)} vs {label}"] = fmt_ci(tm, th, 1, 100.0, " %")
+                    tm, th, _, tr = _paired_seed_ts(sel[sel["label"] == label], sel[sel["label"] == ref])
+                    row[f"T_s {_planner_of(ref)} vs {label}: ratio of means"] = fmt_ci(
+                        tr, math.nan, 1, 100.0, " %"
+                    )
+                    row[f"T_s {_planner_of(ref)} vs {label}: paired"] = fmt_ci(tm, th, 1, 100.0, " %")
                     if _planner_of(ref) == "rho":
                         ps = paper.TABLE_III_TS.get(planner, {}).get(int(period))
                         row[f"T_s vs {planner} paper"] = f"{100 * ps:.2f} %" if ps is not None else "–"
             rows.append(row)
         title = (
             f"Table III, Case 3.1 corridor, yardstick {ystick}: travel time (s) per 5-min period of "
-            f"planning times, mean ± 95 % CI over seeds (n = seeds); paired T_s of {', '.join(refs) or '–'} "
-            "vs each, mean ± 95 % CI over seeds; each framework on its own memory"
+            f"planning times, mean ± 95 % CI over seeds (n = seeds); T_s of {', '.join(refs) or '–'} vs "
+            "each: the paper's ratio of means (of per-seed mean times over the pairs), and the paired "
+            "per-seed mean ± 95 % CI over seeds; each framework on its own memory"
         )
-        tables.append(Table(title, pd.DataFrame(rows)))
-    return tables
+        tables.append(Table(title, pd.DataFrame(rows), _notes(g, str(ystick), groups), source_of(g0)))
+    t = outcome_table(
+        merge_identical(runs.drop_duplicates(["label", "seed", "t_plan_s"]).drop(columns=["travel_time_s"]))[
+            0
+        ],
+        [],
+        "Outcomes, Case 3.1 corridor, the 20 min (every yardstick: the same plans)",
+    )
+    return tables + ([t] if t is not None else [])
 
 
 def table_iv(df: pd.DataFrame) -> list[Table]:
@@ -125,7 +175,8 @@ def table_iv(df: pd.DataFrame) -> list[Table]:
     if not len(runs):
         return []
     tables = []
-    for ystick, g in runs.groupby("yardstick", sort=True):
+    for ystick, g0 in runs.groupby("yardstick", sort=True):
+        g, groups = merge_identical(g0)
         refs = _rho_refs(g)
         levels = sorted(int(v) for v in g["n_a"].dropna().unique())
         rows = []
@@ -137,8 +188,9 @@ def table_iv(df: pd.DataFrame) -> list[Table]:
                 row = {"RHO": ref, "benchmark": label}
                 for na in levels:
                     at = g[g["n_a"] == na]
-                    tm, th, tn = _paired_seed_ts(at[at["label"] == label], at[at["label"] == ref])
-                    row[f"N_a={na}: ours"] = fmt_ci(tm, th, 1, 100.0, " %") + f" (n={tn})"
+                    tm, th, tn, tr = _paired_seed_ts(at[at["label"] == label], at[at["label"] == ref])
+                    row[f"N_a={na}: ratio of means"] = fmt_ci(tr, math.nan, 1, 100.0, " %")
+                    row[f"N_a={na}: paired"] = fmt_ci(tm, th, 1, 100.0, " %") + f" (n={tn})"
                     ps = paper.TABLE_IV_TS.get(planner, {}).get(na) if _planner_of(ref) == "rho" else None
                     row[f"N_a={na}: paper"] = f"{100 * ps:.2f} %" if ps is not None else "–"
                 rows.append(row)
@@ -146,10 +198,43 @@ def table_iv(df: pd.DataFrame) -> list[Table]:
             continue
         title = (
             f"Table IV, Case 3.2 city, yardstick {ystick}: average T_s of each RHO label vs each benchmark "
-            "per N_a (T_s per path sample, averaged per seed), mean ± 95 % CI over seeds (n = seeds)"
+            "per N_a: the paper's ratio of means (of per-seed mean times over the path samples both "
+            "planned), and the paired T_s (per path sample, averaged per seed) mean ± 95 % CI over seeds "
+            "(n = seeds)"
         )
-        tables.append(Table(title, pd.DataFrame(rows)))
-    return tables
+        tables.append(
+            Table(
+                title,
+                pd.DataFrame(rows),
+                _city_note(g0) + " " + _notes(g, str(ystick), groups),
+                source_of(g0),
+            )
+        )
+    t = outcome_table(
+        merge_identical(
+            runs.drop_duplicates(["label", "seed", "n_a", "t_plan_s"]).drop(columns=["travel_time_s"])
+        )[0],
+        ["n_a"],
+        "Outcomes, Case 3.2 city, per N_a (every yardstick: the same plans)",
+    )
+    return tables + ([t] if t is not None else [])
+
+
+def _city_note(g: pd.DataFrame) -> str:
+    """Seeds, the crowd along the straight start–goal line and the sweep time of the city's rows."""
+    seeds = int(g["seed"].nunique())
+    parts = [f"{seeds} seeds."]
+    if "room_line_mean" in g and g["room_line_mean"].notna().any():
+        inst = g.drop_duplicates(["seed", "n_a", "t_plan_s"])
+        m, h, n = per_seed_mean_ci(inst["room_line_mean"].astype(float), inst["seed"])
+        parts.append(
+            f"The crowd on the straight start–goal line at planning time: {fmt_ci(m, h, 3)} people/m² "
+            f"(per seed, then mean ± 95 % CI over {n} seeds)."
+        )
+    t = sweep_time_s(g)
+    if math.isfinite(t):
+        parts.append(f"Sweep time of these rows (first start to last end): {t / 60.0:.1f} min.")
+    return " ".join(parts)
 
 
 def case3_crowd_met(df: pd.DataFrame) -> list[Table]:
@@ -177,10 +262,12 @@ def case3_crowd_met(df: pd.DataFrame) -> list[Table]:
                 for col, name in (
                     ("density_integral", "density met ∫ρ ds (people/m)"),
                     ("_delay", "crowd delay (s)"),
-                    ("closed_loop_time_s", "closed loop (s)"),
+                    ("_arrival", "closed loop (s), arrived only"),
                 ):
                     if col == "_delay" and "free_time_s" in good:
                         v = good["travel_time_s"].astype(float) - good["free_time_s"].astype(float)
+                    elif col == "_arrival":
+                        v = closed_loop_arrival_s(good)
                     elif col in good:
                         v = good[col].astype(float)
                     else:
@@ -193,5 +280,5 @@ def case3_crowd_met(df: pd.DataFrame) -> list[Table]:
                 f"Crowd met on {where}, yardstick {ystick}: per framework, means over successful paths "
                 "(per seed, then mean ± 95 % CI over seeds)"
             )
-            tables.append(Table(title, pd.DataFrame(rows)))
+            tables.append(Table(title, pd.DataFrame(rows), yardstick_note(str(ystick)), source_of(g)))
     return tables

@@ -30,11 +30,24 @@ import numpy as np
 import pandas as pd
 
 from rho_bench.report.paper import CASE2_SCENARIO, TABLE_II_TS
+from rho_bench.report.provenance import source_of
 from rho_bench.report.stats import fmt_ci, mean_ci
 from rho_bench.report.tables import Table, run_options
 from solvers import DEFAULT_BACKEND
 
-__all__ = ["ORACLE", "FRAMEWORKS", "verdict_tables", "comparison", "oracle_seeds", "sensitivity_table"]
+__all__ = [
+    "YARDSTICK",
+    "ORACLE",
+    "FRAMEWORKS",
+    "ORACLE_TITLE",
+    "FRAMEWORKS_TITLE",
+    "verdict_rows",
+    "verdict_tables",
+    "comparison",
+    "oracle_seeds",
+    "sensitivity_table",
+    "pair_label",
+]
 
 #: Yardstick of every verdict table.
 YARDSTICK = "robot-crowd"
@@ -51,9 +64,27 @@ FRAMEWORKS: tuple[tuple[tuple[str, str], tuple[str, str]], ...] = tuple(
 )
 
 
+#: Titles of the two comparison tables (the findings name the table they come from).
+ORACLE_TITLE = f"The oracle: RHO forms vs CG1, all on the truth at planning time ({YARDSTICK})"
+FRAMEWORKS_TITLE = (
+    "The frameworks: RHO on PPUM (as printed, and the chosen fusion) vs A*, CG1 + OLM, CG2 + PUM "
+    f"({YARDSTICK})"
+)
+
+
+def pair_label(pm: tuple[str, str]) -> str:
+    """The label of a (planner, memory) pair: ``rho+ppum``; A* reads no memory: ``astar``."""
+    return _label(pm)
+
+
 def _label(pm: tuple[str, str]) -> str:
     planner, memory = pm
     return planner if planner == "astar" else f"{planner}+{memory}"
+
+
+def verdict_rows(df: pd.DataFrame) -> pd.DataFrame:
+    """The rows every verdict comparison reads: Case 2, yardstick robot-crowd, default back-end."""
+    return _rows(df)
 
 
 def _rows(df: pd.DataFrame) -> pd.DataFrame:
@@ -95,6 +126,8 @@ def comparison(
         "t_rho": mean_ci(ta), "t_bench": mean_ci(tb),
         "ts_ratio": (tb.mean() - ta.mean()) / tb.mean() if len(ok) else math.nan,
         "ts_paired": mean_ci((tb - ta) / tb) if len(ok) else (math.nan, math.nan, 0),
+        "ts_per_seed": ((tb - ta) / tb).tolist() if len(ok) else [],
+        "seeds": ok,
         "wins": float(np.mean(ta < tb)) if len(ok) else math.nan,
         "solves": float(solves.mean()) if solves is not None and solves.notna().any() else math.nan,
     }  # fmt: skip
@@ -128,7 +161,7 @@ def _table(rows: pd.DataFrame, pairs, title: str, note: str) -> Table | None:
             })  # fmt: skip
     if not recs:
         return None
-    return Table(title, pd.DataFrame(recs), note)
+    return Table(title, pd.DataFrame(recs), note, source_of(rows))
 
 
 def verdict_sentences(rows: pd.DataFrame, pairs, crowds: list[int]) -> str:
@@ -212,6 +245,7 @@ def oracle_seeds(df: pd.DataFrame, crowd: int = 100) -> Table | None:
         "Detour: the largest distance of the path from the straight start–goal line. Where CG1's detour "
         "is far longer than RHO's look-ahead d_l, no sub-problem of RHO can see the way round. – : the plan "
         "did not reach (its status says why), so its travel time is not comparable.",
+        source_of(rows[rows["crowd"] == crowd]),
     )
 
 
@@ -224,15 +258,15 @@ def verdict_tables(df: pd.DataFrame) -> list[Table]:
     if "experiment" in rows and rows["experiment"].nunique() > 1:
         out = []
         for exp, g in rows.groupby("experiment", sort=True):
-            for t in verdict_tables(g.assign(experiment=None)):
-                out.append(Table(f"{exp}: {t.title}", t.frame, t.note))
+            for t in verdict_tables(g):
+                out.append(Table(f"{exp}: {t.title}", t.frame, t.note, t.source))
         return out
     out = []
     crowds = [int(c) for c in sorted(rows["crowd"].dropna().unique())]
     t = _table(
         rows,
         ORACLE,
-        f"The oracle: RHO forms vs CG1, all on the truth at planning time ({YARDSTICK})",
+        ORACLE_TITLE,
         "rho is Algorithm 2 as printed (random initial waypoints); rho-warm and rho-guided are ours. "
         + verdict_sentences(rows, ORACLE[:2], crowds),
     )
@@ -241,8 +275,7 @@ def verdict_tables(df: pd.DataFrame) -> list[Table]:
     t = _table(
         rows,
         FRAMEWORKS,
-        f"The frameworks: RHO on PPUM (as printed, and the chosen fusion) vs A*, "
-        f"CG1 + OLM, CG2 + PUM ({YARDSTICK})",
+        FRAMEWORKS_TITLE,
         "The paper's T_s (Table II) is its RHO + PPUM against each benchmark on its own memory. "
         + verdict_sentences(
             rows, [p for p in FRAMEWORKS if p[0] in (("rho", "ppum"), ("rho", "ppum-chosen"))], crowds
@@ -295,4 +328,5 @@ def sensitivity_table(df: pd.DataFrame) -> Table | None:
         pd.DataFrame(recs),
         "robot-crowd is fitted on the nine benchmark cells of the paper's Table II (RHO held out); "
         "the A*-only fit was the previous yardstick (rho_bench/evaluation/calibration.py).",
+        source_of(rows),
     )
