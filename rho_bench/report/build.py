@@ -14,6 +14,7 @@ import pandas as pd
 from rho_bench.experiments.scenarios import RANDOM_MAP
 from rho_bench.experiments.store import read_results
 from rho_bench.report import figures as F
+from rho_bench.report import figures_ts as FT
 from rho_bench.report.constraints import (
     CONSTRAINTS_FILE,
     ReportVersions,
@@ -298,6 +299,28 @@ def _figures(df: pd.DataFrame, out: Path) -> list[str]:
             layer=("truth", "arrival"),
         ),
         "no stored Case 3.2 paths.",
+        out,
+    )
+    for table in FT.TS_TABLES:
+        _figure(
+            lines,
+            f"Paper Table {table}: T_s with 95 % CIs beside the paper's (yardstick robot-crowd)",
+            lambda t=table: FT.ts_figure(df, out / f"fig_ts_table_{t.lower()}.png", t),
+            f"no robot-crowd comparisons for Table {table}.",
+            out,
+        )
+    _figure(
+        lines,
+        "Case 2, per seed: CG1 + OLM vs RHO + PPUM travel time (yardstick robot-crowd)",
+        lambda: FT.paired_scatter(df, out / "fig_paired_case2.png"),
+        "no paired Case 2 seeds on robot-crowd.",
+        out,
+    )
+    _figure(
+        lines,
+        "Plan time per planner (every experiment)",
+        lambda: FT.plan_time_figure(df, out / "fig_plan_times.png"),
+        "no plan runs.",
         out,
     )
     runs = plan_runs(df)
