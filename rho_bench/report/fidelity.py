@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import pandas as pd
 
+from rho_bench.report.provenance import source_of
 from rho_bench.report.tables import Table, run_options
 
 __all__ = ["Element", "Parameter", "ELEMENTS", "PARAMETERS", "missing_variants", "fidelity_tables"]
@@ -283,5 +284,6 @@ def fidelity_tables(df: pd.DataFrame | None = None) -> list[Table]:
     used = used_parameters(df) if df is not None else pd.DataFrame()
     if len(used):
         out.append(Table("The open parameters each planner ran with (from the stored rows' options; blank "
-                         "= the code's default above)", used))  # fmt: skip
+                         "= the code's default above)", used,
+                         source=source_of(df[df["task"].eq("plan")])))  # fmt: skip
     return out

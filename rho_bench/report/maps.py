@@ -17,8 +17,10 @@ import numpy as np
 import pandas as pd
 
 from rho_bench.experiments.snapshots import read_snapshot
+from rho_bench.report.outcomes import per_seed_mean_ci
 from rho_bench.report.paper import PLANNING_PREFIXES
-from rho_bench.report.stats import fmt_ci, mean_ci
+from rho_bench.report.provenance import source_of
+from rho_bench.report.stats import fmt_ci
 from rho_bench.report.tables import Table, plan_runs
 
 __all__ = ["map_agreement", "map_scores"]
@@ -59,7 +61,12 @@ def map_scores(df: pd.DataFrame) -> list[Table]:
         if snap is None or "estimate" not in snap.layers:
             continue
         first = g.iloc[0]
-        rec = {"scenario": first["scenario"], "memory": first["memory"], "crowd": first.get("crowd")}
+        rec = {
+            "scenario": first["scenario"],
+            "memory": first["memory"],
+            "crowd": first.get("crowd"),
+            "seed": first.get("seed"),
+        }
         for ref in ("truth", "arrival"):
             if ref in snap.layers:
                 corr, rmse = map_agreement(snap.layers["estimate"], snap.layers[ref])
@@ -72,20 +79,30 @@ def map_scores(df: pd.DataFrame) -> list[Table]:
     for scenario, g in scores.groupby("scenario", sort=True):
         rows = []
         for (memory, crowd), h in g.groupby(["memory", "crowd"], dropna=False, sort=True):
-            row = {"memory": memory, "crowd": "–" if pd.isna(crowd) else int(crowd), "instances": len(h)}
+            row = {
+                "memory": memory,
+                "crowd": "–" if pd.isna(crowd) else int(crowd),
+                "instances": len(h),
+                "seeds": int(h["seed"].nunique()),
+            }
             for ref, name in (("truth", "planning time"), ("arrival", "arrival")):
                 for kind, digits in (("corr", 3), ("rmse", 4)):
                     col = f"{kind}_{ref}"
-                    m, half, _ = mean_ci(h[col]) if col in h else (math.nan, math.nan, 0)
+                    m, half, _ = (
+                        per_seed_mean_ci(h[col].astype(float), h["seed"])
+                        if col in h
+                        else (math.nan, math.nan, 0)
+                    )
                     what = "correlation" if kind == "corr" else "RMSE"
                     row[f"{what} vs truth at {name}"] = fmt_ci(m, half, digits)
             rows.append(row)
         tables.append(
             Table(
                 f"The map each planner got, {scenario}: the memory's estimate at planning time vs the "
-                f"ground truth at planning time and at arrival, each divided by its maximum (mean ± 95 % "
-                f"CI over instances; stored maps, pooled)",
+                f"ground truth at planning time and at arrival, each divided by its maximum (stored maps; "
+                f"each instance averaged within its seed first, then mean ± 95 % CI over seeds)",
                 pd.DataFrame(rows),
+                source=source_of(runs[runs["scenario"] == scenario]),
             )
         )
     return tables

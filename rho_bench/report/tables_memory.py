@@ -9,6 +9,7 @@ import pandas as pd
 from rho_bench.report import paper
 from rho_bench.report.fusion import table_i_fusion
 from rho_bench.report.paper import CASE1_SCENARIOS
+from rho_bench.report.provenance import source_of
 from rho_bench.report.stats import fmt_ci, mean_ci
 from rho_bench.report.table_kit import Table, fmt_num
 
@@ -33,7 +34,15 @@ def table_i(df: pd.DataFrame) -> list[Table]:
     """Paper Table I (Case 1) per experiment and protocol (robot, paper): every memory's average RMSE
     ± 95 % CI over seeds, paired differences to the OLM and PUM, the paper's values, and a sentence on
     whether PPUM < PUM < OLM holds (see :func:`rho_bench.report.fusion.table_i_fusion`)."""
-    return [Table(title, frame, note) for title, frame, note in table_i_fusion(df)]
+    runs = _memory_eval_runs(df)
+    runs = runs[runs["scenario"].isin(list(CASE1_SCENARIOS.values()))] if len(runs) else runs
+    out = []
+    for title, frame, note in table_i_fusion(df):
+        exp = next((e for e in sorted(runs["experiment"].astype(str).unique(), key=len, reverse=True)
+                    if f", {e}, " in title), None) if len(runs) else None  # fmt: skip
+        rows = runs[runs["experiment"].astype(str) == exp] if exp is not None else runs
+        out.append(Table(title, frame, note, source_of(rows)))
+    return out
 
 
 def memory_tables(df: pd.DataFrame) -> list[Table]:
@@ -51,7 +60,11 @@ def memory_tables(df: pd.DataFrame) -> list[Table]:
         for col in cols:
             m, half, n = mean_ci(g[col])
             rows.append({"memory": col[5:], "RMSE": fmt_ci(m, half, 4), "runs": n})
-        tables.append(Table(f"Memory RMSE on {scen}, mean ± 95 % CI over seeds", pd.DataFrame(rows)))
+        tables.append(
+            Table(
+                f"Memory RMSE on {scen}, mean ± 95 % CI over seeds", pd.DataFrame(rows), source=source_of(g)
+            )
+        )
     return tables
 
 
@@ -81,5 +94,7 @@ def real_olm_tables(df: pd.DataFrame) -> list[Table]:
         title = paper.REAL_OLM_TITLES.get(str(r["scenario"]), str(r["scenario"])) + (
             "; RMSE ×10⁻³ of the normalised maps, mean over the unit's 60 s bins"
         )
-        tables.append(Table(title, pd.DataFrame(rows), note))
+        tables.append(
+            Table(title, pd.DataFrame(rows), note, source_of(runs[runs["scenario"] == r["scenario"]]))
+        )
     return tables
