@@ -64,10 +64,16 @@ def _rows() -> pd.DataFrame:
 
 
 def test_table_ii_has_three_yardsticks_both_forms_and_a_sign_sentence():
-    tables = table_ii(_rows())
-    titles = [t.title for t in tables]
-    assert len(tables) == 4 and any(CLOSED_LOOP in t for t in titles) and titles[-1].startswith("Outcomes")
-    for t in tables[:3]:
+    every = table_ii(_rows())
+    tables = [t for t in every if t.title.startswith("Table II")]
+    outcomes = [t.title for t in every if t.title.startswith("Outcomes")]
+    assert len(tables) == 3 and any(CLOSED_LOOP in t.title for t in tables)
+    # beside each yardstick's table, how its runs ended (the closed loop's endings are in each)
+    assert [o.split(":")[0] for o in outcomes] == [
+        "Outcomes, case2, yardstick robot-crowd",
+        "Outcomes, case2, yardstick weidmann",
+    ]
+    for t in tables:
         cols = set(t.frame.columns)
         assert {
             "T_s rho: ratio of means",
@@ -121,8 +127,8 @@ def test_identical_plans_are_shown_once_with_both_labels():
         label="cg1", planner="cg1", travel_time_s=twin["travel_time_s"] + 1.0,
         closed_loop_time_s=twin["closed_loop_time_s"] + 1.0,
     )  # fmt: skip
-    tables = table_ii(pd.concat([rows, twin, other], ignore_index=True))
-    for t in tables[:3]:
+    tables = [t for t in table_ii(pd.concat([rows, twin, other], ignore_index=True)) if "Table II" in t.title]
+    for t in tables:
         labels = list(t.frame["planner"])
         assert "astar = astar+ppum" in labels and "astar" not in labels and "astar+ppum" not in labels
         assert "cg1+ppum" in labels  # same path but another travel time: another plan

@@ -104,16 +104,18 @@ def table_ii(df: pd.DataFrame) -> list[Table]:
     for scenario, gs in runs.groupby("scenario", sort=True):
         signs: dict[tuple[str, str], dict[str, set[str]]] = {}
         ysticks = sorted(gs["yardstick"].unique())
+        mine = base[base["scenario"] == scenario]
         for ystick in ysticks:
             g, groups = merge_identical(gs[gs["yardstick"] == ystick])
             tables += _table_ii_one(g, str(scenario), str(ystick), signs, groups)
-        if tables and signs:
-            tables[-1].note = (tables[-1].note + " " if tables[-1].note else "") + _sign_sentence(signs)
-        mine = base[base["scenario"] == scenario].drop_duplicates(["label", "crowd", "seed"], keep="first")
-        mine, _ = merge_identical(mine.drop(columns=["travel_time_s"]))  # outcomes: any yardstick
-        t = outcome_table(mine, ["crowd"], f"Outcomes, {scenario} (every yardstick: the same plans)")
-        if t is not None:
-            tables.append(t)
+            # beside it, how the same rows ended (the closed loop's endings are in every yardstick's)
+            own, _ = merge_identical(mine[mine["yardstick"] == ystick].drop_duplicates(_DEDUP))
+            t = outcome_table(own, ["crowd"], f"Outcomes, {scenario}, yardstick {ystick}")
+            if t is not None:
+                tables.append(t)
+        ii = [t for t in tables if t.title.startswith(f"Table II, {scenario},")]
+        if ii and signs:
+            ii[-1].note = (ii[-1].note + " " if ii[-1].note else "") + _sign_sentence(signs)
     return tables
 
 

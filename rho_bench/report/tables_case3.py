@@ -155,14 +155,9 @@ def table_iii(df: pd.DataFrame) -> list[Table]:
             "per-seed mean ± 95 % CI over seeds; each framework on its own memory"
         )
         tables.append(Table(title, pd.DataFrame(rows), _notes(g, str(ystick), groups), source_of(g0)))
-    t = outcome_table(
-        merge_identical(runs.drop_duplicates(["label", "seed", "t_plan_s"]).drop(columns=["travel_time_s"]))[
-            0
-        ],
-        [],
-        "Outcomes, Case 3.1 corridor, the 20 min (every yardstick: the same plans)",
-    )
-    return tables + ([t] if t is not None else [])
+        t = outcome_table(g, [], f"Outcomes, Case 3.1 corridor, the 20 min, yardstick {ystick}")
+        tables += [t] if t is not None else []
+    return tables
 
 
 def table_iv(df: pd.DataFrame) -> list[Table]:
@@ -210,14 +205,9 @@ def table_iv(df: pd.DataFrame) -> list[Table]:
                 source_of(g0),
             )
         )
-    t = outcome_table(
-        merge_identical(
-            runs.drop_duplicates(["label", "seed", "n_a", "t_plan_s"]).drop(columns=["travel_time_s"])
-        )[0],
-        ["n_a"],
-        "Outcomes, Case 3.2 city, per N_a (every yardstick: the same plans)",
-    )
-    return tables + ([t] if t is not None else [])
+        t = outcome_table(g, ["n_a"], f"Outcomes, Case 3.2 city, per N_a, yardstick {ystick}")
+        tables += [t] if t is not None else []
+    return tables
 
 
 def _city_note(g: pd.DataFrame) -> str:
