@@ -175,3 +175,22 @@ def test_the_report_opens_with_its_findings_and_every_table_has_a_caption(tmp_pa
     assert "0123456789 (8 rows)" in md and "unknown (24 rows)" in md
     csv = pd.read_csv(out / "results.csv")
     assert set(csv["git_commit"]) == {"0123456789abcdef", "unknown"}
+
+
+def test_case1_findings_are_the_paired_rmse_differences_of_table_i():
+    rows = [
+        {"experiment": "case1", "task": "memory-eval", "scenario": "case1-anomaly1", "seed": s, "status": "ok",
+         "rmse_olm": 0.0120 + 0.001 * s, "rmse_pum": 0.0100, "rmse_ppum": 0.0110 + 0.001 * s - 0.0002 * (s % 2)}
+        for s in range(4)
+    ]  # fmt: skip
+    found = [f for f in findings(pd.DataFrame(rows)) if f.kind == "rmse"]
+    assert [f.what for f in found] == [
+        "Case 1, case1, protocol robot, Anomaly 1: PPUM − OLM average RMSE",
+        "Case 1, case1, protocol robot, Anomaly 1: PPUM − PUM average RMSE",
+    ]
+    olm, pum = found
+    assert olm.ts_mean == pytest.approx(-0.0011) and olm.n == 4  # −1.0e-3 − 0.2e-3 on every other seed
+    assert olm.paper_ts == pytest.approx(0.0076 - 0.0118)
+    assert "agrees with the paper in sign (PPUM lower)" in olm.sentence()
+    assert pum.ts_mean > 0 and "contradicts the paper (PPUM higher" in pum.sentence()
+    assert "-1.100 ± " in olm.sentence()

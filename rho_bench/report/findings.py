@@ -3,6 +3,8 @@
 Every finding is computed from the stored rows by the same functions as the table it names, so each
 of its numbers stands in that table (and in the findings' own test table right under the list):
 
+- **Case 1** (Table I): PPUM as printed against the OLM and PUM, per protocol (robot, the paper's
+  feed) and anomaly, the paired per-seed difference of the average RMSE (the paper: PPUM < PUM < OLM).
 - **Case 2, the paper's method** (table "The frameworks", yardstick ``robot-crowd``, the one
   calibrated on the paper): RHO on PPUM as printed (``rho+ppum``) against A*, CG1 + OLM and CG2 + PUM
   at each crowd size; **the oracle** (table "The oracle"): ``rho+truth`` against ``cg1+truth``.
@@ -25,7 +27,9 @@ from dataclasses import dataclass
 
 import pandas as pd
 
+from rho_bench.memory_lineup import PRINTED_READING
 from rho_bench.report import paper
+from rho_bench.report.fusion import DEV_EXPERIMENTS, case1_cells
 from rho_bench.report.identical_plans import SEP, identical_groups
 from rho_bench.report.outcomes import ARRIVED, COLLISION, TIMEOUT, closed_loop_outcome
 from rho_bench.report.provenance import source_of
@@ -83,10 +87,15 @@ class Finding:
     p: float
     paper_ts: float = math.nan
     p_holm: float = math.nan
+    kind: str = "ts"
+    """``ts`` (a T_s of RHO) or ``rmse`` (a paired RMSE difference of PPUM, ``ts_mean`` in RMSE units,
+    negative = PPUM lower; ``paper_ts`` the paper's difference)."""
 
     def verdict(self) -> str:
         """Whether it agrees with the paper (after Holm)."""
         resolved = math.isfinite(self.p_holm) and self.p_holm < ALPHA
+        if self.kind == "rmse":
+            return self._rmse_verdict(resolved)
         side = "faster" if self.ts_mean > 0 else "slower"
         lo, hi = self.ts_mean - self.ts_half, self.ts_mean + self.ts_half
         if not math.isfinite(self.paper_ts):
@@ -102,13 +111,78 @@ class Finding:
             return f"agrees with the paper in sign (RHO {side}); the paper's {pv} lies {where} our 95 % CI"
         return f"contradicts the paper (RHO {side}, the paper's {pv})"
 
+    def _rmse_verdict(self, resolved: bool) -> str:
+        side = "PPUM lower" if self.ts_mean < 0 else "PPUM higher"
+        lo, hi = self.ts_mean - self.ts_half, self.ts_mean + self.ts_half
+        pv = f"{_RMSE_SCALE * self.paper_ts:+.3f} ×10⁻³"
+        where = "inside" if math.isfinite(self.ts_half) and lo <= self.paper_ts <= hi else "outside"
+        if not resolved:
+            return f"not resolved; the paper's {pv} lies {where} our 95 % CI"
+        if (self.ts_mean < 0) == (self.paper_ts < 0):
+            return f"agrees with the paper in sign ({side}); the paper's {pv} lies {where} our 95 % CI"
+        return f"contradicts the paper ({side}; the paper's {pv})"
+
     def sentence(self) -> str:
         """The finding as one sentence."""
+        if self.kind == "rmse":
+            return (
+                f"{self.what}: {_rmse(self.ts_mean, self.ts_half)} ×10⁻³ (paired by seed, n = {self.n} "
+                f"seeds, Holm-adjusted p {_p_rel(self.p_holm)}) — {self.verdict()}. [{self.table}]"
+            )
         return (
             f"{self.what}: T_s {100 * self.ts_ratio:.1f} % (the paper's ratio of means; paired per-seed "
             f"{fmt_ci(self.ts_mean, self.ts_half, 1, 100.0, ' %')}, n = {self.n} seeds, Holm-adjusted "
             f"p {_p_rel(self.p_holm)}) — {self.verdict()}. [{self.table}]"
         )
+
+
+#: RMSE differences are shown ×10⁻³, as Table I shows them.
+_RMSE_SCALE = 1e3
+
+
+def _rmse(mean: float, half: float) -> str:
+    """As Table I prints a paired difference: ``+1.234 ± 0.567`` (×10⁻³)."""
+    if not math.isfinite(mean):
+        return "–"
+    return f"{mean * _RMSE_SCALE:+.3f}" + (f" ± {half * _RMSE_SCALE:.3f}" if math.isfinite(half) else "")
+
+
+def _case1(df: pd.DataFrame) -> list[Finding]:
+    """Table I: PPUM as printed against the OLM and PUM, per experiment, protocol (robot, paper) and
+    anomaly: the paired per-seed difference of the average RMSE."""
+    runs = case1_cells(df)
+    if not len(runs):
+        return []
+    ppum = next((c for c in (f"rmse_{PRINTED_READING.name}", "rmse_ppum") if c in runs), None)
+    if ppum is None:
+        return []
+    out = []
+    for exp in sorted(set(runs["experiment"].astype(str)) - DEV_EXPERIMENTS):
+        for protocol in ("robot", "paper"):
+            for anomaly in ("Anomaly 1", "Anomaly 2"):
+                g = runs[
+                    (runs["experiment"] == exp)
+                    & (runs["protocol"] == protocol)
+                    & (runs["anomaly"] == anomaly)
+                ]
+                for ref in ("olm", "pum"):
+                    if not len(g) or f"rmse_{ref}" not in g:
+                        continue
+                    d = pd.to_numeric(g[ppum], errors="coerce") - pd.to_numeric(
+                        g[f"rmse_{ref}"], errors="coerce"
+                    )
+                    d = d.dropna().to_numpy(float)
+                    if not d.size:
+                        continue
+                    m, h, n = mean_ci(d)
+                    scen = paper.CASE1_SCENARIOS[("robot", anomaly)]
+                    pv = paper.TABLE_I["ppum"][scen] - paper.TABLE_I[ref][scen]
+                    out.append(Finding(
+                        f"Case 1, {exp}, protocol {protocol}, {anomaly}: PPUM − {ref.upper()} average RMSE",
+                        f"Table I, {exp}, protocol {protocol}", math.nan, m, h, n, one_sample_p(d), pv,
+                        kind="rmse",
+                    ))  # fmt: skip
+    return out
 
 
 def _p_rel(p: float) -> str:
@@ -256,12 +330,25 @@ def _closed_loop(df: pd.DataFrame) -> list[str]:
 
 def findings(df: pd.DataFrame) -> list[Finding]:
     """Every tested finding, with Holm-adjusted p-values over the whole list."""
-    found = _case2(df)
+    found = _case1(df)
+    found += _case2(df)
     found += _case3(df, paper.CASE3_CORRIDOR, "Table III, Case 3.1 corridor, yardstick robot-crowd")
     found += _case3(df, paper.CASE3_CITY, "Table IV, Case 3.2 city, yardstick robot-crowd")
     for f, p in zip(found, holm([f.p for f in found]), strict=True):
         f.p_holm = p
     return found
+
+
+def _paired_cell(f: Finding) -> str:
+    if f.kind == "rmse":
+        return _rmse(f.ts_mean, f.ts_half) + " ×10⁻³"
+    return fmt_ci(f.ts_mean, f.ts_half, 1, 100.0, " %")
+
+
+def _paper_cell(f: Finding) -> str:
+    if f.kind == "rmse":
+        return _rmse(f.paper_ts, math.nan) + " ×10⁻³" if math.isfinite(f.paper_ts) else "–"
+    return fmt_ci(f.paper_ts, math.nan, 2, 100.0, " %")
 
 
 def findings_section(df: pd.DataFrame) -> tuple[list[str], list[Table]]:
@@ -275,10 +362,11 @@ def findings_section(df: pd.DataFrame) -> tuple[list[str], list[Table]]:
         {
             "#": i, "comparison": f.what, "pairs (seeds)": f.n,
             "T_s ratio of means %": fmt_ci(f.ts_ratio, math.nan, 1, 100.0),
-            "T_s paired %": fmt_ci(f.ts_mean, f.ts_half, 1, 100.0),
+            "paired mean ± 95 % CI": _paired_cell(f),
             "p": _p(f.p), "p (Holm)": _p(f.p_holm),
             "resolved (Holm p < 0.05)": "yes" if f.p_holm < ALPHA else "no",
-            "paper T_s %": fmt_ci(f.paper_ts, math.nan, 2, 100.0), "table": f.table,
+            "paper": _paper_cell(f),
+            "table": f.table,
         }
         for i, f in enumerate(found, 1)
     ]  # fmt: skip
