@@ -179,8 +179,9 @@ def test_the_report_opens_with_its_findings_and_every_table_has_a_caption(tmp_pa
 
 def test_case1_findings_are_the_paired_rmse_differences_of_table_i():
     rows = [
-        {"experiment": "case1", "task": "memory-eval", "scenario": "case1-anomaly1", "seed": s, "status": "ok",
-         "rmse_olm": 0.0120 + 0.001 * s, "rmse_pum": 0.0100, "rmse_ppum": 0.0110 + 0.001 * s - 0.0002 * (s % 2)}
+        {"experiment": "case1", "task": "memory-eval", "scenario": "case1-anomaly1", "seed": s,
+         "status": "ok", "rmse_olm": 0.0120 + 0.001 * s, "rmse_pum": 0.0100,
+         "rmse_ppum": 0.0110 + 0.001 * s - 0.0002 * (s % 2)}
         for s in range(4)
     ]  # fmt: skip
     found = [f for f in findings(pd.DataFrame(rows)) if f.kind == "rmse"]
