@@ -31,6 +31,7 @@ __all__ = [
     "YARDSTICK_CALIBRATION",
     "yardstick_note",
     "memory_note",
+    "memory_text",
     "plan_runs",
     "fmt_num",
     "succeeded",
@@ -122,6 +123,11 @@ _MEMORY_TEXT = {
 }
 
 
+def memory_text(memory: str) -> str:
+    """What a stored memory name is, in words (the name itself where the report has no words)."""
+    return _MEMORY_TEXT.get(memory, memory)
+
+
 def memory_note(runs: pd.DataFrame) -> str:
     """One sentence: the memory (PPUM reading, OLM, ...) each label of ``runs`` planned on."""
     if "memory" not in runs or not len(runs):
@@ -132,7 +138,7 @@ def memory_note(runs: pd.DataFrame) -> str:
         if planner_of(str(label)) == "astar":
             parts.append(f"{label}: none (A* reads no memory; stored as {', '.join(mems) or '–'})")
             continue
-        parts.append(f"{label}: " + ", ".join(_MEMORY_TEXT.get(m, m) for m in mems))
+        parts.append(f"{label}: " + ", ".join(memory_text(m) for m in mems))
     return "Memory each row planned on — " + "; ".join(parts) + "."
 
 

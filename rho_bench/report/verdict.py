@@ -32,6 +32,7 @@ import pandas as pd
 from rho_bench.report.paper import CASE2_SCENARIO, TABLE_II_TS
 from rho_bench.report.provenance import source_of
 from rho_bench.report.stats import fmt_ci, mean_ci
+from rho_bench.report.table_kit import memory_text, yardstick_note
 from rho_bench.report.tables import Table, run_options
 from solvers import DEFAULT_BACKEND
 
@@ -161,7 +162,12 @@ def _table(rows: pd.DataFrame, pairs, title: str, note: str) -> Table | None:
             })  # fmt: skip
     if not recs:
         return None
-    return Table(title, pd.DataFrame(recs), note, source_of(rows))
+    mems = sorted({m for pair in pairs for _, m in pair if m != "truth" and (rows["memory"] == m).any()})
+    said = "; ".join(f"{m} = {memory_text(m)}" for m in mems)
+    extra = f" {yardstick_note(YARDSTICK)}" + (
+        f" Memories: {said}; truth = {memory_text('truth')}." if said else ""
+    )
+    return Table(title, pd.DataFrame(recs), note + extra, source_of(rows))
 
 
 def verdict_sentences(rows: pd.DataFrame, pairs, crowds: list[int]) -> str:
