@@ -195,3 +195,20 @@ def test_case1_findings_are_the_paired_rmse_differences_of_table_i():
     assert "agrees with the paper in sign (PPUM lower)" in olm.sentence()
     assert pum.ts_mean > 0 and "contradicts the paper (PPUM higher" in pum.sentence()
     assert "-1.100 ± " in olm.sentence()
+
+
+def test_social_metrics_stand_beside_the_rates_and_only_where_stored():
+    rows = pd.DataFrame(
+        [
+            _plan(0, social_min_distance_m=0.4, social_intimate_s=2.0, closed_loop_intimate_s=1.0),
+            _plan(0, t_plan_s=120.0, social_min_distance_m=0.8, social_intimate_s=0.0,
+                  closed_loop_intimate_s=3.0, cl="collision"),  # a collision's zone time counts
+            _plan(1, social_min_distance_m=math.inf, social_intimate_s=0.0, closed_loop_intimate_s=0.0),
+        ]
+    )  # fmt: skip
+    cells = outcome_cells(rows)
+    assert cells["open loop: min centre distance to people (m)"] == "0.60"  # seed 1 met nobody: left out
+    assert cells["open loop: time < 0.45 m (s)"].startswith("0.50 ± ")  # seeds: 1.0 and 0.0
+    assert cells["closed loop: time < 0.45 m (s)"].startswith("1.00 ± ")  # seeds: 2.0 and 0.0
+    bare = outcome_cells(rows.drop(columns=["social_min_distance_m", "social_intimate_s"]))
+    assert not any(k.startswith("open loop") for k in bare)

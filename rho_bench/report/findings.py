@@ -34,7 +34,7 @@ from rho_bench.report.identical_plans import SEP, identical_groups
 from rho_bench.report.outcomes import ARRIVED, COLLISION, TIMEOUT, closed_loop_outcome
 from rho_bench.report.provenance import source_of
 from rho_bench.report.stats import fmt_ci, holm, mean_ci, one_sample_p
-from rho_bench.report.table_kit import Table, label_key, plan_runs, planner_of, row_yardsticks
+from rho_bench.report.table_kit import PLAN_TASKS, Table, label_key, plan_runs, planner_of, row_yardsticks
 from rho_bench.report.tables_case3 import paired_seed_times
 from rho_bench.report.verdict import (
     FRAMEWORKS_TITLE,
@@ -321,9 +321,10 @@ def _closed_loop(df: pd.DataFrame) -> list[str]:
         n = int(g["seed"].nunique())
         out.append(
             f"Closed loop on {scenario} (ORCA replay, all crowds and planning times): "
+            + "of the runs whose plan reached: "
             + "; ".join(parts)
-            + f" of the runs whose plan reached (per seed, mean ± 95 % CI over {n} seeds); a collision or a "
-            "timeout is never counted as an arrival — the paper reports no closed loop. [Outcomes tables]"
+            + f" (per seed, mean ± 95 % CI over {n} seeds); a collision or a timeout is never counted as an "
+            "arrival — the paper reports no closed loop. [Outcomes tables]"
         )
     return out
 
@@ -374,5 +375,5 @@ def findings_section(df: pd.DataFrame) -> tuple[list[str], list[Table]]:
         f"Holm's step-down correction over the {len(found)} tests above (family-wise α = {ALPHA}); the "
         "95 % CIs are per comparison, not corrected. p: two-sided one-sample t-test of the per-seed T_s."
     )
-    src = source_of(plan_runs(df))
+    src = source_of(df[df["task"].isin([*PLAN_TASKS, "memory-eval"])]) if "task" in df else None
     return lines, [Table("The findings' paired tests", pd.DataFrame(recs), note, src)]

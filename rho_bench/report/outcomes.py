@@ -45,15 +45,19 @@ __all__ = [
 NO_PLAN, ARRIVED, COLLISION, TIMEOUT = "no plan", "arrived", "collision", "timeout"
 UNKNOWN_CONTACT, NOT_RUN = "arrived, contacts not stored", "not run"
 
-#: The social-navigation metrics shown beside travel times: (column, heading with unit, digits,
-#: population). Population ``plan``: over the plans that reached; ``closed loop``: over the runs
-#: whose closed loop ran (any ending: a collision's time in the intimate zone counts).
+#: The social-navigation metrics shown beside travel times (:mod:`rho_bench.evaluation.social`:
+#: Hall's zones as centre distances, intimate < 0.45 m and personal < 1.2 m; distinct people met and
+#: time with at least one person in the zone; a minimum distance of inf, nobody present, is left
+#: out): (column, heading with unit, digits, population). ``open loop``: the planned path driven at
+#: the row's yardstick speeds among the recorded people; population ``plan``: over the plans that
+#: reached; ``closed loop``: over the runs whose closed loop ran (any ending: a collision's time in
+#: the intimate zone counts).
 SOCIAL_METRICS: tuple[tuple[str, str, int, str], ...] = (
-    ("social_min_distance_m", "min distance to people (m)", 2, "plan"),
-    ("social_intimate_s", "time < 0.45 m (s)", 2, "plan"),
-    ("social_personal_s", "time < 1.2 m (s)", 2, "plan"),
-    ("social_intimate_people", "people < 0.45 m", 2, "plan"),
-    ("social_personal_people", "people < 1.2 m", 2, "plan"),
+    ("social_min_distance_m", "open loop: min centre distance to people (m)", 2, "plan"),
+    ("social_intimate_s", "open loop: time < 0.45 m (s)", 2, "plan"),
+    ("social_personal_s", "open loop: time < 1.2 m (s)", 2, "plan"),
+    ("social_intimate_people", "open loop: people < 0.45 m", 2, "plan"),
+    ("social_personal_people", "open loop: people < 1.2 m", 2, "plan"),
     ("path_length_m", "path length (m)", 2, "plan"),
     ("path_efficiency", "path efficiency", 3, "plan"),
     ("path_irregularity_rad", "path irregularity (rad)", 2, "plan"),
