@@ -212,3 +212,21 @@ def test_social_metrics_stand_beside_the_rates_and_only_where_stored():
     assert cells["closed loop: time < 0.45 m (s)"].startswith("1.00 ± ")  # seeds: 2.0 and 0.0
     bare = outcome_cells(rows.drop(columns=["social_min_distance_m", "social_intimate_s"]))
     assert not any(k.startswith("open loop") for k in bare)
+
+
+def test_the_solver_table_never_averages_two_yardsticks():
+    from rho_bench.report.tables import solver_summary
+
+    rc = _case2_rows(twins=False)
+    wd = rc.assign(yardstick="weidmann", travel_time_s=rc["travel_time_s"] / 4.0)  # the same plans
+    tables = solver_summary(pd.concat([rc, wd], ignore_index=True))
+    assert [t.title.split(":")[0].rsplit(", ", 1)[1] for t in tables] == [
+        "yardstick robot-crowd",
+        "yardstick weidmann",
+    ]
+    for t, frame in zip(tables, (rc, wd), strict=True):
+        by = t.frame.set_index("solver")
+        col = next(c for c in by.columns if c.startswith("travel time (s), "))
+        assert by.loc["rho", "runs"] == 8  # not 16: one yardstick's rows
+        rho = frame[frame["planner"] == "rho"]["travel_time_s"].mean()
+        assert by.loc["rho", col] == f"{rho:.2f}"

@@ -289,22 +289,27 @@ def _case3(df: pd.DataFrame, scenario: str, table: str) -> list[Finding]:
 
 
 def _closed_loop(df: pd.DataFrame) -> list[str]:
-    """Per scenario with closed-loop endings: the range of collision and timeout rates (per seed,
-    mean ± 95 % CI over seeds) over the planners."""
+    """Per scenario with closed-loop endings (Case 2: per crowd, as its outcome tables): the range of
+    collision and timeout rates over the planners whose closed loop ran, each rate a share of all
+    the planner's runs (per seed, then mean ± 95 % CI over seeds), as the outcome tables give it."""
     runs = plan_runs(df)
     if not len(runs) or "closed_loop_status" not in runs:
         return []
     out = []
-    for scenario, g in runs.groupby("scenario", sort=True):
+    runs = runs.assign(
+        _crowd=runs["crowd"].where(runs["scenario"].astype(str).str.startswith(paper.CASE2_PREFIX))
+    )
+    for (scenario, crowd), g in runs.groupby(["scenario", "_crowd"], sort=True, dropna=False):
         g = g.drop_duplicates(["label", "crowd", "seed", "n_a", "t_plan_s"])
         outcome = closed_loop_outcome(g)
         ran = outcome.isin([ARRIVED, COLLISION, TIMEOUT])
         if not ran.any():
             continue
-        g, outcome = g[ran], outcome[ran]
-        rates = {}
+        rates: dict[str, list[tuple[tuple[float, float, int], str]]] = {}
         for label, h in g.groupby("label"):
             o = outcome[h.index]
+            if not ran[h.index].any():
+                continue
             for what in (COLLISION, TIMEOUT):
                 per = (o == what).astype(float).groupby(h["seed"].to_numpy()).mean()
                 rates.setdefault(what, []).append((mean_ci(per.to_numpy()), str(label)))
@@ -319,9 +324,9 @@ def _closed_loop(df: pd.DataFrame) -> list[str]:
                 f"{fmt_ci(hi[0][0], hi[0][1], 1, 100.0, ' %')} ({hi[1]})"
             )
         n = int(g["seed"].nunique())
+        where = f"{scenario}, crowd {int(crowd)}" if pd.notna(crowd) else f"{scenario} (every planning time)"
         out.append(
-            f"Closed loop on {scenario} (ORCA replay, all crowds and planning times): "
-            + "of the runs whose plan reached: "
+            f"Closed loop on {where}, ORCA replay, of all runs: "
             + "; ".join(parts)
             + f" (per seed, mean ± 95 % CI over {n} seeds); a collision or a timeout is never counted as an "
             "arrival — the paper reports no closed loop. [Outcomes tables]"

@@ -8,6 +8,12 @@ The builders live by case: :mod:`~rho_bench.report.tables_solvers` (runs, solver
 (Table II, crowd met), :mod:`~rho_bench.report.tables_case3` (Tables III, IV, Case 3 crowd met), on
 the pieces of :mod:`~rho_bench.report.table_kit`. They are re-exported here: this is the module the
 report builder and the other report modules import them from.
+
+Beside every travel-time table stands an outcome table (:mod:`~rho_bench.report.outcomes`: plan
+reached, closed-loop arrived / collision / timeout rates, social metrics); labels whose plans are
+identical are merged (:mod:`~rho_bench.report.identical_plans`); every table carries its
+:class:`~rho_bench.report.provenance.Source` (seeds, experiments, code commits). The findings list
+that opens the report is :mod:`~rho_bench.report.findings`.
 """
 
 from __future__ import annotations

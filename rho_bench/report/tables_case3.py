@@ -205,7 +205,7 @@ def table_iv(df: pd.DataFrame) -> list[Table]:
                 source_of(g0),
             )
         )
-        t = outcome_table(g, ["n_a"], f"Outcomes, Case 3.2 city, per N_a, yardstick {ystick}")
+        t = outcome_table(g, [], f"Outcomes, Case 3.2 city, every N_a and path sample, yardstick {ystick}")
         tables += [t] if t is not None else []
     return tables
 
