@@ -214,8 +214,13 @@ def _store(root) -> ResultStore:
 
 def test_tables_iii_and_iv_from_a_tiny_store(tmp_path):
     df = read_results(_store(tmp_path / "r").root)
-    t3 = table_iii(df)
+    every = table_iii(df)
+    t3 = [t for t in every if t.title.startswith("Table III")]
     assert [t.title.split("yardstick ")[1].split(":")[0] for t in t3] == ["robot-crowd", "weidmann"]
+    assert [t.title.split(":")[0] for t in every if t.title.startswith("Outcomes")] == [
+        "Outcomes, Case 3.1 corridor, the 20 min, yardstick robot-crowd",
+        "Outcomes, Case 3.1 corridor, the 20 min, yardstick weidmann",
+    ]  # beside each travel-time table, how its runs ended
     w = t3[1].frame
     assert list(w["time (min)"]) == ["5", "10", "20", "all"]
     # travel time of cg1 in the first period (t = 60, 240): per seed mean, then mean ± CI over seeds
@@ -224,7 +229,8 @@ def test_tables_iii_and_iv_from_a_tiny_store(tmp_path):
 
     m, h, _ = mean_ci(per_seed)
     assert w.loc[0, "cg1+olm (s)"] == fmt_ci(m, h) + " (n=3)"
-    assert w.loc[0, "cg1 paper (s)"] == "192.10"
+    assert "cg1 paper (s)" not in w  # the paper's times stand beside the calibrated yardstick only
+    assert t3[0].frame.loc[0, "cg1 paper (s)"] == "192.10"
     # T_s of rho vs astar over all 20 min: per pair, per seed mean, mean ± CI over seeds
     ts = [
         np.mean(
@@ -236,11 +242,16 @@ def test_tables_iii_and_iv_from_a_tiny_store(tmp_path):
         for s in range(3)
     ]
     m, h, _ = mean_ci(ts)
-    assert w.loc[3, "T_s rho vs astar"] == fmt_ci(m, h, 1, 100.0, " %")
-    assert "T_s rho-guided vs cg2+pum" in w.columns and w.loc[3, "T_s vs astar paper"] == "68.10 %"
+    assert w.loc[3, "T_s rho vs astar: paired"] == fmt_ci(m, h, 1, 100.0, " %")
+    assert "T_s rho-guided vs cg2+pum: paired" in w.columns and w.loc[3, "T_s vs astar paper"] == "68.10 %"
+    # the paper's estimator: ratio of the mean times (per seed over the pairs, then over seeds)
+    pairs = [(60.0, 240.0, 360.0, 1200.0)] * 3
+    tb = np.mean([np.mean([_tt("astar", s, t, "weidmann") for t in pairs[s]]) for s in range(3)])
+    tr = np.mean([np.mean([_tt("rho", s, t, "weidmann") for t in pairs[s]]) for s in range(3)])
+    assert w.loc[3, "T_s rho vs astar: ratio of means"] == f"{100 * (tb - tr) / tb:.1f} %"
 
-    t4 = table_iv(df)
-    assert len(t4) == 2
+    t4 = [t for t in table_iv(df) if t.title.startswith("Table IV")]
+    assert len(t4) == 2 and "3 seeds." in t4[1].note
     f = t4[1].frame
     assert set(f["RHO"]) == {"rho/qp-daqp", "rho-guided/qp-daqp"} and len(f) == 6
     row = f[(f["RHO"] == "rho/qp-daqp") & (f["benchmark"] == "cg1+olm")].iloc[0]
@@ -254,7 +265,7 @@ def test_tables_iii_and_iv_from_a_tiny_store(tmp_path):
             )
         )
     m, h, n = mean_ci(ts)
-    assert row["N_a=20: ours"] == fmt_ci(m, h, 1, 100.0, " %") + " (n=3)"
+    assert row["N_a=20: paired"] == fmt_ci(m, h, 1, 100.0, " %") + " (n=3)"
     assert row["N_a=20: paper"] == "48.77 %"
     assert (f[f["RHO"] == "rho-guided/qp-daqp"]["N_a=0: paper"] == "–").all()
 

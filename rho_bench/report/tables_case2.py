@@ -185,9 +185,8 @@ def _table_ii_one(
                 signs.setdefault((form, label), {}).setdefault(yardstick, set()).add(
                     side if math.isfinite(th) else "tie"
                 )
-            if with_paper:
-                ps = paper.TABLE_II_TS.get(planner, {}).get(c)
-                row["T_s paper"] = f"{100 * ps:.2f} %" if ps is not None else "–"
+            ps = paper.TABLE_II_TS.get(planner, {}).get(c)  # a ratio: beside every yardstick's T_s
+            row["T_s paper"] = f"{100 * ps:.2f} %" if ps is not None else "–"
             rows.append(row)
     named = ", ".join(f"{form} = {ref}" for form, ref in refs.items() if ref)
     title = (
@@ -199,8 +198,8 @@ def _table_ii_one(
     notes = [yardstick_note(yardstick)]
     if not with_paper:
         notes.append(
-            f"The paper's times are not shown here: they stand beside the yardstick calibrated on them "
-            f"({PAPER_YARDSTICK})."
+            f"The paper's times (s) are not shown here: they stand beside the yardstick calibrated on "
+            f"them ({PAPER_YARDSTICK}); its T_s, a ratio, stands beside every yardstick's."
         )
     if groups:
         notes.append(

@@ -12,6 +12,7 @@ from rho_bench.report.identical_plans import SEP, merge_identical
 from rho_bench.report.outcomes import closed_loop_arrival_s, outcome_table, per_seed_mean_ci
 from rho_bench.report.provenance import source_of
 from rho_bench.report.stats import fmt_ci, mean_ci, ratio_of_means_ts
+from rho_bench.report.tables_case2 import PAPER_YARDSTICK
 from rho_bench.report.table_kit import (
     Table,
     fmt_num,
@@ -132,7 +133,7 @@ def table_iii(df: pd.DataFrame) -> list[Table]:
                 m, half, n = mean_ci(_per_seed(sel[sel["label"] == label]))
                 row[f"{label} (s)"] = fmt_ci(m, half) + f" (n={n})"
                 pv = paper.TABLE_III.get(planner, {}).get(int(period))
-                if planner in paper.TABLE_III:
+                if planner in paper.TABLE_III and ystick == PAPER_YARDSTICK:  # times: calibrated one only
                     row[f"{planner} paper (s)"] = fmt_num(pv, 2) if pv is not None else "–"
             for ref in refs:
                 for label in labels:
