@@ -12,7 +12,6 @@ from rho_bench.report.identical_plans import SEP, merge_identical
 from rho_bench.report.outcomes import closed_loop_arrival_s, outcome_table, per_seed_mean_ci
 from rho_bench.report.provenance import source_of
 from rho_bench.report.stats import fmt_ci, mean_ci, ratio_of_means_ts
-from rho_bench.report.tables_case2 import PAPER_YARDSTICK
 from rho_bench.report.table_kit import (
     Table,
     fmt_num,
@@ -25,6 +24,7 @@ from rho_bench.report.table_kit import (
     travel_times,
     yardstick_note,
 )
+from rho_bench.report.tables_case2 import PAPER_YARDSTICK
 
 __all__ = ["table_iii", "table_iv", "case3_crowd_met", "paired_seed_times", "sweep_time_s"]
 
