@@ -149,7 +149,13 @@ def _findings(df: pd.DataFrame, commands: dict[str, str]) -> list[str]:
     lines, tables = findings_section(df)
     if not lines:
         return ["No comparison with the paper in these results.", ""]
-    return lines + [""] + _tables(tables, "", commands)
+    intro = (
+        "Generated from the rows below (rho_bench/report/findings.py), nothing written by hand; each "
+        "number stands in the table named in brackets. CIs: 95 % Student t over seeds, each seed's runs "
+        "averaged first, per comparison; p-values: Holm-adjusted over the tested findings (the table "
+        "under the list)."
+    )
+    return [intro, ""] + lines + [""] + _tables(tables, "", commands)
 
 
 def _with_commits(df: pd.DataFrame) -> pd.DataFrame:
