@@ -60,4 +60,4 @@ def test_the_sentence_says_slower_and_whether_the_ci_excludes_zero():
     rows = _frame()[lambda d: d["yardstick"] == "robot-crowd"]
     text = verdict_sentences(rows, [(("rho", "truth"), ("cg1", "truth"))], [100])
     assert text.startswith("rho+truth against cg1+truth: at crowd 100 4.9 % faster (paired +4.8 ±")
-    assert "4 seeds; the 95 % CI includes 0" in text
+    assert "4 seeds; the uncorrected 95 % CI includes 0" in text

@@ -182,8 +182,8 @@ def verdict_sentences(rows: pd.DataFrame, pairs, crowds: list[int]) -> str:
                 continue
             m, h, n = c["ts_paired"]
             word = "faster" if c["ts_ratio"] > 0 else "slower"
-            sure = ("the 95 % CI excludes 0" if math.isfinite(h) and abs(m) > h
-                    else "the 95 % CI includes 0")  # fmt: skip
+            sure = ("the uncorrected 95 % CI excludes 0" if math.isfinite(h) and abs(m) > h
+                    else "the uncorrected 95 % CI includes 0")  # fmt: skip
             parts.append(f"at crowd {crowd} {abs(100 * c['ts_ratio']):.1f} % {word} (paired "
                          f"{100 * m:+.1f} ± {100 * h:.1f} %, {n} seeds; {sure})")  # fmt: skip
         if parts:
