@@ -189,10 +189,14 @@ def _table_ii_one(
             row["T_s paper"] = f"{100 * ps:.2f} %" if ps is not None else "–"
             rows.append(row)
     named = ", ".join(f"{form} = {ref}" for form, ref in refs.items() if ref)
+    what = (
+        "closed-loop arrival time (s) of the runs that arrived without contact"
+        if yardstick == CLOSED_LOOP
+        else "travel time (s) of the plans that reached"
+    )
     title = (
-        f"Table II, {scenario}, yardstick {yardstick}: travel time (s), mean ± 95 % CI over seeds of the "
-        f"plans that reached; T_s of each RHO form ({named}) vs each: the paper's ratio of means over the "
-        f"paired seeds, and the paired per-seed mean ± 95 % CI with the seeds RHO won (a label's "
+        f"Table II, {scenario}, yardstick {yardstick}: {what}, mean ± 95 % CI over seeds; T_s of each "
+        f"RHO form ({named}) vs each: the paper's ratio of means over the paired seeds, and the paired per-seed mean ± 95 % CI with the seeds RHO won (a label's "
         f"+memory: the memory it planned on)"
     )
     notes = [yardstick_note(yardstick)]
