@@ -196,8 +196,8 @@ def _table_ii_one(
     )
     title = (
         f"Table II, {scenario}, yardstick {yardstick}: {what}, mean ± 95 % CI over seeds; T_s of each "
-        f"RHO form ({named}) vs each: the paper's ratio of means over the paired seeds, and the paired per-seed mean ± 95 % CI with the seeds RHO won (a label's "
-        f"+memory: the memory it planned on)"
+        f"RHO form ({named}) vs each: the paper's ratio of means over the paired seeds, and the paired "
+        f"per-seed mean ± 95 % CI with the seeds RHO won (a label's +memory: the memory it planned on)"
     )
     notes = [yardstick_note(yardstick)]
     if not with_paper:
