@@ -164,12 +164,29 @@ def table_iii(df: pd.DataFrame) -> list[Table]:
 def table_iv(df: pd.DataFrame) -> list[Table]:
     """Paper Table IV (Case 3.2): average T_s of each RHO label vs each benchmark per N_a.
 
-    One table per yardstick; T_s per (seed, path sample) where both succeeded, averaged per seed
-    (the paper's "mean value calculated from three path samples"), mean ± 95 % CI over seeds.
+    One table per city scenario (``case3-city`` and its variants, e.g. ``case3-city-sparse``) and
+    yardstick; T_s per (seed, path sample) where both succeeded, averaged per seed (the paper's "mean
+    value calculated from three path samples"), mean ± 95 % CI over seeds. Each table's note states
+    its seeds, the crowd on the straight start–goal line and the sweep time of its rows.
     """
-    runs = _case3_runs(df, paper.CASE3_CITY)
+    tables: list[Table] = []
+    for scenario in _city_scenarios(df):
+        tables += _table_iv_one(_case3_runs(df, scenario), scenario)
+    return tables
+
+
+def _city_scenarios(df: pd.DataFrame) -> list[str]:
+    """The Case 3.2 scenarios of the rows: ``case3-city`` first, then its variants."""
+    if "scenario" not in df or not len(df):
+        return []
+    names = {str(s) for s in df["scenario"].dropna().unique() if str(s).startswith(paper.CASE3_CITY)}
+    return sorted(names, key=lambda s: (s != paper.CASE3_CITY, s))
+
+
+def _table_iv_one(runs: pd.DataFrame, scenario: str) -> list[Table]:
     if not len(runs):
         return []
+    where = "Case 3.2 city" if scenario == paper.CASE3_CITY else f"Case 3.2 city variant {scenario}"
     tables = []
     for ystick, g0 in runs.groupby("yardstick", sort=True):
         g, groups = merge_identical(g0)
@@ -193,7 +210,7 @@ def table_iv(df: pd.DataFrame) -> list[Table]:
         if not rows:
             continue
         title = (
-            f"Table IV, Case 3.2 city, yardstick {ystick}: average T_s of each RHO label vs each benchmark "
+            f"Table IV, {where}, yardstick {ystick}: average T_s of each RHO label vs each benchmark "
             "per N_a: the paper's ratio of means (of per-seed mean times over the path samples both "
             "planned), and the paired T_s (per path sample, averaged per seed) mean ± 95 % CI over seeds "
             "(n = seeds)"
@@ -206,7 +223,7 @@ def table_iv(df: pd.DataFrame) -> list[Table]:
                 source_of(g0),
             )
         )
-        t = outcome_table(g, [], f"Outcomes, Case 3.2 city, every N_a and path sample, yardstick {ystick}")
+        t = outcome_table(g, [], f"Outcomes, {where}, every N_a and path sample, yardstick {ystick}")
         tables += [t] if t is not None else []
     return tables
 
@@ -237,7 +254,7 @@ def case3_crowd_met(df: pd.DataFrame) -> list[Table]:
     ORCA closed loop's arrival time (s) where it ran.
     """
     tables = []
-    for scenario in (paper.CASE3_CORRIDOR, paper.CASE3_CITY):
+    for scenario in (paper.CASE3_CORRIDOR, *_city_scenarios(df)):
         runs = _case3_runs(df, scenario)
         if not len(runs):
             continue
