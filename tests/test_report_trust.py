@@ -95,6 +95,9 @@ def test_identical_plans_need_every_shared_instance_identical():
     # a failure matches only a failure
     d = [_plan(s, label="cg2+ppum", status="stalled" if s == 0 else "reached") for s in range(3)]
     assert identical_groups(pd.DataFrame(a + d)) == []
+    # two back-ends on one optimum stay two rows of a solver comparison
+    e = [_plan(s, label=lab) for s in range(3) for lab in ("rho/qp-daqp", "rho/qp-quadprog")]
+    assert identical_groups(pd.DataFrame(e)) == []
 
 
 def test_provenance_names_seeds_commits_and_commands():

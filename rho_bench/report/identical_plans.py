@@ -6,7 +6,9 @@ their plans when, on every instance (scenario, crowd, seed, N_a, planning time) 
 stored paths are identical (``path``; where a table lacks the paths, e.g. a ``results.csv``, the
 path's length, its true-density integral and its sharpest turn must all agree to 1e-9) and so are
 their travel times and closed-loop endings (one yardstick: the same path scores the same). The report
-then shows one row labelled ``astar = astar+ppum`` and a finding counts it once.
+then shows one row labelled ``astar = astar+ppum`` and a finding counts it once. Labels of two
+back-ends (``rho/qp-daqp``, ``rho/qp-quadprog``) are never merged: reaching one optimum is what a
+solver comparison measures, not one plan by construction.
 """
 
 from __future__ import annotations
@@ -55,6 +57,12 @@ def fingerprints(rows: pd.DataFrame) -> pd.Series:
     return pd.Series(out, index=rows.index, dtype=object)
 
 
+def _backend(label: str) -> str:
+    """The back-end a label names (``rho/qp-daqp+truth`` → ``qp-daqp``; none: empty)."""
+    head = label.split("+", 1)[0]
+    return head.split("/", 1)[1] if "/" in head else ""
+
+
 def _keyed(rows: pd.DataFrame) -> dict[str, dict[tuple, object]]:
     inst = [c for c in INSTANCE if c in rows]
     fp = fingerprints(rows)
@@ -76,6 +84,8 @@ def identical_groups(rows: pd.DataFrame) -> list[list[str]]:
     parent = {lab: lab for lab in labels}
     for i, a in enumerate(labels):
         for b in labels[i + 1 :]:
+            if _backend(a) != _backend(b):  # two back-ends reaching one optimum are two solvers
+                continue
             shared = set(keyed[a]) & set(keyed[b])
             if not shared or set(keyed[a]) != set(keyed[b]):
                 continue
