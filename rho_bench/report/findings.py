@@ -228,7 +228,7 @@ def _case2(df: pd.DataFrame) -> list[Finding]:
         return []
     out = []
     for exp, g in rows.groupby("experiment", sort=True) if "experiment" in rows else [(None, rows)]:
-        prefix = f"{exp}: " if rows["experiment"].nunique() > 1 else ""
+        prefix = f"{exp}: " if "experiment" in rows and rows["experiment"].nunique() > 1 else ""
         for crowd in sorted(int(c) for c in g["crowd"].dropna().unique()):
             for rho, benches, title in _CASE2:
                 for grp in _merge_benches(g, rho, benches, crowd):
