@@ -96,12 +96,10 @@ def closed_loop_outcome(rows: pd.DataFrame) -> pd.Series:
             elif s == "timeout":
                 out[idx] = TIMEOUT
             continue
+        # no status stored: an arrival time cannot tell a clean run from a collision; without one, a
+        # run that timed out cannot be told from one whose loop never ran ("not run")
         if t is not None and math.isfinite(t.iloc[i]):
             out[idx] = UNKNOWN_CONTACT
-        elif t is not None and status is None and "closed_loop_time_s" in rows:
-            # before closed_loop_status was stored a run that ran but has no arrival time timed out;
-            # a run that never ran cannot be told from it, so say "not run"
-            out[idx] = NOT_RUN
     return out
 
 
