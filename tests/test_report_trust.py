@@ -233,3 +233,19 @@ def test_the_solver_table_never_averages_two_yardsticks():
         assert by.loc["rho", "runs"] == 8  # not 16: one yardstick's rows
         rho = frame[frame["planner"] == "rho"]["travel_time_s"].mean()
         assert by.loc["rho", col] == f"{rho:.2f}"
+
+
+def test_figures_of_the_comparisons_are_drawn_from_their_rows_only(tmp_path):
+    from rho_bench.report import figures_ts as FT
+
+    df = _case2_rows()
+    p = FT.ts_figure(df, tmp_path / "ii.png", "II")
+    assert p is not None and p.stat().st_size > 1000
+    assert FT.ts_figure(df, tmp_path / "iii.png", "III") is None  # no corridor rows
+    assert not (tmp_path / "iii.png").exists()
+    with pytest.raises(ValueError, match="table"):
+        FT.ts_figure(df, tmp_path / "v.png", "V")
+    assert FT.paired_scatter(df, tmp_path / "s.png") is not None
+    assert FT.paired_scatter(df[df["planner"] != "cg1"], tmp_path / "s2.png") is None  # no CG1 + OLM
+    assert FT.plan_time_figure(df, tmp_path / "t.png") is not None
+    assert FT.plan_time_figure(df.iloc[0:0], tmp_path / "t2.png") is None
