@@ -1,4 +1,10 @@
-"""Write the Markdown + PNG report of a result table."""
+"""Write the Markdown + PNG report of a result table.
+
+The report opens with the generated findings (:mod:`rho_bench.report.findings`), then one section
+per entry of :data:`SECTION_BUILDERS` (heading, builder ``df -> list[Table]``, what an empty section
+says): registering a section is one entry there. Each table prints its title, its caption line
+(rows, seeds, command, code commit: :mod:`rho_bench.report.provenance`), the table and its note.
+"""
 
 from __future__ import annotations
 
