@@ -133,9 +133,11 @@ def finish(
     message: str = "",
     tol: float = 1e-6,
     clock: SolveClock | None = None,
+    evaluated: tuple[float, float] | None = None,
 ) -> SubSolution:
     """Build a :class:`SubSolution`: stop the clock started at ``t0`` (``time.perf_counter()``),
-    then take the cost and the exact violation of ``x`` from ``SubProblem.evaluate``.
+    then take the cost and the exact violation of ``x`` from ``SubProblem.evaluate``, or from
+    ``evaluated`` when the family has just evaluated them exactly at ``x``.
 
     Parameters
     ----------
@@ -149,6 +151,14 @@ def finish(
         Exact-check tolerance (m).
     clock : SolveClock, optional
         The family's solver and check times for this solve (:class:`SubSolution` profile fields).
+    evaluated : (float, float), optional
+        ``(cost, violation)`` of ``x`` (m, m) that the family computed with the formulas of
+        ``SubProblem.evaluate`` (eq. 31 and the exact step, length, bounds and segment-clearance
+        excesses) while accepting ``x``; used instead of a second evaluation when ``x`` is a
+        finite ``(nx,)`` vector. Ours: the sequential QP's compiled kernels evaluate every
+        accepted iterate exactly, so repeating it here only cost time
+        (``tests/test_qp_kernels.py`` holds the two to 1e-12 m; the planner's whole-path check
+        stays ``SubProblem``-independent and exact).
     """
     solve_time = time.perf_counter() - t0
     nx = subproblem.nx
@@ -160,7 +170,10 @@ def finish(
             xa = np.full(nx, np.nan)
             message = message or f"solver returned a vector of the wrong size ({np.size(x)} != {nx})"
     t_check = time.perf_counter()
-    cost, viol = subproblem.evaluate(xa, params)
+    if evaluated is not None and np.isfinite(xa).all():
+        cost, viol = evaluated
+    else:
+        cost, viol = subproblem.evaluate(xa, params)
     final_check = time.perf_counter() - t_check
     feasible = bool(viol <= tol)
     if not np.isfinite(xa).all() and status in SUCCESS_STATUSES:

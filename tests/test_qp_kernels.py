@@ -188,3 +188,30 @@ def test_c_form_plans_match_the_reference(case):
     assert r.backend_form.startswith("C"), r.backend_form
     assert mismatches(r, case, world) == []
     assert cap_findings(r) == []
+
+
+@pytest.mark.parametrize("compiled", [pytest.param(True, marks=needs_c), False])
+def test_returned_cost_and_violation_are_the_formulations(compiled: bool):
+    """The family hands ``finish`` its kernels' exact cost and violation at the returned point
+    (with the map-bounds excess) instead of a second evaluation: they must be what
+    ``SubProblem.evaluate`` says, on solved, warm-started and clipped (off-map) starts alike."""
+    from test_solvers_cases import plan_case
+
+    rng = np.random.default_rng(5)
+    checked = 0
+    for seed in (0, 3, 7):
+        params = plan_case(seed)
+        sp = SubProblem(Shape(params.n, params.circles.shape[0], params.density.grid))
+        c = solvers.get("qp-daqp", compiled=compiled).compile(sp)
+        lo, hi = params.box(params.n - 1)
+        for warm in (None, sp.initial_guess(params) + rng.normal(0.0, 0.3, sp.nx), np.clip(
+            sp.initial_guess(params) + rng.normal(0.0, 5.0, sp.nx), lo - 1.0, hi + 1.0
+        )):
+            sol = c.solve(params, warm)
+            cost, viol = sp.evaluate(sol.x, params)
+            assert np.isfinite(sol.x).all()
+            assert sol.cost == pytest.approx(cost, rel=1e-12, abs=1e-12)
+            assert sol.violation == pytest.approx(viol, rel=1e-12, abs=1e-12)
+            assert sol.feasible == (viol <= 1e-6)
+            checked += 1
+    assert checked == 9

@@ -345,8 +345,14 @@ class QPCompiled(CompiledBase):
         xs = W[1:].reshape(-1)
         if status == "max_iterations" and V <= 1e-9:
             status = "feasible"
-        # cost and exact violation of the returned point: the formulation's (finish)
-        return finish(sp, params, xs, status, it, t0, self.build_time_s, message, clock=clock)
+        # cost and exact violation of the returned point: the kernels' exact values at W (point
+        # evaluates every accepted iterate with SubProblem.evaluate's formulas) and its distance
+        # outside the map bounds, which the trust box keeps to the QP's tolerance
+        v_box = _box_excess(xs, lo, hi)
+        return finish(
+            sp, params, xs, status, it, t0, self.build_time_s, message, clock=clock,
+            evaluated=(f, max(V, v_box)),
+        )  # fmt: skip
 
     def _first_point(
         self, params: Params, x: NDArray, goal: NDArray, O: NDArray, R: NDArray, field_: SplineField
@@ -474,6 +480,11 @@ def _daqp_solve_function() -> Callable[..., Any] | None:
     except ImportError:  # pragma: no cover - qpsolvers lists daqp only when it imports
         return None
     return daqp.solve
+
+
+def _box_excess(xs: NDArray, lo: NDArray, hi: NDArray) -> float:
+    """Largest distance (m) of the coordinates ``xs`` (2k,) outside the map box ``[lo, hi]`` (≤ 0 inside)."""
+    return float(max((lo - xs).max(), (xs - hi).max())) if xs.size else float("-inf")
 
 
 def _step_bounds(
