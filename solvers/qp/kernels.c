@@ -4,7 +4,11 @@
  * operations where numpy's is fixed; sums of two terms as a + b):
  *   qp_point  - segment geometry, exact l-inf violation and eq. 31 cost at the waypoints W;
  *   qp_model  - gradient g and PSD Hessian B of the cost model (QPCompiled._model);
- *   qp_rows   - the linearised rows G z <= h (step, gauge, clearance) of one QP.
+ *   qp_rows   - the linearised rows G z <= h (step, gauge, clearance) of one QP;
+ *   qp_prepare - qp_model (when asked), qp_rows, the variable bounds and DAQP's scaled arrays of one
+ *                QP (QPCompiled._generic_step's model, rows, _step_bounds and _daqp_solve's scaling);
+ *   qp_after  - DAQP's answer checked against the rows and bounds, unscaled, and the step's model
+ *                decrease, model violation, step length, carried multipliers and next iterate.
  * Arrays are C-contiguous float64 unless said; shapes in the comments (k segments, m circles,
  * ne polygon edges). The spline is the cubic B-spline of formulations.field.SplineField.
  */
@@ -298,4 +302,113 @@ int qp_rows(int k, int m, int ne, int nv, int use_len, const double *W, const do
     counts[2] = n_c1;
     counts[3] = n_c2;
     return rows;
+}
+
+/* One QP ready for DAQP in units of `scale` (m): qp_model into g, B when need_model, qp_rows into
+ * G, h (returns the rows), the bounds lb, ub (nv) of QPCompiled._generic_step (trust box rho within
+ * the map box lo, hi (2k); step lengths in [0, 2S + 1]; slack in [0, V + S + 1]), and
+ * H = P scale^2 (nv, nv), f = q scale, bu = [ub, h] / scale, bl = [lb / scale, -1e30], sense = 0. */
+int qp_prepare(int k, int m, int ne, int nv, int use_len, int need_model, const double *W,
+               const double *D, const double *ell, const double *E, const double *dist,
+               const double *goal, double beta, double goal_eps, const spline_t *sp,
+               const double *lam, double ridge, const double *cph, const double *sph,
+               const double *c_e, const double *O, const double *R, double S, double L,
+               double kappa, double reach, double reach_extra, const double *lo, const double *hi,
+               double rho, double V, double mu, double scale, double *g, double *B, double *G,
+               double *h, int *ss, int *ee, int *counts, double *Nx, double *Ny, double *nd,
+               double *lb, double *ub, double *H, double *f, double *bu, double *bl, int *sense) {
+    if (need_model) qp_model(k, W, D, ell, goal, beta, goal_eps, sp, lam, ridge, g, B);
+    int rows = qp_rows(k, m, ne, nv, use_len, W, D, ell, E, dist, goal, cph, sph, c_e, O, R, S, L,
+                       kappa, reach, reach_extra, G, h, ss, ee, counts, Nx, Ny, nd);
+    int n2 = 2 * k, isig = nv - 1;
+    for (int i = 0; i < n2; ++i) {
+        double a = lo[i] - W[2 + i], b = hi[i] - W[2 + i];
+        lb[i] = a > -rho ? a : -rho;
+        ub[i] = b < rho ? b : rho;
+    }
+    for (int i = n2; i < isig; ++i) { lb[i] = 0.0; ub[i] = 2.0 * S + 1.0; }
+    lb[isig] = 0.0;
+    ub[isig] = V + S + 1.0;
+    double s2 = scale * scale;
+    memset(H, 0, sizeof(double) * (size_t)nv * nv);
+    for (int i = 0; i < n2; ++i)
+        for (int j = 0; j < n2; ++j) H[(long)i * nv + j] = B[(long)i * n2 + j] * s2;
+    for (int i = n2; i < nv; ++i) H[(long)i * nv + i] = ridge * s2;
+    for (int i = 0; i < n2; ++i) f[i] = g[i] * scale;
+    for (int i = n2; i < isig; ++i) f[i] = 0.0 * scale;
+    f[isig] = mu * scale;
+    for (int i = 0; i < nv; ++i) { bu[i] = ub[i] / scale; bl[i] = lb[i] / scale; sense[i] = 0; }
+    for (int r = 0; r < rows; ++r) { bu[nv + r] = h[r] / scale; bl[nv + r] = -1e30; sense[nv + r] = 0; }
+    return rows;
+}
+
+/* DAQP's answer x (nv, scaled) with exit flag `exitflag` and multipliers lamd (nv + rows):
+ * returns -1 if there is no usable step (exitflag <= 0, x not finite, or z = x scale misses a row
+ * of G z <= h or a bound lb <= z <= ub by more than row_tol), else writes z (nv), the next iterate
+ * Wn = W + [0; dz] (k+1, 2), out = {sigma, dq, v_model, pred, step_inf} (QPCompiled._generic_step)
+ * and, when every row multiplier is finite, the carried multipliers lam_new (k+1: the step rows'
+ * max(lam, 0) c_e summed per segment, then the length row's; returns 1), else returns 0. */
+int qp_after(int k, int m, int nv, int rows, int exitflag, const double *x, const double *lamd,
+             double scale, double row_tol, const double *G, const double *h, const double *lb,
+             const double *ub, const double *g, const double *B, const double *R, const double *dist,
+             double V, double mu, const int *ss, const int *ee, int n_step, const double *c_e,
+             int i_len, const double *W, double *z, double *lam_new, double *Wn, double *out) {
+    if (exitflag <= 0) return -1;
+    for (int i = 0; i < nv; ++i)
+        if (!isfinite(x[i])) return -1;
+    for (int i = 0; i < nv; ++i) z[i] = x[i] * scale;
+    for (int r = 0; r < rows; ++r) {
+        const double *row = G + (long)r * nv;
+        double t = 0.0;
+        for (int j = 0; j < nv; ++j) t += row[j] * z[j];
+        if (t - h[r] > row_tol) return -1;
+    }
+    for (int i = 0; i < nv; ++i)
+        if (z[i] < lb[i] - row_tol || z[i] > ub[i] + row_tol) return -1;
+    int duals = 1;
+    for (int r = 0; r < rows; ++r)
+        if (!isfinite(lamd[nv + r] / scale)) duals = 0;
+    for (int s = 0; s <= k; ++s) lam_new[s] = 0.0;
+    if (duals) {
+        for (int r = 0; r < n_step; ++r) {
+            double zr = lamd[nv + r] / scale;
+            lam_new[ss[r]] += (zr > 0.0 ? zr : 0.0) * c_e[ee[r]];
+        }
+        if (i_len >= 0) {
+            double zr = lamd[nv + i_len] / scale;
+            lam_new[k] = zr > 0.0 ? zr : 0.0;
+        }
+    }
+    int n2 = 2 * k;
+    double sigma = z[nv - 1] > 0.0 ? z[nv - 1] : 0.0;
+    double gd = 0.0, dBd = 0.0;
+    for (int i = 0; i < n2; ++i) gd += g[i] * z[i];
+    for (int j = 0; j < n2; ++j) {
+        double t = 0.0;
+        for (int i = 0; i < n2; ++i) t += z[i] * B[(long)i * n2 + j];
+        dBd += t * z[j];
+    }
+    double dq = gd + 0.5 * dBd;
+    double vm = sigma;
+    if (m > 0) {
+        double vc = -INFINITY;
+        for (int i = 0; i < k * m; ++i)
+            if (R[i % m] - dist[i] > vc) vc = R[i % m] - dist[i];
+        if (vc > vm) vm = vc;
+    }
+    if (0.0 > vm) vm = 0.0;
+    double step_inf = 0.0;
+    for (int i = 0; i < n2; ++i) {
+        double a = fabs(z[i]);
+        if (a > step_inf) step_inf = a;
+    }
+    Wn[0] = W[0];
+    Wn[1] = W[1];
+    for (int i = 0; i < n2; ++i) Wn[2 + i] = W[2 + i] + z[i];
+    out[0] = sigma;
+    out[1] = dq;
+    out[2] = vm;
+    out[3] = -dq + mu * (V - vm);
+    out[4] = step_inf;
+    return duals;
 }

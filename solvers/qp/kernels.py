@@ -89,6 +89,12 @@ def load_library() -> tuple[ctypes.CDLL | None, str]:
     lib.qp_rows.restype = I
     lib.qp_rows.argtypes = [I, I, I, I, I, P, P, P, P, P, P, P, P, P, P, P, D, D, D, D, D]
     lib.qp_rows.argtypes += [P, P, P, P, P, P, P, P]
+    lib.qp_prepare.restype = I
+    lib.qp_prepare.argtypes = [I, I, I, I, I, I, P, P, P, P, P, P, D, D, P, P, D, P, P, P, P, P]
+    lib.qp_prepare.argtypes += [D, D, D, D, D, P, P, D, D, D, D] + [P] * 17
+    lib.qp_after.restype = I
+    lib.qp_after.argtypes = [I, I, I, I, I, P, P, D, D, P, P, P, P, P, P, P, P, D, D, P, P, I, P, I]
+    lib.qp_after.argtypes += [P] * 5
     return lib, f"C ({compiler.version}, {' '.join(FLAGS)}; {'built' if built else 'cached'})"
 
 
@@ -335,6 +341,18 @@ class CKernels:
             for name in ("_g", "_B", "_G", "_h", "_ss", "_ee", "_counts")
         }
         self._Nptr = tuple(self._N[i].ctypes.data for i in range(3))
+        # the fused step (prepare, DAQP, after): bounds, DAQP's scaled arrays, the answer's use
+        self._lb, self._ub, self._z, self._f = (np.empty(nv_max) for _ in range(4))
+        self._H = np.empty(nv_max * nv_max)
+        self._bu, self._bl = np.empty(nv_max + rows_max), np.empty(nv_max + rows_max)
+        self._sense = np.zeros(nv_max + rows_max, dtype=np.intc)
+        self._lam_new = np.empty(k + 1)
+        self._out = np.empty(5)
+        self._W = (np.empty((k + 1, 2)), np.empty((k + 1, 2)))
+        self._fused_ptr = tuple(
+            getattr(self, name).ctypes.data for name in ("_lb", "_ub", "_H", "_f", "_bu", "_bl", "_sense")
+        )
+        self._after_ptr = (self._z.ctypes.data, self._lam_new.ctypes.data)
         self._field: SplineField | None = None
         self._spline = _Spline()
         self._spline_ref = ctypes.byref(self._spline)
@@ -439,6 +457,76 @@ class CKernels:
         G = self._G[: rows * nv].reshape(rows, nv)
         nl = self.k * self.ne if use_len else 0
         return G, self._h[:rows], self._ss[:n_step], self._ee[:n_step], n_step + nl
+
+
+    def prepare(self, need_model, W, D, ell, E, dist, goal, beta, field_, lam, ridge, O, R, S, L,
+                kappa, reach, reach_extra, use_len, nv, lo, hi, rho, V, mu, scale):
+        """One QP for DAQP in units of ``scale`` (m), in one C call: :meth:`model` (into the
+        buffers read by :meth:`after`) when ``need_model``, :meth:`rows`, the variable bounds of
+        ``solvers.qp.sqp._step_bounds`` and DAQP's scaled arrays.
+
+        Returns ``(H (nv, nv), f (nv,), G (rows, nv), bu, bl (nv + rows,), sense (nv + rows,))``:
+        views of buffers, valid until the next call (the numbers ``QPCompiled._daqp_solve``
+        hands DAQP).
+        """
+        self._bind(field_)
+        m = O.shape[0]
+        lam = np.ascontiguousarray(lam, dtype=float)
+        p = self._ptr
+        pE = E.ctypes.data if m else self._slots[0][1][2]
+        pd = dist.ctypes.data if m else self._slots[0][1][3]
+        mb = self.m if m else 0
+        rows = self.lib.qp_prepare(
+            self.k, mb, self.ne, nv, int(use_len), int(need_model),
+            W.ctypes.data, D.ctypes.data, ell.ctypes.data, pE, pd, goal.ctypes.data, beta, _GOAL_EPS,
+            self._spline_ref, lam.ctypes.data, ridge, self._cph, self._sph, self._ce,
+            O.ctypes.data, R.ctypes.data, S, L, kappa, reach, reach_extra, lo.ctypes.data, hi.ctypes.data,
+            rho, V, mu, scale,
+            p["_g"], p["_B"], p["_G"], p["_h"], p["_ss"], p["_ee"], p["_counts"], *self._Nptr,
+            *self._fused_ptr,
+        )  # fmt: skip
+        self._rows, self._nv, self._mb = rows, nv, mb
+        self._use_len = use_len
+        n = nv + rows
+        return (
+            self._H[: nv * nv].reshape(nv, nv),
+            self._f[:nv],
+            self._G[: rows * nv].reshape(rows, nv),
+            self._bu[:n],
+            self._bl[:n],
+            self._sense[:n],
+        )
+
+    def after(self, exitflag, x, lamd, scale, row_tol, R, dist, V, mu, W, slot):
+        """Use DAQP's answer to the QP of the last :meth:`prepare` (one C call).
+
+        Returns None if there is no usable step (DAQP failed, a non-finite answer, or a row or
+        bound missed by more than ``row_tol`` m), else ``(z (nv,), lam_new (k+1,) or None, Wn
+        (k+1, 2), sigma, dq, v_model, pred, step_inf)``: the step (m), the carried step and length
+        multipliers (None unless every row multiplier is finite), the next iterate (written into
+        buffer ``slot``), the slack, the model's decrease of the cost, the model's violation, the
+        predicted merit decrease and the step's ∞-norm (m). Views of buffers, valid until the next
+        call.
+        """
+        nv, rows, k = self._nv, self._rows, self.k
+        n_step = int(self._counts[0])
+        i_len = n_step + k * self.ne if self._use_len else -1
+        x = np.ascontiguousarray(x, dtype=float)
+        lamd = np.ascontiguousarray(lamd, dtype=float)
+        pd = dist.ctypes.data if self._mb else self._slots[0][1][3]
+        Wn = self._W[slot]
+        p = self._ptr
+        code = self.lib.qp_after(
+            k, self._mb, nv, rows, int(exitflag), x.ctypes.data, lamd.ctypes.data, scale, row_tol,
+            p["_G"], p["_h"], self._fused_ptr[0], self._fused_ptr[1], p["_g"], p["_B"], R.ctypes.data, pd,
+            V, mu, p["_ss"], p["_ee"], n_step, self._ce, i_len, W.ctypes.data, *self._after_ptr,
+            Wn.ctypes.data, self._out.ctypes.data,
+        )  # fmt: skip
+        if code < 0:
+            return None
+        o = self._out
+        lam_new = self._lam_new if code == 1 else None
+        return self._z[:nv], lam_new, Wn, float(o[0]), float(o[1]), float(o[2]), float(o[3]), float(o[4])
 
 
 def make(k: int, m: int, cph: NDArray, sph: NDArray, c_e: NDArray, compiled: bool | None = None):

@@ -277,25 +277,50 @@ class QPCompiled(CompiledBase):
         it = 0
         need_model = True
         qp_failures = 0
-        P = np.zeros((nv, nv))
-        P[2 * k :, 2 * k :] = np.eye(nt + 1) * opt.ridge
-        q = np.zeros(nv)
-        q[isig] = mu
-        lb = np.empty(nv)
-        ub = np.empty(nv)
+        # DAQP with the C kernels and no recorder: one C call builds the QP, one uses the answer
+        fused = self._daqp is not None and isinstance(kern, kernels.CKernels) and current_recorder() is None
+        if not fused:
+            P = np.zeros((nv, nv))
+            P[2 * k :, 2 * k :] = np.eye(nt + 1) * opt.ridge
+            q = np.zeros(nv)
+            q[isig] = mu
+            lb = np.empty(nv)
+            ub = np.empty(nv)
         for it in range(1, opt.max_iter + 1):  # noqa: B007 - it is reported
-            if need_model:
-                g, B = kern.model(W, D, ell, goal, beta, field_, lam, opt.ridge)
-                P[: 2 * k, : 2 * k] = B
-                q[: 2 * k] = g
-                need_model = False
             reach = 2.0 * np.sqrt(2.0) * rho
-            G, h, ss, ee, i_len = kern.rows(
-                W, D, ell, E, dist, goal, O, R, S, L, kappa, reach, opt.reach, use_len, nv
-            )
-            _step_bounds(lb, ub, W, lo, hi, rho, S, V, use_len)
-            z, zrow = self._qp(P, q, G, h, lb, ub, S, it)
-            if z is None:
+            if fused:
+                step = self._fused_step(
+                    need_model, W, D, ell, E, dist, goal, beta, field_, lam, O, R, S, L, reach,
+                    use_len, nv, lo, hi, rho, V, 1 - cur,
+                )  # fmt: skip
+                need_model = False
+                if step is not None:
+                    z, lam_new, Wn, sigma, dq, v_model, pred, step_inf = step
+                    dx = z[: 2 * k]
+            else:
+                if need_model:
+                    g, B = kern.model(W, D, ell, goal, beta, field_, lam, opt.ridge)
+                    P[: 2 * k, : 2 * k] = B
+                    q[: 2 * k] = g
+                    need_model = False
+                G, h, ss, ee, i_len = kern.rows(
+                    W, D, ell, E, dist, goal, O, R, S, L, kappa, reach, opt.reach, use_len, nv
+                )
+                _step_bounds(lb, ub, W, lo, hi, rho, S, V, use_len)
+                z, zrow = self._qp(P, q, G, h, lb, ub, S, it)
+                step = None if z is None else z
+                if z is not None:
+                    dx = z[: 2 * k]
+                    sigma = max(float(z[isig]), 0.0)
+                    dq = float(g @ dx + 0.5 * dx @ B @ dx)
+                    v_model = max(sigma, float((R[None, :] - dist).max()) if dist is not None else 0.0, 0.0)
+                    pred = -dq + mu * (V - v_model)
+                    step_inf = float(np.max(np.abs(dx))) if dx.size else 0.0
+                    lam_new = (
+                        None if zrow is None else _row_duals(zrow, ss, ee, c_e, i_len if use_len else None, k)
+                    )
+                    Wn = None
+            if step is None:
                 qp_failures += 1
                 if qp_failures >= 4 or rho < opt.xtol:
                     status = "feasible" if V <= 1e-9 and it > qp_failures else "solver_error"
@@ -303,20 +328,14 @@ class QPCompiled(CompiledBase):
                     break
                 rho *= 0.25
                 continue
-            dx = z[: 2 * k]
-            sigma = max(float(z[isig]), 0.0)
-            dq = float(g @ dx + 0.5 * dx @ B @ dx)
-            v_model = max(sigma, float((R[None, :] - dist).max()) if dist is not None else 0.0, 0.0)
-            pred = -dq + mu * (V - v_model)
-            step_inf = float(np.max(np.abs(dx))) if dx.size else 0.0
-            lam_new = None if zrow is None else _row_duals(zrow, ss, ee, c_e, i_len if use_len else None, k)
             if pred <= opt.ftol * (1.0 + abs(f)) or step_inf <= opt.xtol:
                 status = "optimal" if V <= 1e-9 else "infeasible"
                 if lam_new is not None:
-                    lam = lam_new
+                    lam = lam_new.copy() if fused else lam_new
                 break
-            Wn = W.copy()
-            Wn[1:] += dx.reshape(k, 2)
+            if Wn is None:
+                Wn = W.copy()
+                Wn[1:] += dx.reshape(k, 2)
             Dn, elln, En, distn, Vn, fn = kern.point(Wn, 1 - cur, O, R, S, L, goal, beta, density, field_)
             phin = fn + mu * Vn
             ratio = (phi - phin) / pred
@@ -324,7 +343,7 @@ class QPCompiled(CompiledBase):
                 W, D, ell, E, dist, V, f, phi = Wn, Dn, elln, En, distn, Vn, fn, phin
                 cur = 1 - cur
                 if lam_new is not None:
-                    lam = lam_new
+                    lam = lam_new.copy() if fused else lam_new
                 need_model = True
                 if ratio > 0.75 and step_inf >= 0.9 * rho:
                     rho = min(2.0 * rho, rho_max)
@@ -342,7 +361,7 @@ class QPCompiled(CompiledBase):
                     break
         # warm duals for the next (shifted) sub-problem
         self._lam = np.concatenate([lam[1:k], lam[k - 1 : k], lam[k:]])
-        xs = W[1:].reshape(-1)
+        xs = W[1:].reshape(-1).copy()  # (W may be a buffer of the kernels)
         if status == "max_iterations" and V <= 1e-9:
             status = "feasible"
         # cost and exact violation of the returned point: the kernels' exact values at W (point
@@ -369,6 +388,28 @@ class QPCompiled(CompiledBase):
             W = np.vstack([params.start, x.reshape(k, 2)])
             geometry = kern.point(W, 0, O, R, S, L, goal, beta, density, field_)
         return W, geometry
+
+    def _fused_step(
+        self, need_model, W, D, ell, E, dist, goal, beta, field_, lam, O, R, S, L, reach, use_len, nv,
+        lo, hi, rho, V, slot,
+    ):  # fmt: skip
+        """One outer iteration's QP through DAQP with the C kernels: ``kern.prepare`` (the cost
+        model when ``need_model``, the rows, the bounds and DAQP's arrays scaled by ``S``, as
+        :meth:`_daqp_solve` scales them), DAQP, and ``kern.after`` (the row check of
+        :meth:`_daqp_solve`, then the step's figures and the next iterate in buffer ``slot``).
+
+        Returns None when the QP gave no usable step, else what ``CKernels.after`` returns.
+        """
+        opt, kern = self.opt, self._kern
+        H, fq, G, bu, bl, sense = kern.prepare(
+            need_model, W, D, ell, E, dist, goal, beta, field_, lam, opt.ridge, O, R, S, L,
+            self.margin, reach, opt.reach, use_len, nv, lo, hi, rho, V, opt.penalty, S,
+        )  # fmt: skip
+        clock = self._clock
+        with clock.solver():
+            x, _, exitflag, info = self._daqp(H, fq, G, bu, bl, sense, **self.solver_kwargs)
+        clock.add_own(info["solve_time"] + info["setup_time"])
+        return kern.after(exitflag, x, info["lam"], S, self.row_tol, R, dist, V, opt.penalty, W, slot)
 
     def _qp(self, P, q, G, h, lb, ub, scale: float = 1.0, iteration: int = 0):
         """Solve the QP in units of ``scale`` (m): ``Δ = scale · z``; rows divided by ``scale``.

@@ -19,6 +19,10 @@ every tree, the ratio to the first back-end, the back-end's form (CasADi compile
 and each plan's profile split (best-round plan) when it keeps one; at the end, the median over the
 maps of every line and its ratio to the pure-Python A*'s median (the issue's table). Compile time is
 excluded (one untimed plan first). Figures only; nothing is asserted.
+
+``--clock cpu`` times each plan by this process's CPU time (``time.process_time``) instead of the
+wall clock: on a machine shared with other jobs a plan's wall time includes the time it waited for
+a core, its CPU time does not (the plans' own profile splits stay wall-clock figures).
 """
 
 from __future__ import annotations
@@ -56,12 +60,16 @@ def _load(tree: Path) -> dict[str, Any]:
     }
 
 
+_CLOCK = {"wall": time.perf_counter, "cpu": time.process_time}
+_clock = time.perf_counter
+
+
 def _best(fn: Any, rounds: int) -> tuple[float, Any]:
     best, out = math.inf, None
     for _ in range(rounds):
-        t0 = time.perf_counter()
+        t0 = _clock()
         r = fn()
-        dt = time.perf_counter() - t0
+        dt = _clock() - t0
         if dt < best:
             best, out = dt, r
     return best, out
@@ -86,7 +94,10 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0])
     ap.add_argument("--rounds", type=int, default=7)
     ap.add_argument("--backend", action="append", metavar="NAME[:KEY=VALUE,...]")
+    ap.add_argument("--clock", choices=sorted(_CLOCK), default="wall", help="wall (default) or cpu time")
     args = ap.parse_args()
+    global _clock
+    _clock = _CLOCK[args.clock]
     backends = [_backend(b) for b in (args.backend or ["qp-daqp"])]
     trees = [(t.split("=", 1)[0], Path(t.split("=", 1)[1]).resolve()) for t in args.tree]
     loaded = {label: _load(path) for label, path in trees}
