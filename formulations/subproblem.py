@@ -23,6 +23,7 @@ are a box on the decision variables, ``Params.box``, that every back-end applies
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -165,7 +166,7 @@ class Params:
 
 def _finite(v: float) -> bool:
     try:
-        return bool(np.isfinite(float(v)))
+        return math.isfinite(float(v))
     except (TypeError, ValueError):
         return False
 
@@ -213,7 +214,7 @@ class SubProblem:
             raise ValueError(f"n: params are for n = {params.n} waypoints, the shape has n = {self.n}")
         for name in ("start", "goal"):
             p = getattr(params, name)
-            if p.shape != (2,) or not np.isfinite(p).all():
+            if p.shape != (2,) or not (math.isfinite(p[0]) and math.isfinite(p[1])):
                 raise ValueError(f"{name}: expected a finite (x, y) in m, got {p}")
         for name in ("d_I", "d_l", "d_r"):
             v = getattr(params, name)
@@ -227,7 +228,8 @@ class SubProblem:
             raise ValueError(f"d_e2g: must be a finite distance >= 0 m, got {params.d_e2g}")
         b = params.bounds
         if b is not None:
-            if b.shape != (4,) or not np.isfinite(b).all() or not (b[0] < b[1] and b[2] < b[3]):
+            finite = b.shape == (4,) and all(map(math.isfinite, b.tolist()))
+            if not finite or not (b[0] < b[1] and b[2] < b[3]):
                 raise ValueError(
                     f"bounds: expected finite (x_min, x_max, y_min, y_max) in m with min < max, got {b}"
                 )
@@ -237,10 +239,11 @@ class SubProblem:
         c = params.circles
         if c.shape != (self.m, 3):
             raise ValueError(f"circles: expected shape ({self.m}, 3) for this shape, got {c.shape}")
-        if not np.isfinite(c).all():
+        # (a finite sum means all finite; one reduction each: this runs before every solve)
+        if not math.isfinite(float(c.sum())) and not np.isfinite(c).all():
             j = int(np.argmax(~np.all(np.isfinite(c), axis=1)))
             raise ValueError(f"circles: obstacle {j} is not finite: {c[j]}")
-        if np.any(c[:, 2] <= 0):
+        if c.shape[0] and float(c[:, 2].min()) <= 0:
             j = int(np.argmax(c[:, 2] <= 0))
             raise ValueError(f"circles: obstacle {j} has radius {c[j, 2]} m; radii must be > 0")
         d = params.density
