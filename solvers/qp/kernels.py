@@ -354,8 +354,22 @@ class CKernels:
         )
         self._after_ptr = (self._z.ctypes.data, self._lam_new.ctypes.data)
         self._field: SplineField | None = None
+        self._ptrs: dict[int, tuple[NDArray, int]] = {}
         self._spline = _Spline()
         self._spline_ref = ctypes.byref(self._spline)
+
+    def _ptr_of(self, a: NDArray) -> int:
+        """``a.ctypes.data``, remembered per array object (building the ``ctypes`` view costs
+        more than the arithmetic of a kernel call at this size; the arrays passed are those of
+        one solve: its goal, circles, bounds and the kernels' own slot buffers)."""
+        hit = self._ptrs.get(id(a))
+        if hit is not None and hit[0] is a:
+            return hit[1]
+        if len(self._ptrs) > 256:
+            self._ptrs.clear()
+        p = a.ctypes.data
+        self._ptrs[id(a)] = (a, p)  # the reference keeps the id from being reused
+        return p
 
     def _bind(self, field_: SplineField) -> None:
         """Point the C spline struct at ``field_``'s tables (kept alive while bound)."""
@@ -370,19 +384,20 @@ class CKernels:
         self._field, self._field_arrays = field_, arrays
 
     def point(self, W, slot, O, R, S, L, goal, beta, density, field_):
+        ptr = self._ptr_of
         self._bind(field_)
         (D, ell, E, dist, f), (pD, pl, pE, pd, pf) = self._slots[slot]
         m = O.shape[0]
         V = self.lib.qp_point(
             self.k,
             m,
-            W.ctypes.data,
-            goal.ctypes.data,
+            ptr(W),
+            ptr(goal),
             beta,
             _GOAL_EPS,
             self._spline_ref,
-            O.ctypes.data,
-            R.ctypes.data,
+            ptr(O),
+            ptr(R),
             S,
             L,
             pD,
@@ -396,19 +411,20 @@ class CKernels:
         return D, ell, E[:, :m], dist[:, :m], V, float(f[0])
 
     def model(self, W, D, ell, goal, beta, field_, lam, ridge):
+        ptr = self._ptr_of
         self._bind(field_)
         lam = np.ascontiguousarray(lam, dtype=float)
         p = self._ptr
         self.lib.qp_model(
             self.k,
-            W.ctypes.data,
-            D.ctypes.data,
-            ell.ctypes.data,
-            goal.ctypes.data,
+            ptr(W),
+            ptr(D),
+            ptr(ell),
+            ptr(goal),
             beta,
             _GOAL_EPS,
             self._spline_ref,
-            lam.ctypes.data,
+            ptr(lam),
             ridge,
             p["_g"],
             p["_B"],
@@ -416,12 +432,13 @@ class CKernels:
         return self._g, self._B
 
     def rows(self, W, D, ell, E, dist, goal, O, R, S, L, kappa, reach, reach_extra, use_len, nv):
+        ptr = self._ptr_of
         m = O.shape[0]
         if m and self.m != m:
             raise ValueError(f"circles: the kernels were built for {self.m} circles, got {m}")
         p = self._ptr
-        pE = E.ctypes.data if m else self._slots[0][1][2]
-        pd = dist.ctypes.data if m else self._slots[0][1][3]
+        pE = ptr(E) if m else self._slots[0][1][2]
+        pd = ptr(dist) if m else self._slots[0][1][3]
         # E and dist are views (k, m[, 2]) of (k, m_buf[, 2]) buffers: the C indexes with the buffer's m
         mb = self.m if m else 0
         rows = self.lib.qp_rows(
@@ -430,17 +447,17 @@ class CKernels:
             self.ne,
             nv,
             int(use_len),
-            W.ctypes.data,
-            D.ctypes.data,
-            ell.ctypes.data,
+            ptr(W),
+            ptr(D),
+            ptr(ell),
             pE,
             pd,
-            goal.ctypes.data,
+            ptr(goal),
             self._cph,
             self._sph,
             self._ce,
-            O.ctypes.data,
-            R.ctypes.data,
+            ptr(O),
+            ptr(R),
             S,
             L,
             kappa,
@@ -470,17 +487,18 @@ class CKernels:
         hands DAQP).
         """
         self._bind(field_)
+        ptr = self._ptr_of
         m = O.shape[0]
         lam = np.ascontiguousarray(lam, dtype=float)
         p = self._ptr
-        pE = E.ctypes.data if m else self._slots[0][1][2]
-        pd = dist.ctypes.data if m else self._slots[0][1][3]
+        pE = ptr(E) if m else self._slots[0][1][2]
+        pd = ptr(dist) if m else self._slots[0][1][3]
         mb = self.m if m else 0
         rows = self.lib.qp_prepare(
             self.k, mb, self.ne, nv, int(use_len), int(need_model),
-            W.ctypes.data, D.ctypes.data, ell.ctypes.data, pE, pd, goal.ctypes.data, beta, _GOAL_EPS,
-            self._spline_ref, lam.ctypes.data, ridge, self._cph, self._sph, self._ce,
-            O.ctypes.data, R.ctypes.data, S, L, kappa, reach, reach_extra, lo.ctypes.data, hi.ctypes.data,
+            ptr(W), ptr(D), ptr(ell), pE, pd, ptr(goal), beta, _GOAL_EPS,
+            self._spline_ref, ptr(lam), ridge, self._cph, self._sph, self._ce,
+            ptr(O), ptr(R), S, L, kappa, reach, reach_extra, ptr(lo), ptr(hi),
             rho, V, mu, scale,
             p["_g"], p["_B"], p["_G"], p["_h"], p["_ss"], p["_ee"], p["_counts"], *self._Nptr,
             *self._fused_ptr,
@@ -509,18 +527,19 @@ class CKernels:
         call.
         """
         nv, rows, k = self._nv, self._rows, self.k
+        ptr = self._ptr_of
         n_step = int(self._counts[0])
         i_len = n_step + k * self.ne if self._use_len else -1
         x = np.ascontiguousarray(x, dtype=float)
         lamd = np.ascontiguousarray(lamd, dtype=float)
-        pd = dist.ctypes.data if self._mb else self._slots[0][1][3]
+        pd = ptr(dist) if self._mb else self._slots[0][1][3]
         Wn = self._W[slot]
         p = self._ptr
         code = self.lib.qp_after(
             k, self._mb, nv, rows, int(exitflag), x.ctypes.data, lamd.ctypes.data, scale, row_tol,
-            p["_G"], p["_h"], self._fused_ptr[0], self._fused_ptr[1], p["_g"], p["_B"], R.ctypes.data, pd,
-            V, mu, p["_ss"], p["_ee"], n_step, self._ce, i_len, W.ctypes.data, *self._after_ptr,
-            Wn.ctypes.data, self._out.ctypes.data,
+            p["_G"], p["_h"], self._fused_ptr[0], self._fused_ptr[1], p["_g"], p["_B"], ptr(R), pd,
+            V, mu, p["_ss"], p["_ee"], n_step, self._ce, i_len, ptr(W), *self._after_ptr,
+            ptr(Wn), self._out.ctypes.data,
         )  # fmt: skip
         if code < 0:
             return None
