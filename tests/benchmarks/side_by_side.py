@@ -16,7 +16,8 @@ loaded machine slows every tree alike. Printed per seed: best-of-``rounds`` plan
 pure-Python A* yardstick (``test_bench_solvers.astar_yardstick`` of the current tree), our compiled
 A* and RHO on every ``--backend NAME[:KEY=VALUE,...]`` (repeatable; values are Python literals) for
 every tree, the ratio to the first back-end, the back-end's form (CasADi compiled or interpreted),
-and each plan's profile split (best-round plan) when it keeps one; at the end, the median over the
+and each plan's profile split (best-round plan) when it keeps one, with its whole plan over the
+solver's own reported time and the inner (solver) iterations per sub-problem; at the end, the median over the
 maps of every line and its ratio to the pure-Python A*'s median (the issue's table). Compile time is
 excluded (one untimed plan first). Figures only; nothing is asserted.
 
@@ -143,7 +144,15 @@ def main() -> None:
             prof = getattr(r, "profile", None)
             if prof:
                 parts = ", ".join(f"{k} {1e3 * v:.1f}" for k, v in prof.items() if v == v)
-                print(f"  profile {key}: {parts}")
+                own = prof.get("solver_own", math.nan)
+                ratio = f"; plan / solver_own {r.plan_time_s / own:.1f}x" if own == own and own > 0 else ""
+                print(f"  profile {key}: {parts}{ratio}")
+                its = sorted(rec.iterations for rec in r.iterations)
+                if its:
+                    print(
+                        f"  inner iterations per sub-problem {key}: median {its[len(its) // 2]}, "
+                        f"max {its[-1]}, total {sum(its)} over {len(its)}"
+                    )
 
     _summary(medians, len(args.seeds))
 
