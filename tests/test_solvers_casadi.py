@@ -215,3 +215,33 @@ def test_bad_params_raise_value_error(compiled):
     other = DensityMap(Grid((0.0, 0.0), 0.5, (40, 40)), np.ones((40, 40)))
     with pytest.raises(ValueError, match="density"):
         compiled["casadi-ipopt"].solve(Params(**{**vars(params), "density": other}))
+
+
+@pytest.mark.parametrize("convexify", ["eigen-clip", "regularize"])
+def test_casadi_own_convexification_is_a_variant_that_never_crashes(convexify):
+    """``convexify`` other than ``"callback"``: sqpmethod's own ``convexify_strategy`` on the
+    unclipped exact Hessian (no Python callback in the graph). Each solve either ends at the
+    callback's optimum or reports a failure status with its message (CasADi 3.8.2's eigen-clip
+    aborts on some sub-problems, see ``CasadiOptions.convexify``); it never raises."""
+    solved = 0
+    for seed in range(4):
+        sp, params = _scenario(seed)
+        own = backends()["casadi-sqp"](convexify=convexify, fallback=False).compile(sp)
+        assert own.nlp._hessian_clip is False
+        sol = own.solve(params)
+        ref = backends()["casadi-sqp"](fallback=False).compile(sp).solve(params)
+        assert ref.success
+        if sol.success:
+            assert sp.is_feasible(sol.x, params)
+            assert abs(sol.cost - ref.cost) <= 0.02 * ref.cost
+            solved += 1
+        else:
+            assert sol.status in ("solver_error", "max_iterations", "infeasible") and sol.message
+    assert solved >= 2
+
+
+def test_convexify_is_checked_and_sqp_only():
+    with pytest.raises(ValueError, match="convexify"):
+        backends()["casadi-sqp"](convexify="clip-harder")
+    with pytest.raises(ValueError, match="do not apply"):
+        backends()["casadi-ipopt"](convexify="eigen-clip")

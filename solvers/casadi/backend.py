@@ -63,6 +63,8 @@ __all__ = ["CasadiOptions", "CasadiBackend", "CasadiCompiled", "SQP_DEFAULTS", "
 PLUGINS: dict[str, str] = {"ipopt": "ipopt", "sqp": "sqpmethod"}
 #: Warm-start modes of :class:`CasadiOptions`.
 WARM_STARTS = ("primal-dual", "primal", "none")
+#: How ``casadi-sqp`` makes its Hessian positive definite (:class:`CasadiOptions` ``convexify``).
+CONVEXIFY = ("callback", "eigen-clip", "eigen-reflect", "regularize")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -179,6 +181,16 @@ class CasadiOptions:
         failed cold attempt.
     hessian_floor : float
         Eigenvalue floor (> 0) of the eigen-clipped exact Hessian of ``sqpmethod``.
+    convexify : {"callback", "eigen-clip", "eigen-reflect", "regularize"}
+        How ``sqpmethod`` (``casadi-sqp``) gets a positive definite Hessian: ``"callback"``
+        (default) eigen-clips the exact Hessian to ``hessian_floor`` in our numpy callback; the
+        others hand it over unclipped and set ``sqpmethod``'s own ``convexify_strategy`` to that
+        name with ``convexify_margin = hessian_floor`` (no Python in the solve loop): a measured
+        variant. On CasADi 3.8.2 (compiled form, DAQP, no fallback, the four sub-problems of
+        ``tests/test_solvers_casadi.py``) ``"eigen-clip"`` and ``"eigen-reflect"`` reach the
+        callback's optimum in the callback's 7/8/10 iterations on three and abort the fourth at
+        its second iteration ("Evaluation failed"; also with OSQP, and with ``max_iter_eig`` 500;
+        QRQP does not abort but stops at 40 iterations on two), ``"regularize"`` needs 10-40.
     ipopt, ipopt_warm : mapping
         IPOPT options merged over the defaults (quiet, ``max_iter`` 200, ``max_wall_time`` 10 s,
         ``mu_strategy`` adaptive), and extra options of the warm instance (``casadi-ipopt`` only).
@@ -208,6 +220,7 @@ class CasadiOptions:
     warm_start: str = "primal-dual"
     fallback: bool = True
     hessian_floor: float = 1e-6
+    convexify: str = "callback"
     ipopt: Mapping[str, Any] = field(default_factory=dict)
     ipopt_warm: Mapping[str, Any] = field(default_factory=dict)
     sqpmethod: Mapping[str, Any] = field(default_factory=dict)
@@ -230,6 +243,7 @@ class CasadiOptions:
             freeze(self, name, check_bool(name, getattr(self, name)))
         freeze(self, "window_m", check_float("window_m", self.window_m, 0.0, True, True, "m"))
         check_choice("warm_start", self.warm_start, WARM_STARTS)
+        check_choice("convexify", self.convexify, CONVEXIFY)
         freeze(self, "hessian_floor", check_float("hessian_floor", self.hessian_floor, 0.0, strict=True))
         for name in ("ipopt", "ipopt_warm", "sqpmethod", "qpsol_options"):
             freeze(self, name, check_mapping(name, getattr(self, name)))
@@ -293,6 +307,7 @@ class CasadiCompiled(CompiledBase):
                 reach=reach,
                 compiler=compiler,
                 compile_flags=opt.compile_flags,
+                hessian_clip=opt.convexify == "callback",
             )
 
         try:
@@ -333,6 +348,8 @@ class CasadiCompiled(CompiledBase):
         else:
             sqp = {**SQP_DEFAULTS, **({} if opt.max_iter is None else {"max_iter": opt.max_iter})}
             qp_opts = {"error_on_fail": False, **opt.qpsol_options}
+            if opt.convexify != "callback":
+                sqp.update(convexify_strategy=opt.convexify, convexify_margin=opt.hessian_floor)
             sqp.update(qpsol=opt.qpsol, qpsol_options=qp_opts, **opt.sqpmethod)
             opts = {**base, **self.nlp.derivatives.get(self.plugin, {}), **sqp}
             self._cold = self._warm = self.nlp.runner(ca.nlpsol(fname, self.plugin, self.nlp.problem, opts))
@@ -489,7 +506,8 @@ class CasadiBackend(BackendBase):
 
     def __init__(self, solver: str, **options: object) -> None:
         super().__init__(solver, **options)
-        other = ("sqpmethod", "qpsol", "qpsol_options") if solver == "ipopt" else ("ipopt", "ipopt_warm")
+        sqp_only = ("sqpmethod", "qpsol", "qpsol_options", "convexify")
+        other = sqp_only if solver == "ipopt" else ("ipopt", "ipopt_warm")
         wrong = [k for k in other if k in options]
         if wrong:
             raise ValueError(f"options: {wrong} do not apply to {self.name}")

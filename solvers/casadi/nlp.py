@@ -18,6 +18,7 @@ keep every iterate inside the window and SQP steps finite.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import casadi as ca
@@ -86,6 +87,8 @@ class CasadiNLP:
     ``start ± reach``; without, all ``n_coef``. The window keeps every CasADi function call cheap
     whatever the map size (each call copies ``p``). The constraint rows follow
     :data:`formulations.CONSTRAINT_GROUPS` and the row order of ``SubProblem.constraint_values``.
+    ``hessian_clip`` False hands ``sqpmethod`` the exact Lagrangian Hessian unclipped (for its own
+    ``convexify_strategy``); True (default) eigen-clips it to ``hessian_floor`` in a callback.
     """
 
     def __init__(
@@ -98,6 +101,7 @@ class CasadiNLP:
         reach: float | None = None,
         compiler: Compiler | None = None,
         compile_flags: tuple[str, ...] = DEFAULT_FLAGS,
+        hessian_clip: bool = True,
     ) -> None:
         self.subproblem = subproblem
         n, m, nx = subproblem.n, subproblem.m, subproblem.nx
@@ -124,6 +128,7 @@ class CasadiNLP:
         #: What compiling the SX functions as C did (None: interpreted).
         self.codegen: CodegenReport | None = None
         self._hessian_floor, self._hessian_cap = hessian_floor, hessian_cap
+        self._hessian_clip = hessian_clip
         x = ca.MX.sym("x", nx)
         p = ca.MX.sym("p", self.n_p)
         if density_mode == "bspline":
@@ -248,7 +253,7 @@ class CasadiNLP:
         # sqpmethod needs a positive definite Hessian for its QP; CasADi's "regularize" (a
         # Gershgorin shift) is so conservative that convergence turns linear and slow, and
         # its "eigen-clip" misbehaves in 3.8.2, so the exact Hessian is eigen-clipped here.
-        self._clip = _EigenClip(self.nx, self._hessian_floor, self._hessian_cap)
+        self._clip = self._hessian_clipper()
         self.derivatives["sqpmethod"] = {
             "jac_fg": ca.Function(
                 "nlp_jac_fg", [x, p], sx_jac_fg(x, pss, G), xp, ["f", "grad_f_x", "g", "jac_g_x"]
@@ -262,6 +267,14 @@ class CasadiNLP:
             ),
         }
         return f_mx, g_mx
+
+    def _hessian_clipper(self) -> Callable[[Any], Any]:
+        """The eigen-clip of ``sqpmethod``'s Hessian (:class:`_EigenClip`), or the identity when
+        ``hessian_clip`` is False (then ``sqpmethod``'s own ``convexify_strategy`` must make it
+        positive definite)."""
+        if not self._hessian_clip:
+            return lambda H: H
+        return _EigenClip(self.nx, self._hessian_floor, self._hessian_cap)
 
     def _compiled_derivatives(
         self,
@@ -297,7 +310,7 @@ class CasadiNLP:
         }
         Ud = ca.densify(U)
         H = Ud + Ud.T - ca.diag(ca.diag(Ud))
-        self._clip = _EigenClip(self.nx, self._hessian_floor, self._hessian_cap)
+        self._clip = self._hessian_clipper()
         self.derivatives["sqpmethod"] = {
             "jac_fg": ca.Function(
                 "nlp_jac_fg",
