@@ -194,6 +194,14 @@ class CasadiOptions:
     ipopt, ipopt_warm : mapping
         IPOPT options merged over the defaults (quiet, ``max_iter`` 200, ``max_wall_time`` 10 s,
         ``mu_strategy`` adaptive), and extra options of the warm instance (``casadi-ipopt`` only).
+        Measured (issue 24; development maps: random seeds 100-103; rule fixed beforehand: same
+        statuses, eq. 31 path cost within 0.5 %, then the fewest IPOPT iterations, ≥ 10 % saved):
+        baseline 2453 iterations; warm ``mu_init`` 1e-4 or 1e-8 and ``nlp_scaling_method`` none
+        change nothing (the adaptive barrier ignores ``mu_init``); ``mu_oracle`` probing 1844,
+        warm ``mu_max`` 1e-2 1878, warm probing 2170, cold monotone 2112, warm monotone 2439,
+        warm never-monotone globalization 2508; every saving candidate plans seed 102 1.5 %
+        cheaper (others +2.5 % on seed 101), so none passed and the defaults stay. Most of the
+        iterations are the near-goal sub-problems that hit the 200 cap, then retry.
     sqpmethod : mapping
         ``sqpmethod`` options merged over :data:`SQP_DEFAULTS` (``casadi-sqp`` only).
     qpsol : str
