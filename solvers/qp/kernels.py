@@ -89,6 +89,12 @@ def load_library() -> tuple[ctypes.CDLL | None, str]:
     lib.qp_rows.restype = I
     lib.qp_rows.argtypes = [I, I, I, I, I, P, P, P, P, P, P, P, P, P, P, P, D, D, D, D, D]
     lib.qp_rows.argtypes += [P, P, P, P, P, P, P, P]
+    lib.qp_prepare.restype = I
+    lib.qp_prepare.argtypes = [I, I, I, I, I, I, P, P, P, P, P, P, D, D, P, P, D, P, P, P, P, P]
+    lib.qp_prepare.argtypes += [D, D, D, D, D, P, P, D, D, D, D] + [P] * 17
+    lib.qp_after.restype = I
+    lib.qp_after.argtypes = [I, I, I, I, I, P, P, D, D, P, P, P, P, P, P, P, P, D, D, P, P, I, P, I]
+    lib.qp_after.argtypes += [P] * 5
     return lib, f"C ({compiler.version}, {' '.join(FLAGS)}; {'built' if built else 'cached'})"
 
 
@@ -335,9 +341,35 @@ class CKernels:
             for name in ("_g", "_B", "_G", "_h", "_ss", "_ee", "_counts")
         }
         self._Nptr = tuple(self._N[i].ctypes.data for i in range(3))
+        # the fused step (prepare, DAQP, after): bounds, DAQP's scaled arrays, the answer's use
+        self._lb, self._ub, self._z, self._f = (np.empty(nv_max) for _ in range(4))
+        self._H = np.empty(nv_max * nv_max)
+        self._bu, self._bl = np.empty(nv_max + rows_max), np.empty(nv_max + rows_max)
+        self._sense = np.zeros(nv_max + rows_max, dtype=np.intc)
+        self._lam_new = np.empty(k + 1)
+        self._out = np.empty(5)
+        self._W = (np.empty((k + 1, 2)), np.empty((k + 1, 2)))
+        self._fused_ptr = tuple(
+            getattr(self, name).ctypes.data for name in ("_lb", "_ub", "_H", "_f", "_bu", "_bl", "_sense")
+        )
+        self._after_ptr = (self._z.ctypes.data, self._lam_new.ctypes.data)
         self._field: SplineField | None = None
+        self._ptrs: dict[int, tuple[NDArray, int]] = {}
         self._spline = _Spline()
         self._spline_ref = ctypes.byref(self._spline)
+
+    def _ptr_of(self, a: NDArray) -> int:
+        """``a.ctypes.data``, remembered per array object (building the ``ctypes`` view costs
+        more than the arithmetic of a kernel call at this size; the arrays passed are those of
+        one solve: its goal, circles, bounds and the kernels' own slot buffers)."""
+        hit = self._ptrs.get(id(a))
+        if hit is not None and hit[0] is a:
+            return hit[1]
+        if len(self._ptrs) > 256:
+            self._ptrs.clear()
+        p = a.ctypes.data
+        self._ptrs[id(a)] = (a, p)  # the reference keeps the id from being reused
+        return p
 
     def _bind(self, field_: SplineField) -> None:
         """Point the C spline struct at ``field_``'s tables (kept alive while bound)."""
@@ -352,19 +384,20 @@ class CKernels:
         self._field, self._field_arrays = field_, arrays
 
     def point(self, W, slot, O, R, S, L, goal, beta, density, field_):
+        ptr = self._ptr_of
         self._bind(field_)
         (D, ell, E, dist, f), (pD, pl, pE, pd, pf) = self._slots[slot]
         m = O.shape[0]
         V = self.lib.qp_point(
             self.k,
             m,
-            W.ctypes.data,
-            goal.ctypes.data,
+            ptr(W),
+            ptr(goal),
             beta,
             _GOAL_EPS,
             self._spline_ref,
-            O.ctypes.data,
-            R.ctypes.data,
+            ptr(O),
+            ptr(R),
             S,
             L,
             pD,
@@ -378,19 +411,20 @@ class CKernels:
         return D, ell, E[:, :m], dist[:, :m], V, float(f[0])
 
     def model(self, W, D, ell, goal, beta, field_, lam, ridge):
+        ptr = self._ptr_of
         self._bind(field_)
         lam = np.ascontiguousarray(lam, dtype=float)
         p = self._ptr
         self.lib.qp_model(
             self.k,
-            W.ctypes.data,
-            D.ctypes.data,
-            ell.ctypes.data,
-            goal.ctypes.data,
+            ptr(W),
+            ptr(D),
+            ptr(ell),
+            ptr(goal),
             beta,
             _GOAL_EPS,
             self._spline_ref,
-            lam.ctypes.data,
+            ptr(lam),
             ridge,
             p["_g"],
             p["_B"],
@@ -398,12 +432,13 @@ class CKernels:
         return self._g, self._B
 
     def rows(self, W, D, ell, E, dist, goal, O, R, S, L, kappa, reach, reach_extra, use_len, nv):
+        ptr = self._ptr_of
         m = O.shape[0]
         if m and self.m != m:
             raise ValueError(f"circles: the kernels were built for {self.m} circles, got {m}")
         p = self._ptr
-        pE = E.ctypes.data if m else self._slots[0][1][2]
-        pd = dist.ctypes.data if m else self._slots[0][1][3]
+        pE = ptr(E) if m else self._slots[0][1][2]
+        pd = ptr(dist) if m else self._slots[0][1][3]
         # E and dist are views (k, m[, 2]) of (k, m_buf[, 2]) buffers: the C indexes with the buffer's m
         mb = self.m if m else 0
         rows = self.lib.qp_rows(
@@ -412,17 +447,17 @@ class CKernels:
             self.ne,
             nv,
             int(use_len),
-            W.ctypes.data,
-            D.ctypes.data,
-            ell.ctypes.data,
+            ptr(W),
+            ptr(D),
+            ptr(ell),
             pE,
             pd,
-            goal.ctypes.data,
+            ptr(goal),
             self._cph,
             self._sph,
             self._ce,
-            O.ctypes.data,
-            R.ctypes.data,
+            ptr(O),
+            ptr(R),
             S,
             L,
             kappa,
@@ -439,6 +474,78 @@ class CKernels:
         G = self._G[: rows * nv].reshape(rows, nv)
         nl = self.k * self.ne if use_len else 0
         return G, self._h[:rows], self._ss[:n_step], self._ee[:n_step], n_step + nl
+
+
+    def prepare(self, need_model, W, D, ell, E, dist, goal, beta, field_, lam, ridge, O, R, S, L,
+                kappa, reach, reach_extra, use_len, nv, lo, hi, rho, V, mu, scale):
+        """One QP for DAQP in units of ``scale`` (m), in one C call: :meth:`model` (into the
+        buffers read by :meth:`after`) when ``need_model``, :meth:`rows`, the variable bounds of
+        ``solvers.qp.sqp._step_bounds`` and DAQP's scaled arrays.
+
+        Returns ``(H (nv, nv), f (nv,), G (rows, nv), bu, bl (nv + rows,), sense (nv + rows,))``:
+        views of buffers, valid until the next call (the numbers ``QPCompiled._daqp_solve``
+        hands DAQP).
+        """
+        self._bind(field_)
+        ptr = self._ptr_of
+        m = O.shape[0]
+        lam = np.ascontiguousarray(lam, dtype=float)
+        p = self._ptr
+        pE = ptr(E) if m else self._slots[0][1][2]
+        pd = ptr(dist) if m else self._slots[0][1][3]
+        mb = self.m if m else 0
+        rows = self.lib.qp_prepare(
+            self.k, mb, self.ne, nv, int(use_len), int(need_model),
+            ptr(W), ptr(D), ptr(ell), pE, pd, ptr(goal), beta, _GOAL_EPS,
+            self._spline_ref, ptr(lam), ridge, self._cph, self._sph, self._ce,
+            ptr(O), ptr(R), S, L, kappa, reach, reach_extra, ptr(lo), ptr(hi),
+            rho, V, mu, scale,
+            p["_g"], p["_B"], p["_G"], p["_h"], p["_ss"], p["_ee"], p["_counts"], *self._Nptr,
+            *self._fused_ptr,
+        )  # fmt: skip
+        self._rows, self._nv, self._mb = rows, nv, mb
+        self._use_len = use_len
+        n = nv + rows
+        return (
+            self._H[: nv * nv].reshape(nv, nv),
+            self._f[:nv],
+            self._G[: rows * nv].reshape(rows, nv),
+            self._bu[:n],
+            self._bl[:n],
+            self._sense[:n],
+        )
+
+    def after(self, exitflag, x, lamd, scale, row_tol, R, dist, V, mu, W, slot):
+        """Use DAQP's answer to the QP of the last :meth:`prepare` (one C call).
+
+        Returns None if there is no usable step (DAQP failed, a non-finite answer, or a row or
+        bound missed by more than ``row_tol`` m), else ``(z (nv,), lam_new (k+1,) or None, Wn
+        (k+1, 2), sigma, dq, v_model, pred, step_inf)``: the step (m), the carried step and length
+        multipliers (None unless every row multiplier is finite), the next iterate (written into
+        buffer ``slot``), the slack, the model's decrease of the cost, the model's violation, the
+        predicted merit decrease and the step's ∞-norm (m). Views of buffers, valid until the next
+        call.
+        """
+        nv, rows, k = self._nv, self._rows, self.k
+        ptr = self._ptr_of
+        n_step = int(self._counts[0])
+        i_len = n_step + k * self.ne if self._use_len else -1
+        x = np.ascontiguousarray(x, dtype=float)
+        lamd = np.ascontiguousarray(lamd, dtype=float)
+        pd = ptr(dist) if self._mb else self._slots[0][1][3]
+        Wn = self._W[slot]
+        p = self._ptr
+        code = self.lib.qp_after(
+            k, self._mb, nv, rows, int(exitflag), x.ctypes.data, lamd.ctypes.data, scale, row_tol,
+            p["_G"], p["_h"], self._fused_ptr[0], self._fused_ptr[1], p["_g"], p["_B"], ptr(R), pd,
+            V, mu, p["_ss"], p["_ee"], n_step, self._ce, i_len, ptr(W), *self._after_ptr,
+            ptr(Wn), self._out.ctypes.data,
+        )  # fmt: skip
+        if code < 0:
+            return None
+        o = self._out
+        lam_new = self._lam_new if code == 1 else None
+        return self._z[:nv], lam_new, Wn, float(o[0]), float(o[1]), float(o[2]), float(o[3]), float(o[4])
 
 
 def make(k: int, m: int, cph: NDArray, sph: NDArray, c_e: NDArray, compiled: bool | None = None):
