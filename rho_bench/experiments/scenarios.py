@@ -10,7 +10,9 @@ the kinds it accepts and calls the builder it needs, never a scenario's name. Fo
   ``.toml`` file works wherever a name does;
 - ``random-map`` — ``random``: the built-in random 20 m × 20 m map with a static crowd field
   (:func:`rho_bench.worlds.random_map.random_world`; task ``random-map``);
-- ``recorded`` — a recorded crowd whose memories are scored (task ``memory-eval``): ``real-atc``
+- ``recorded`` — a recorded crowd whose memories are scored (task ``memory-eval``) and, for
+  ``recorded:<dataset>/<scene>``, planned in (task ``plan``: the scene builds an instance whose truth
+  is the recorded people, :mod:`rho_bench.evaluation.recorded_worlds`): ``real-atc``
   (the ATC hours, ``RHO_BENCH_DATA``, see the README) and ``recorded:<dataset>/<scene>``, a pattern
   rule rather than a registered name: ``<dataset>`` a folder of the data folder (``eth_ucy``,
   ``edinburgh_forum``, ``atc_20121024``) and ``<scene>`` a file stem in it, any file of the folder's
@@ -37,6 +39,7 @@ from typing import Any
 from rho_bench.evaluation.memory_errors import MemoryErrors, memory_errors
 from rho_bench.evaluation.real_crowds import evaluate_real_atc_errors, evaluate_recorded_errors
 from rho_bench.evaluation.real_olms import OLMScores, atc_hours, edinburgh_days
+from rho_bench.evaluation.recorded_worlds import recorded_instance
 from rho_bench.registry import Registry
 from rho_bench.worlds.datasets import recorded_scenes, scene_path
 from rho_bench.worlds.instances import Instance, corridor_endpoints, make_instance
@@ -99,6 +102,9 @@ class ScenarioKind:
         The spec options ``memory_errors`` reads besides ``memories`` and ``olm``.
     olm_scores : callable, optional
         ``olm_scores(olms) -> OLMScores`` (``long-recording``, task ``real-olm``).
+    build_instance : callable, optional
+        ``build_instance(seed, memory=, olm=, t_plan=) -> Instance``: a planning instance of a
+        scenario that is not a scenario file (a recorded scene).
     """
 
     name: str
@@ -110,6 +116,7 @@ class ScenarioKind:
     memory_errors: MemoryErrorsBuilder | None = None
     memory_options: tuple[str, ...] = ()
     olm_scores: Callable[[tuple[str, ...]], OLMScores] | None = None
+    build_instance: Callable[..., Instance] | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in SCENARIO_KINDS:
@@ -145,9 +152,16 @@ class ScenarioKind:
         ValueError
             If the scenario is not simulated, or as :func:`~rho_bench.worlds.instances.make_instance`.
         """
+        if self.build_instance is not None:
+            for key, value in (("crowd", crowd), ("n_a", n_a), ("duration", duration)):
+                if value is not None:
+                    raise ValueError(f"{key}: applies to simulated scenarios, not {self.name!r}")
+            kw_olm: dict[str, Any] = {} if olm is None else {"olm": olm}
+            return self.build_instance(seed, memory=memory, t_plan=t_plan, **kw_olm)
         if self.load is None:
             raise ValueError(
-                f"scenario: {self.name!r} is {self.kind}; a planning instance needs a simulated one"
+                f"scenario: {self.name!r} is {self.kind} and builds no planning instance; a planning "
+                "instance needs a simulated scenario or a recorded scene recorded:<dataset>/<scene>"
             )
         scn = self.load()
         start = goal = None
@@ -246,6 +260,7 @@ def recorded_scene(dataset: str, scene: str) -> ScenarioKind:
         f"recorded scene {dataset}/{scene} (data folder)",
         memory_errors=functools.partial(_scene_errors, dataset, scene),
         memory_options=("fit_fraction", "minutes", "fremen_order"),
+        build_instance=functools.partial(recorded_instance, dataset, scene),
     )
 
 

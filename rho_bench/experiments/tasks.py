@@ -4,7 +4,8 @@
 :func:`execute` on a :class:`~rho_bench.experiments.spec.RunSpec`; it looks the spec's task up in
 :data:`TASKS` and returns the run's columns. Built-in tasks:
 
-- ``plan`` — plan on a simulated scenario instance (Case 2, Case 3) and score the path;
+- ``plan`` — plan on a simulated scenario instance (Case 2, Case 3) or a recorded scene
+  (``recorded:<dataset>/<scene>``, :mod:`rho_bench.evaluation.recorded_worlds`) and score the path;
 - ``random-map`` — plan on the built-in random 20 m × 20 m map (static crowd field) and score it;
 - ``memory-eval`` — score the crowd memories against ground truth (Case 1, the recorded ATC crowd);
 - ``real-olm`` — score the OLMs alone on long real recordings (scenario ``atc-hours``: fitted on ATC
@@ -60,6 +61,7 @@ import numpy as np
 from rho_bench.evaluation.crowd_stats import density_statistics
 from rho_bench.evaluation.memory_errors import MemoryErrors
 from rho_bench.evaluation.real_olms import OLM_NAMES
+from rho_bench.evaluation.recorded_worlds import map_columns, strict_replay_columns
 from rho_bench.evaluation.scoring import score_plan, scoring_for_instance, scoring_for_static
 from rho_bench.evaluation.yardsticks import DEFAULT_YARDSTICK, ROBOT_CROWD_V0, YARDSTICKS
 from rho_bench.experiments.rows import SNAPSHOT_KEY, clean_row, plan_columns
@@ -91,7 +93,7 @@ __all__ = [
 RunFunction = Callable[[RunSpec], dict[str, Any]]
 
 #: The scenario kinds each built-in task accepts (:data:`rho_bench.experiments.scenarios.SCENARIO_KINDS`).
-PLAN_KINDS: tuple[str, ...] = ("simulated",)
+PLAN_KINDS: tuple[str, ...] = ("simulated", "recorded")
 RANDOM_MAP_KINDS: tuple[str, ...] = ("random-map",)
 MEMORY_EVAL_KINDS: tuple[str, ...] = ("simulated", "recorded")
 REAL_OLM_KINDS: tuple[str, ...] = ("long-recording",)
@@ -284,7 +286,12 @@ def run_plan(spec: RunSpec) -> dict[str, Any]:
     t_eval = time.perf_counter()
     scoring = scoring_for_instance(inst, str(task_opts.get("yardstick", DEFAULT_YARDSTICK)))
     out = plan_columns(result)
-    out.update(score_plan(result, inst.world, scoring, closed_loop=bool(task_opts.get("closed_loop", True))))
+    closed_loop = bool(task_opts.get("closed_loop", True))
+    out.update(score_plan(result, inst.world, scoring, closed_loop=closed_loop))
+    if inst.recorded is not None:  # a recorded scene: its map, its draw, the strict replay beside
+        out.update(map_columns(inst.recorded))
+        if closed_loop:
+            out.update(strict_replay_columns(result, out, scoring))
     # how crowded the room is at planning time (the same for every planner of the instance)
     out.update({f"room_{k}": v for k, v in density_statistics(inst).items()})
     out.update(
@@ -403,7 +410,10 @@ def run_real_olm(spec: RunSpec) -> dict[str, Any]:
 #: Every task, built-ins first.
 TASKS: Registry[TaskKind] = Registry("task", "rho_bench.tasks")
 TASKS.add(
-    "plan", TaskKind("plan", run_plan, True, "plan on a simulated scenario instance and score it", PLAN_KINDS)
+    "plan",
+    TaskKind(
+        "plan", run_plan, True, "plan on a simulated or recorded scenario instance, score it", PLAN_KINDS
+    ),
 )
 TASKS.add(
     "random-map",

@@ -20,6 +20,12 @@ Every loader also takes a path (an :class:`os.PathLike`) to a file of its format
 ``atc_20121024``) and ``<scene>`` a file stem in it (``biwi_hotel``, ``tracks.24Aug``,
 ``atc-1024-13_test``); the folder picks the format, so a file a user drops into a folder is a scene
 (:func:`recorded_scenes`, :func:`scene_path`, :func:`load_scene`).
+
+**Generic recordings.** Any other folder of the data folder holds scenes too: each
+``<folder>/<name>.csv`` whose first line is the header ``t,id,x,y`` (s, an integer person id, m) is
+the scene ``<folder>/<name>`` (:func:`load_generic_csv`). Such a file is taken as it is, so it is
+refused with one line naming the cause when a position or time is NaN or a person has two rows at
+one time stamp.
 """
 
 from __future__ import annotations
@@ -45,6 +51,8 @@ __all__ = [
     "load_eth_ucy",
     "load_edinburgh",
     "load_atc_file",
+    "load_generic_csv",
+    "GENERIC_HEADER",
     "RecordedDataset",
     "RECORDED_DATASETS",
     "recorded_scenes",
@@ -264,8 +272,69 @@ RECORDED_DATASETS: dict[str, RecordedDataset] = {
 }
 
 
+#: The header line that makes ``<folder>/<name>.csv`` a generic recorded scene.
+GENERIC_HEADER = "t,id,x,y"
+
+
+def _generic_header(path: Path) -> bool:
+    try:
+        with path.open(encoding="utf-8", errors="replace") as fh:
+            return fh.readline().strip().replace(" ", "") == GENERIC_HEADER
+    except OSError:
+        return False
+
+
+def load_generic_csv(path: str | os.PathLike) -> pd.DataFrame:
+    """A generic recording ``t,id,x,y`` (header line; s, integer id, m) as a trajectory table.
+
+    Raises
+    ------
+    ValueError
+        One line naming the file and the cause: not that header, a non-numeric or NaN value, a
+        non-integer id, or a person with two rows at one time stamp (duplicate ``(id, t)``).
+    """
+    f = _existing(Path(path))
+    if not _generic_header(f):
+        raise ValueError(f"{f.name}: a generic recording starts with the header line {GENERIC_HEADER}")
+    try:
+        d = pd.read_csv(f, skipinitialspace=True)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        raise ValueError(f"{f.name}: not a CSV of {GENERIC_HEADER}: {exc}") from None
+    try:
+        vals = d[["t", "id", "x", "y"]].apply(pd.to_numeric, errors="raise").to_numpy(dtype=float)
+    except (ValueError, TypeError, KeyError) as exc:
+        raise ValueError(f"{f.name}: non-numeric value in {GENERIC_HEADER} ({exc})") from None
+    bad = ~np.isfinite(vals)
+    if bad.any():
+        r, c = np.argwhere(bad)[0]
+        what = ("t", "id", "x", "y")[c]
+        raise ValueError(
+            f"{f.name}: NaN or infinite {what} on data line {r + 1}; every row needs t, id, x, y"
+        )
+    if not vals.shape[0]:
+        raise ValueError(f"{f.name}: no rows after the header {GENERIC_HEADER}")
+    if np.any(vals[:, 1] != np.round(vals[:, 1])):
+        raise ValueError(f"{f.name}: id must be an integer person id")
+    out = pd.DataFrame({"t": vals[:, 0], "id": vals[:, 1].astype(np.int64), "x": vals[:, 2], "y": vals[:, 3]})
+    dup = out.duplicated(["id", "t"])
+    if dup.any():
+        r = int(np.flatnonzero(dup.to_numpy())[0])
+        raise ValueError(
+            f"{f.name}: duplicate time stamp: person {out['id'][r]} has two rows at t = {out['t'][r]:g} s "
+            f"(data line {r + 1})"
+        )
+    out = out.sort_values(["t", "id"], kind="stable").reset_index(drop=True)
+    return add_velocities(out)
+
+
+def _generic(folder: str) -> RecordedDataset:
+    return RecordedDataset(folder, ".csv", load_generic_csv, f"generic CSV with the header {GENERIC_HEADER}")
+
+
 def _dataset(dataset: str) -> RecordedDataset:
     if dataset not in RECORDED_DATASETS:
+        if dataset and "/" not in dataset and dataset not in (".", "..") and (data_dir() / dataset).is_dir():
+            return _generic(dataset)
         raise ValueError(
             f"recorded: unknown dataset folder {dataset!r}; known: {', '.join(RECORDED_DATASETS)} "
             f"(folders of the data folder {data_dir()})"
@@ -283,6 +352,10 @@ def recorded_scenes() -> list[tuple[str, str]]:
             files = [p for p in folder.iterdir() if p.is_file() and p.name.endswith(ds.suffix)]
             stems = sorted(p.name[: -len(ds.suffix)] for p in files)
             out.extend((name, s) for s in stems if s)
+    if base.is_dir():
+        for folder in sorted(p for p in base.iterdir() if p.is_dir() and p.name not in RECORDED_DATASETS):
+            files = sorted(p for p in folder.iterdir() if p.is_file() and p.suffix == ".csv")
+            out.extend((folder.name, p.stem) for p in files if _generic_header(p))
     return out
 
 
@@ -301,6 +374,10 @@ def scene_path(dataset: str, scene: str) -> Path:
         raise ValueError(f"recorded: scene must be a file stem in {dataset}/, got {scene!r}")
     folder = data_dir() / ds.folder
     p = folder / f"{scene}{ds.suffix}"
+    if p.is_file() and ds.folder not in RECORDED_DATASETS and not _generic_header(p):
+        raise ValueError(
+            f"recorded:{dataset}/{scene}: {p} does not start with the header line {GENERIC_HEADER}"
+        )
     if not p.is_file():
         found = [s for d, s in recorded_scenes() if d == dataset]
         raise DataMissing(
@@ -316,4 +393,4 @@ def load_scene(dataset: str, scene: str) -> pd.DataFrame:
     """The trajectory table (``t, id, x, y, vx, vy``; s, m, m/s) of scene ``<dataset>/<scene>``,
     read by the loader of the dataset folder's format (see :func:`scene_path` for the errors)."""
     p = scene_path(dataset, scene)
-    return RECORDED_DATASETS[dataset].load(p)
+    return _dataset(dataset).load(p)

@@ -82,6 +82,9 @@ class Instance:
     grid : Grid
     robot_speed : float
         Nominal speed (m/s) for travel-time estimates.
+    recorded : object or None
+        A recorded scene's extra row information
+        (:class:`rho_bench.evaluation.recorded_worlds.RecordedInfo`); ``None`` for a simulated one.
     """
 
     scenario: Scenario
@@ -97,6 +100,7 @@ class Instance:
     memory: object | None
     grid: Grid
     robot_speed: float
+    recorded: object | None = None
 
 
 def make_instance(
