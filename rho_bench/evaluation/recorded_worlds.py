@@ -28,7 +28,9 @@ them open):
   - Grid: ATC's above; otherwise :func:`~rho_bench.evaluation.real_crowds.recorded_grid` of the
     scene's (and fit days') samples. The map is the grid's rectangle (bounds; no walls).
 - **OLM**: ``olm`` (``fremen`` of order 2, ``whyte``, ``mean``) on people per cell spread by the
-  truth's kernel (σ = 0.5 m) in 60 s bins (ETH/UCY, generic: ``fit span / 30`` clipped to [5, 60] s).
+  truth's kernel (σ = 0.5 m) in 60 s bins (ETH/UCY, generic: ``fit span / 30`` clipped to [5, 60] s),
+  each bin the mean over the samples every 5 s (every ``bin / 5`` s in shorter bins); every OLM
+  kind of a place is fitted on the same counts.
 - **Start, goal, t0** (:func:`draw_endpoints`): a recorded person of the planning window, drawn with
   ``default_rng([seed, 22])`` among those whose first and last samples are at least
   :func:`min_separation` apart, both clear of the obstacles by ``d_safe``, whose first sample comes
@@ -107,8 +109,8 @@ _ATC_SCENE = re.compile(r"^atc-1024-(\d{1,2})_(test|train)$")
 _ATC_BIN_S = 60.0
 _EDINBURGH_BIN_S = 60.0
 _DAY_S = 86400.0
-#: The OLM's counts use the samples every this many s (a 60 s bin averages 30 instants).
-_FIT_SAMPLE_S = 2.0
+#: The OLM's counts use the samples every this many s (a 60 s bin averages 12 instants; ours).
+_FIT_SAMPLE_S = 5.0
 
 
 class RecordingError(ValueError):
@@ -370,41 +372,72 @@ def recorded_place(dataset: str, scene: str) -> RecordedPlace:
 
 
 # ---- the OLM -------------------------------------------------------------------------------------
-@functools.lru_cache(maxsize=16)
-def _fitted_olm(place: RecordedPlace, olm: str) -> OfflineMemory:
-    kind = OLMS.get(olm)
+def _fit_key(place: RecordedPlace) -> dict[str, Any]:
     grid = place.grid
+    return {
+        "place": place.name,
+        "fit": json.loads(json.dumps(place.fit_key)),
+        "grid": [float(grid.origin[0]), float(grid.origin[1]), float(grid.cell), list(grid.shape)],
+        "bin_s": place._bin_s,
+        "sigma_m": DEFAULT_SIGMA,
+        "code": disk_cache.code_version(
+            [
+                "rho_bench.evaluation.recorded_worlds",
+                "rho_bench.worlds.olm_fitting",
+                "rho_bench.worlds.truth",
+            ],
+            [kernel_count_series],
+        ),
+    }
 
-    def build():
+
+@functools.lru_cache(maxsize=8)
+def _fit_counts(place: RecordedPlace) -> tuple[np.ndarray, np.ndarray]:
+    """``(times (T,), counts (T, ny, nx))`` the OLMs of ``place`` are fitted on (every kind shares
+    them; disk-cached as ``reccounts``). A bin averages the samples every :data:`_FIT_SAMPLE_S` s."""
+
+    def build() -> tuple[np.ndarray, np.ndarray]:
         times, counts = [], []
         ft = place._fit_table
         step = min(_FIT_SAMPLE_S, place._bin_s / 5.0)
         thin = ft[np.isclose(np.mod(ft["t"].to_numpy(float) + 1e-6, step), 0.0, atol=1e-3)]
         for a, b, offset in place._fit_spans:
             part = thin[(thin["t"] >= a) & (thin["t"] <= b)]
-            tk, ck = kernel_count_series(part, grid, place._bin_s, a, b, DEFAULT_SIGMA)
+            tk, ck = kernel_count_series(part, place.grid, place._bin_s, a, b, DEFAULT_SIGMA)
             times.append(tk + offset)
             counts.append(ck)
         t = np.concatenate(times)
         order = np.argsort(t, kind="stable")
-        return kind.make(None, 2).fit(t[order], np.concatenate(counts)[order])
+        return t[order], np.concatenate(counts)[order]
+
+    key = {"kind": "reccounts", **_fit_key(place), "sample_s": _FIT_SAMPLE_S}
+    return disk_cache.load_or_build(
+        "reccounts",
+        key,
+        build,
+        lambda tc: ({}, {"times": tc[0], "counts": tc[1]}),
+        lambda _p, a: (np.asarray(a["times"]), np.asarray(a["counts"])),
+    )
+
+
+@functools.lru_cache(maxsize=16)
+def _fitted_olm(place: RecordedPlace, olm: str) -> OfflineMemory:
+    kind = OLMS.get(olm)
+    grid = place.grid
+
+    def build():
+        t, c = _fit_counts(place)
+        return kind.make(None, 2).fit(t, c)
 
     if kind.restore is None:
         model = build()
     else:
         key = {
             "kind": "recolm",
-            "place": place.name,
             "olm": olm,
             "settings": json.loads(json.dumps(kind.settings(2), default=str)),
-            "fit": json.loads(json.dumps(place.fit_key)),
-            "grid": [float(grid.origin[0]), float(grid.origin[1]), float(grid.cell), list(grid.shape)],
-            "bin_s": place._bin_s,
-            "sigma_m": DEFAULT_SIGMA,
-            "code": disk_cache.code_version(
-                ["rho_bench.evaluation.recorded_worlds", "rho_bench.worlds.olm_fitting"],
-                [kernel_count_series],
-            ),
+            **_fit_key(place),
+            "sample_s": _FIT_SAMPLE_S,
         }
         model = disk_cache.load_or_build("recolm", key, build, lambda m: m.to_arrays(), kind.restore)
     return OfflineMemory(grid, _Shifted(model, -place._query_offset))
@@ -602,18 +635,27 @@ def strict_replay_columns(result: Any, scored: dict[str, Any], scoring: Any) -> 
     Columns (only for a plan the scoring accepted, ``scored["success"]``): ``replay_status``
     (``reached``, ``collision``, ``timeout``), ``replay_success`` (arrived without any collision),
     ``replay_time_s`` (s, None unless arrived), ``replay_collisions``, ``replay_min_person_gap_m``
-    (m), ``replay_time_stalled_s`` (s), ``replay_crowd_ended`` (the recording ended during the drive).
+    (m), ``replay_time_stalled_s`` (s), ``replay_crowd_ended`` (the recording ended during the drive),
+    and the encounters of the driven trajectory with the recorded people
+    (:func:`rho_bench.evaluation.social.encounters`): ``replay_intimate_people``,
+    ``replay_intimate_s``, ``replay_personal_people``, ``replay_personal_s`` (< 0.45 m and < 1.2 m,
+    centre to centre), ``replay_min_distance_m`` (m, centre to centre).
     """
     from dataclasses import replace
 
     from rho_bench.evaluation.closed_loop import run_closed_loop
+    from rho_bench.evaluation.social import encounters, zone_columns
 
     if not scored.get("success") or scoring.crowd is None:
         return {}
     cfg = replace(scoring.closed_loop, crowd_mode="positions")
-    cl = run_closed_loop(result.path, scoring.obstacles, scoring.crowd, scoring.t0, cfg).to_dict()
+    run = run_closed_loop(result.path, scoring.obstacles, scoring.crowd, scoring.t0, cfg)
+    cl = run.to_dict()
     arrived = cl.get("status") in ("reached", "collision")
+    enc = encounters(run.trajectory, scoring.crowd)
     return {
+        **zone_columns(enc, "replay"),
+        "replay_min_distance_m": float(enc.min_distance_m) if np.isfinite(enc.min_distance_m) else None,
         "replay_status": cl.get("status"),
         "replay_success": cl.get("status") == "reached",
         "replay_time_s": cl.get("arrival_time_s") if arrived else None,
