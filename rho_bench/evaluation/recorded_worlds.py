@@ -348,11 +348,12 @@ def _place(dataset: str, scene: str, root: str) -> RecordedPlace:
         place = _edinburgh_place(name, scene)
     else:
         place = _split_place(name, dataset, scene)
-    x0, x1, y0, y1 = place.bounds
+    w = float(place.table["x"].max() - place.table["x"].min()) if len(place.table) else 0.0
+    h = float(place.table["y"].max() - place.table["y"].min()) if len(place.table) else 0.0
     need = 2.0 * ROBOT.d_safe
-    if x1 - x0 < need or y1 - y0 < need:
+    if w < need or h < need:
         raise RecordingError(
-            f"{name}: the scene ({x1 - x0:.2f} m x {y1 - y0:.2f} m) is smaller than the robot "
+            f"{name}: the scene ({w:.2f} m x {h:.2f} m walked) is smaller than the robot "
             f"(needs at least 2 d_safe = {need:g} m each way)"
         )
     return place
