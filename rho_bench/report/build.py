@@ -24,6 +24,7 @@ from rho_bench.report.constraints import (
 from rho_bench.report.fidelity import fidelity_tables
 from rho_bench.report.maps import map_scores
 from rho_bench.report.paper import CASE2_SCENARIO, CASE3_CITY, CASE3_CORRIDOR
+from rho_bench.report.section_real import real_crowds_section
 from rho_bench.report.tables import (
     Table,
     benchmark_tables,
@@ -59,6 +60,7 @@ SECTIONS: tuple[str, ...] = (
     "Case 3: crowd met along the paths",
     "Memory error on other worlds",
     "Real crowds: the OLMs on long recordings",
+    "Real crowds",
     "pytest-benchmark",
     "Figures",
 )
@@ -190,6 +192,7 @@ def write_report(
     lines += ["## Real crowds: the OLMs on long recordings", ""] + _tables(
         real_olm_tables(df), "No real-olm evaluations."
     )
+    lines += real_crowds_section(df, out, figures)  # hook: rho_bench/report/section_real.py
     lines += ["## pytest-benchmark", ""] + _tables(benchmark_tables(df), "No pytest-benchmark results.")
     lines += ["## Figures", ""]
     lines += _figures(df, out) if figures else ["Figures skipped (--no-figures).", ""]
