@@ -637,15 +637,15 @@ def strict_replay_columns(result: Any, scored: dict[str, Any], scoring: Any) -> 
     (``reached``, ``collision``, ``timeout``), ``replay_success`` (arrived without any collision),
     ``replay_time_s`` (s, None unless arrived), ``replay_collisions``, ``replay_min_person_gap_m``
     (m), ``replay_time_stalled_s`` (s), ``replay_crowd_ended`` (the recording ended during the drive),
-    and the encounters of the driven trajectory with the recorded people
-    (:func:`rho_bench.evaluation.social.encounters`): ``replay_intimate_people``,
-    ``replay_intimate_s``, ``replay_personal_people``, ``replay_personal_s`` (< 0.45 m and < 1.2 m,
-    centre to centre), ``replay_min_distance_m`` (m, centre to centre).
+    and the encounters of the driven trajectory with the recorded people where the loop placed them
+    (:func:`rho_bench.evaluation.social.encounters_at_samples`, as ``closed_loop_*`` of
+    ``score_plan``): ``replay_intimate_people``, ``replay_intimate_s``, ``replay_personal_people``,
+    ``replay_personal_s`` (< 0.45 m and < 1.2 m, centre to centre), ``replay_min_distance_m`` (m).
     """
     from dataclasses import replace
 
     from rho_bench.evaluation.closed_loop import run_closed_loop
-    from rho_bench.evaluation.social import encounters, zone_columns
+    from rho_bench.evaluation.social import encounters_at_samples, zone_columns
 
     if not scored.get("success") or scoring.crowd is None:
         return {}
@@ -653,12 +653,13 @@ def strict_replay_columns(result: Any, scored: dict[str, Any], scoring: Any) -> 
     run = run_closed_loop(result.path, scoring.obstacles, scoring.crowd, scoring.t0, cfg)
     cl = run.to_dict()
     arrived = cl.get("status") in ("reached", "collision")
-    enc = encounters(run.trajectory, scoring.crowd)
+    placed = run.people_placed  # as score_plan's closed loop: the people where the loop placed them
+    enc = encounters_at_samples(run.trajectory, placed[:, 0], placed[:, 1], placed[:, 2:])
     return {
         **zone_columns(enc, "replay"),
         "replay_min_distance_m": float(enc.min_distance_m) if np.isfinite(enc.min_distance_m) else None,
         "replay_status": cl.get("status"),
-        "replay_success": cl.get("status") == "reached",
+        "replay_success": bool(run.success),
         "replay_time_s": cl.get("arrival_time_s") if arrived else None,
         "replay_collisions": cl.get("collisions"),
         "replay_min_person_gap_m": cl.get("min_person_gap_m"),

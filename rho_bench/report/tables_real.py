@@ -96,11 +96,12 @@ def real_crowd_tables(df: pd.DataFrame) -> list[Table]:
         runs.groupby(["dataset", "label"]), key=lambda kv: (kv[0][0], label_key(kv[0][1]))
     ):
         r = g[ok[g.index]]
-        cl = (
-            g["closed_loop_status"].map(lambda s: s == "reached", na_action="ignore")
-            if "closed_loop_status" in g
-            else pd.Series(dtype=object)
-        )
+        if "closed_loop_success" in g and g["closed_loop_success"].notna().any():
+            cl = g["closed_loop_success"]
+        elif "closed_loop_status" in g:
+            cl = g["closed_loop_status"].map(lambda s: s == "reached", na_action="ignore")
+        else:
+            cl = pd.Series(dtype=object)
         rows.append(
             {
                 "dataset": ds,
