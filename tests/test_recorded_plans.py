@@ -89,6 +89,28 @@ def test_generic_csv_is_listed_and_planned(plaza, capsys):
     assert len({(tuple(r["start"]), tuple(r["goal"]), r["recorded_t0_s"]) for r in rows}) == 1
 
 
+def test_olm_flag(plaza, capsys):
+    base = [
+        "plan",
+        "--scenario",
+        "recorded:my_site/plaza",
+        "--seed",
+        "0",
+        "--planner",
+        "cg1",
+        "--no-closed-loop",
+    ]
+    assert main([*base, "--olm", "nonsense"]) == 2
+    assert "olm" in capsys.readouterr().err
+    costs = {}
+    for olm in ("fremen", "mean"):
+        main([*base, "--olm", olm, "--json"])
+        row = json.loads(capsys.readouterr().out)
+        assert row["memory"] == "olm" and f'"olm": "{olm}"' in row["options"]
+        costs[olm] = row["eq31_cost"]
+    assert costs["fremen"] != costs["mean"]  # another model, another map, another cost
+
+
 def test_draw_rule(plaza):
     place = rw.recorded_place("my_site", "plaza")
     L = rw.min_separation(place.bounds)

@@ -42,6 +42,7 @@ from rho_bench.experiments.runner import make_row
 from rho_bench.experiments.scenarios import RANDOM_MAP, scenario_kind
 from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.tasks import TASKS, execute
+from rho_bench.memory_lineup import OLMS
 from rho_bench.planners.registry import PLANNERS, parse_planners
 from rho_bench.planners.result import PROFILE_EXTRA, PROFILE_PARTS
 from rho_bench.planners.rho_config import MAX_ITERATIONS, RHOConfig
@@ -104,6 +105,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=DEFAULT_YARDSTICK,
         help="travel-time model: weidmann, robot-crowd, robot-crowd-astar (`rho-bench list` names them)",
     )
+    p.add_argument(
+        "--olm",
+        default=None,
+        help="the off-line memory's model: fremen (default), whyte, mean (`rho-bench list` names them)",
+    )
     p.add_argument("--no-closed-loop", action="store_true", help="skip the ORCA closed-loop check")
     p.add_argument(
         "--max-iterations",
@@ -131,7 +137,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 #: Run options the command sets from its own flags (``--option`` may not set them).
-_OWN_FLAGS = {"yardstick": "--yardstick", "closed_loop": "--no-closed-loop", "duration": "--duration"}
+_OWN_FLAGS = {
+    "yardstick": "--yardstick",
+    "closed_loop": "--no-closed-loop",
+    "duration": "--duration",
+    "olm": "--olm",
+}
 
 
 def build_specs(args: argparse.Namespace) -> list[RunSpec]:
@@ -163,6 +174,12 @@ def build_specs(args: argparse.Namespace) -> list[RunSpec]:
         task, scenario = "plan", args.scenario
     YARDSTICKS.get(args.yardstick)
     options: dict[str, Any] = {} if args.yardstick == DEFAULT_YARDSTICK else {"yardstick": args.yardstick}
+    olm = getattr(args, "olm", None)
+    if olm is not None:
+        if task == "random-map":
+            raise ValueError("--olm: applies to --scenario runs only")
+        OLMS.get(olm)  # "olm: unknown ..." naming the kinds
+        options["olm"] = olm
     if args.no_closed_loop or task == "random-map":
         options["closed_loop"] = False
     if args.duration is not None:

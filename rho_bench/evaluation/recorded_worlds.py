@@ -42,6 +42,8 @@ them open):
   Candidates are tried in the drawn order; the first whose start no other recorded person is within
   :data:`START_CLEAR_M` = 1.2 m of at t0 is taken (a person entering in a group would otherwise put
   the robot inside a companion).
+- **Crowd window**: the instance's table (truth, sensor, closed loop) runs from 11 s before t0 to
+  :data:`HORIZON_FACTOR` × the straight-line time + 60 s after it.
 - **Working memory**: the robot's sensor at the start (Case 2's: 8 m range, 360°, σ = 0.1 m, miss 5 %,
   0.2 false positives, 2 scans/s; heading to the goal), occluded by the obstacles and the map's
   sides, watches the recorded people for Case 2's :data:`OBSERVE_FOR_S` = 10 s before ``t0``.
@@ -100,6 +102,11 @@ RECORDED_DT = 0.5
 OBSERVE_FOR_S = 10.0
 #: Share of an ETH/UCY or generic recording's span that fits the OLM.
 RECORDED_FIT_FRACTION = 0.6
+#: The instance's crowd table ends ``HORIZON_FACTOR · |goal − start| / v0 + 60 s`` after t0: the
+#: closed loop's time-out (``3 · length / v0 + 20 s``) of any path up to twice the straight line (a
+#: longer drive that outlasts it is flagged ``crowd_ended``); the closed loop's ORCA world holds
+#: only the people of that window.
+HORIZON_FACTOR = 6.0
 #: Nobody else may stand this close (m) to the drawn start at t0 (the personal zone; ours).
 START_CLEAR_M = 1.2
 #: Case 2's robot and sensor.
@@ -562,9 +569,9 @@ def recorded_instance(
         if not place.window[0] <= t0 <= place.window[1]:
             raise RecordingError(f"t_plan: must lie in the planning window {place.window} s, got {t0}")
     grid = place.grid
-    table = place.table[
-        (place.table["t"] >= t0 - OBSERVE_FOR_S - 1.0) & (place.table["id"] != info.person_id)
-    ]
+    horizon = t0 + HORIZON_FACTOR * float(np.linalg.norm(goal - start)) / ROBOT.speed + 60.0
+    tt, ids = place.table["t"], place.table["id"]
+    table = place.table[(tt >= t0 - OBSERVE_FOR_S - 1.0) & (tt <= horizon) & (ids != info.person_id)]
     table = table.reset_index(drop=True)
     truth = truth_function(table, grid, sigma=DEFAULT_SIGMA)
     heading = math.degrees(math.atan2(goal[1] - start[1], goal[0] - start[0]))
