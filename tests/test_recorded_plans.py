@@ -205,6 +205,8 @@ def test_atc_plans_only_complete_hours():
 def test_atc_hour_map_and_fit():
     place = rw.recorded_place("atc_20121024", "atc-1024-14_test")
     assert place.fit_note.startswith("ATC complete hours 13 ")
+    # the clock: s since 00:00 JST (Unix seconds would leave 2e-7 s float64 steps)
+    assert place.window[0] == 14 * 3600.0 and place.table["t"].max() <= 15 * 3600.0 + 1.0
     assert place._fit_table["t"].max() < place.window[0]  # earlier hours only
     c = place.obstacles.circles
     assert 20 < c.shape[0] < 500

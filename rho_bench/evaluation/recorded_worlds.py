@@ -14,8 +14,10 @@ them open):
     the ``_test`` file alone holds a random 10 % of the people, so an hour without its ``_train``
     file is refused, never scaled: planning happens only where the truth is everyone, 13–15 h on
     the shipped data). The OLM is fitted on the complete hours before H (hour 13 has none and is
-    refused). Map: :data:`~rho_bench.evaluation.real_crowds.ATC_BOUNDS`, 1 m cells, and the static
-    obstacles of the occupancy image when it is in the data folder
+    refused). Clock: s since 00:00 JST of 24 Oct 2012 (Unix seconds would leave float64 steps of
+    2·10⁻⁷ s, coarser than a planner's shortest pieces). Map:
+    :data:`~rho_bench.evaluation.real_crowds.ATC_BOUNDS`, 1 m cells, and the static obstacles of
+    the occupancy image when it is in the data folder
     (:func:`rho_bench.worlds.atc_map.atc_obstacle_circles`); bounds only without it.
   - Edinburgh ``edinburgh_forum/tracks.<day>``: the tracker repeats a few frames with two
     positions of one person (140 of 76,260 samples on 24 Aug); those are merged to their mean
@@ -116,6 +118,8 @@ _ATC_SCENE = re.compile(r"^atc-1024-(\d{1,2})_(test|train)$")
 _ATC_BIN_S = 60.0
 _EDINBURGH_BIN_S = 60.0
 _DAY_S = 86400.0
+#: The ATC scenes' clock origin: 00:00 JST of 24 Oct 2012 (Unix s).
+_ATC_T0 = hour_start(0)
 #: The OLM's counts use the samples every this many s (a 60 s bin averages 12 instants; ours).
 _FIT_SAMPLE_S = 5.0
 
@@ -233,7 +237,10 @@ def _resampled(files: list[Path], load, name: str, merge_duplicates: bool = Fals
         "files": [_file_stamp(p) for p in files],
         "dt": RECORDED_DT,
         "merge_duplicates": bool(merge_duplicates),
-        "code": disk_cache.code_version(["rho_bench.evaluation.real_crowds"], [_check_raw, resample]),
+        "code": disk_cache.code_version(
+            ["rho_bench.evaluation.real_crowds", "rho_bench.evaluation.recorded_worlds"],
+            [_check_raw, resample],
+        ),
     }
     return disk_cache.load_or_build("rec", key, build, _dump_table, _restore_table)
 
@@ -257,6 +264,7 @@ def _atc_place(name: str, hour: int) -> RecordedPlace:
 
     def both(fs: tuple[Path, ...]) -> pd.DataFrame:
         d = pd.concat([load_atc_file(p)[["t", "id", "x", "y"]] for p in fs], ignore_index=True)
+        d["t"] = d["t"] - _ATC_T0  # s since 00:00 JST: Unix seconds leave float64 ~2e-7 s steps
         return d.sort_values(["t", "id"], kind="stable").reset_index(drop=True)
 
     table = _resampled(list(files), lambda: both(files), name)
@@ -271,8 +279,8 @@ def _atc_place(name: str, hour: int) -> RecordedPlace:
     walked = np.vstack([table[["x", "y"]].to_numpy(float), fit[["x", "y"]].to_numpy(float)])
     img = data_dir() / "atc_20121024" / ATC_MAP_FILE
     circles = atc_obstacle_circles(img, ATC_BOUNDS, walked) if img.is_file() else np.zeros((0, 3))
-    t_lo = hour_start(hour)
-    spans = tuple((hour_start(h), hour_start(h) + 3600.0, 0.0) for h in fit_hours)
+    t_lo = hour_start(hour) - _ATC_T0
+    spans = tuple((hour_start(h) - _ATC_T0, hour_start(h) - _ATC_T0 + 3600.0, 0.0) for h in fit_hours)
     return RecordedPlace(
         name=name,
         table=table,
