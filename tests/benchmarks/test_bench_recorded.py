@@ -5,8 +5,14 @@ a recorded scene — what ``rho-bench plan --scenario recorded:... --planner rho
 does — **after the first**: a warm-up round builds the place (resampled recording, fitted OLM, from the
 disk cache or anew) and the instance, so the rounds time the plans, their scoring, both closed loops
 (tethered and strict replay) and the encounters. The issue's budget is 10 s per scene on 2 cores
-(a figure, never asserted). Run with ``pytest tests/benchmarks/test_bench_recorded.py --benchmark-only``;
-skipped with the fetch command when the scene's files are absent.
+(a figure, never asserted). Run with
+``pytest tests/benchmarks/test_bench_recorded.py --benchmark-only --benchmark-enable``; skipped with the
+fetch command when the scene's files are absent.
+
+Measured (2026-12-18, shared 2-core machine, load 7-9, min of 3 rounds, seed 0, all five reached):
+ETH/UCY biwi_hotel 2.19 s, Edinburgh 24 Aug 2.40 s, ATC 14 h 25.7 s — that seed's person walked 50 m
+among the 125 obstacle circles: plans 10.6 s (RHO 6.3 s), scoring 15.1 s, of which pyrvo's obstacle
+pre-processing is 0.77 s per closed loop (two per plan: tethered and strict replay).
 """
 
 from __future__ import annotations
