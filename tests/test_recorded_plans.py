@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from rho_bench.cli import main
+from rho_bench.evaluation import recorded_places as rp
 from rho_bench.evaluation import recorded_worlds as rw
 from rho_bench.experiments.scenarios import scenario_entry, scenario_kind
 from rho_bench.worlds import disk_cache
@@ -46,9 +47,9 @@ def plaza(tmp_path, monkeypatch):
     _write_csv(tmp_path / "data" / "my_site" / "plaza.csv")
     monkeypatch.setenv("RHO_BENCH_DATA", str(tmp_path / "data"))
     monkeypatch.setenv("RHO_BENCH_CACHE", str(tmp_path / "cache"))
-    rw._place.cache_clear()
+    rp._place.cache_clear()
     yield tmp_path / "data"
-    rw._place.cache_clear()
+    rp._place.cache_clear()
 
 
 def test_generic_csv_is_listed_and_planned(plaza, capsys):
