@@ -33,6 +33,8 @@ from rho_bench.report.findings import findings_section
 from rho_bench.report.maps import map_scores
 from rho_bench.report.paper import CASE2_SCENARIO, CASE3_CITY, CASE3_CORRIDOR
 from rho_bench.report.provenance import UNKNOWN_COMMIT, caption, commit_column
+from rho_bench.report.section_real import SECTION as REAL_CROWDS
+from rho_bench.report.section_real import real_crowds_section
 from rho_bench.report.tables import (
     Table,
     benchmark_tables,
@@ -81,12 +83,21 @@ SECTION_BUILDERS: list[tuple[str, Callable[[pd.DataFrame], list[Table]], str]] =
     ("Case 3: crowd met along the paths", case3_crowd_met, "No Case 3 plans with travel times."),
     ("Memory error on other worlds", memory_tables, "No memory evaluations outside Case 1."),
     ("Real crowds: the OLMs on long recordings", real_olm_tables, "No real-olm evaluations."),
-    ("pytest-benchmark", benchmark_tables, "No pytest-benchmark results."),
 ]
+
+#: The pytest-benchmark section, after the real-crowd section (:mod:`rho_bench.report.section_real`,
+#: which draws its own figures beside its tables).
+BENCHMARK = "pytest-benchmark"
 
 
 #: Section headings, in order; every report has all of them.
-SECTIONS: tuple[str, ...] = (FINDINGS, *(h for h, _, _ in SECTION_BUILDERS), "Figures")
+SECTIONS: tuple[str, ...] = (
+    FINDINGS,
+    *(h for h, _, _ in SECTION_BUILDERS),
+    REAL_CROWDS,
+    BENCHMARK,
+    "Figures",
+)
 
 
 def _commands(meta: list[dict[str, Any]]) -> dict[str, str]:
@@ -219,6 +230,8 @@ def write_report(
     lines += [f"## {FINDINGS}", ""] + _findings(df, commands)
     for heading, build, absent in SECTION_BUILDERS:
         lines += [f"## {heading}", ""] + _tables(build(df), absent, commands)
+    lines += real_crowds_section(df, out, figures, render=lambda ts, absent: _tables(ts, absent, commands))
+    lines += [f"## {BENCHMARK}", ""] + _tables(benchmark_tables(df), "No pytest-benchmark results.", commands)
     lines += ["## Figures", ""]
     lines += _figures(df, out) if figures else ["Figures skipped (--no-figures).", ""]
     path = out / "report.md"
