@@ -165,6 +165,22 @@ def test_open_loop_timing_follows_the_travel_time_speeds():
     assert open_loop_trajectory([[1.0, 2.0]], point, 0.0).shape == (1, 3)
 
 
+def test_open_loop_trajectory_drops_pieces_that_take_no_time():
+    """At a recording's clock (t0 ~ 1e9 s) a 1 nm piece takes less time than a double resolves."""
+    grid = Grid.from_bounds(0, 20, 0, 20, 0.5)
+    dm = DensityMap(grid, np.zeros(grid.shape), 0.0)
+    path = np.array([[2.0, 5.0], [10.0, 5.0], [10.0 + 1e-9, 5.0], [18.0, 5.0]])
+    tt = travel_time(path, lambda t: dm, 1.0e9, TravelTimeModel(v0=1.0))
+    traj = open_loop_trajectory(path, tt, 1.0e9)
+    assert np.all(np.diff(traj[:, 0]) > 0)
+    assert traj[-1, 1:].tolist() == [18.0, 5.0]
+    assert traj[-1, 0] == pytest.approx(1.0e9 + 16.0, abs=1e-5)
+    e = encounters(
+        traj, pd.DataFrame({"t": [1.0e9, 1.0e9 + 20.0], "id": [1, 1], "x": [10.0, 10.0], "y": [5.5, 5.5]})
+    )
+    assert e.at(1.2)[0] == 1 and e.at(0.45)[0] == 0
+
+
 def test_timed_path_checks_its_times():
     tp = timed_path([[0.0, 0.0], [1.0, 0.0]], [2.0, 3.0])
     assert tp.tolist() == [[2.0, 0.0, 0.0], [3.0, 1.0, 0.0]]

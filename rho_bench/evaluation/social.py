@@ -349,8 +349,8 @@ def open_loop_trajectory(path: ArrayLike, travel: TravelTime, t0: float) -> NDAr
     Returns
     -------
     ndarray, shape (K + 1, 3)
-        ``t, x, y`` (s, m, m) at the start and at the end of each of the K pieces; ``(1, 3)`` for a
-        path without length.
+        ``t, x, y`` (s, m, m) at the start and at the end of each of the K pieces (pieces that take
+        no time dropped, so ``t`` strictly increases); ``(1, 3)`` for a path without length.
     """
     p = as_path(path)
     if not np.isfinite(t0):
@@ -359,7 +359,10 @@ def open_loop_trajectory(path: ArrayLike, travel: TravelTime, t0: float) -> NDAr
         return np.array([[float(t0), p[0, 0], p[0, 1]]])
     t = float(t0) + np.concatenate([[0.0], np.cumsum(travel.lengths / travel.speeds)])
     xy = np.vstack([travel.starts[:1], travel.ends])
-    return np.column_stack([t, xy])
+    # a piece that takes no time (zero length, or below the clock's resolution at a large t0) adds no
+    # sample: the times stay strictly increasing, as :func:`encounters` requires
+    keep = np.r_[True, np.diff(t) > 0]
+    return np.column_stack([t[keep], xy[keep]])
 
 
 def path_efficiency(path: ArrayLike) -> float:
