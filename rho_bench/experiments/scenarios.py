@@ -265,6 +265,7 @@ for _name in (
     "case2",
     "case2-roaming",
     "case3-city",
+    "case3-city-sparse",
 ):
     SCENARIOS.add(_name, simulated(_name, f"built-in scenario file {_name}.toml"))
 SCENARIOS.add(

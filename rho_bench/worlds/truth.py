@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.special import erf
 
 from memory.grid import DensityMap, Grid, as_points
-from rho_bench.worlds.trajectories import check_table, positions_at
+from rho_bench.worlds.trajectories import SampleIndex, check_table, positions_at
 
 __all__ = ["density_from_points", "normalized", "truth_function", "count_series", "DEFAULT_SIGMA"]
 
@@ -86,6 +86,15 @@ def truth_function(
     if mode not in ("nearest", "linear"):
         raise ValueError(f"mode: must be 'nearest' or 'linear', got {mode!r}")
     df = trajectories[["t", "id", "x", "y"]]
+    if mode == "nearest":
+        # the same rows in the same order as positions_at(df, t), without filtering the whole table
+        # (and pandas deep-copying its attrs) on every call: a score asks for ~80 instants
+        index = SampleIndex(df)
+
+        def truth(t: float) -> DensityMap:
+            return density_from_points(index.nearest(float(t)), grid, sigma, float(t))
+
+        return truth
 
     def truth(t: float) -> DensityMap:
         return density_from_points(positions_at(df, float(t), mode), grid, sigma, float(t))
