@@ -248,3 +248,30 @@ def test_cpu_brand_is_read_from_proc_cpuinfo(tmp_path):
     assert envmod._proc_cpuinfo_brand(str(tmp_path / "missing")) == ""
     name = envmod.cpu_name()
     assert name.endswith("logical cores)") and len(name) > len(" (1 logical cores)")
+
+
+def test_resumed_sweep_skips_finished_runs_and_hands_out_the_rest_longest_first(tmp_path, tasks):
+    from rho_bench.experiments.runner import run_specs
+    from rho_bench.experiments.scheduling import longest_first
+
+    exp = load_experiment(_write(tmp_path, KILLABLE.replace("nap_s = 0.25", "nap_s = 0.05")))
+    specs = exp.expand()
+    store = ResultStore(tmp_path / "r")
+    first = [s for s in specs if s.planner == "nap" and s.seed < 2] + [
+        s for s in specs if s.planner == "fine"
+    ][:1]
+    run_specs(first, store, executor="serial", progress=False)
+    before = store.read().set_index("run_key").finished_at
+    expected = longest_first([s for s in specs if s.key not in set(before.index)], store.read())
+    order: list[str] = []
+    s = run_specs(
+        specs, store, executor="serial", progress=False, on_row=lambda r: order.append(r["run_key"])
+    )
+    assert (s.total, s.skipped, s.done) == (16, 3, 13)
+    assert order == [x.key for x in expected] and set(order).isdisjoint(before.index)
+    # pending: seeds 2, 3 nap + fine, 4-11 nap (0.05 s, stored kind), 1 fine alone (stored ~0 s)
+    assert [(x.seed, x.planner) for x in expected] == [
+        (2, "nap"), (2, "fine"), (3, "nap"), (3, "fine"), *[(k, "nap") for k in range(4, 12)], (1, "fine")
+    ]  # fmt: skip
+    after = store.read().set_index("run_key").finished_at
+    assert all(after[k] == v for k, v in before.items()), "stored rows must not be redone"

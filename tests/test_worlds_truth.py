@@ -77,3 +77,28 @@ def test_kernel_count_series_matches_the_truth_kernel():
     assert (c[0] > 0).sum() > (c1[0] > 0).sum()  # spread, not one cell per person
     with pytest.raises(ValueError, match="sigma"):
         kernel_count_series(df, g, 1.0, 0.0, 2.0, -1.0)
+
+
+def test_nearest_truth_equals_a_filter_of_the_table_bit_for_bit():
+    # truth(t) reads a SampleIndex; it must give the very maps positions_at's filter gives, on a
+    # table whose rows are not sorted by time, at sample times, between them and beyond the ends
+    from rho_bench.worlds.trajectories import positions_at
+
+    rng = np.random.default_rng(4)
+    g = Grid((0.0, 0.0), 0.5, (24, 30))
+    t = np.repeat(np.arange(0.0, 20.0, 0.5), 9)
+    df = pd.DataFrame(
+        {
+            "t": t,
+            "id": np.tile(np.arange(9), t.size // 9),
+            "x": rng.uniform(0, 15, t.size),
+            "y": rng.uniform(0, 12, t.size),
+        }
+    ).sample(frac=1.0, random_state=3)
+    df = df[rng.random(len(df)) > 0.2]  # people absent at some samples
+    df.attrs["attracted"] = [[1, 0, 0.0, 5.0]] * 50
+    truth = truth_function(df, g, sigma=0.5)
+    for q in (-3.0, 0.0, 0.25, 0.26, 7.5, 7.74, 19.5, 40.0):
+        want = density_from_points(positions_at(df, q), g, 0.5, q)
+        got = truth(q)
+        assert got.t == want.t and np.array_equal(got.values, want.values), q

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from rho_bench.commands import COMMANDS
 from rho_bench.commands.arguments import add_cache_arguments
-from rho_bench.experiments.runner import EXECUTORS, run_experiment
+from rho_bench.experiments.runner import EXECUTORS, ORDERS, run_experiment
 
 __all__ = ["register", "main"]
 
@@ -40,6 +40,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--retry-errors",
         action="store_true",
         help="also redo stored runs whose status is 'error' (a crash the harness caught), keep the rest",
+    )
+    p.add_argument(
+        "--order",
+        choices=ORDERS,
+        default="longest",
+        help="hand runs out by instance, longest first by the times the store holds (else a prior per "
+        "task kind), or in the experiment file's order; results are the same",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_cache_arguments(p)
@@ -81,6 +88,7 @@ def main(args: argparse.Namespace) -> int:
         retry_errors=args.retry_errors,
         progress=not args.no_progress,
         command=command,
+        order=args.order,
     )
     statuses = ", ".join(f"{k} {v}" for k, v in sorted(summary.statuses.items())) or "none"
     print(

@@ -18,6 +18,11 @@ Executors
 
 Every finished run is written to the store at once (atomically), so a killed sweep restarts where it
 stopped: runs whose key is already stored are skipped unless ``rerun`` is set.
+
+Order (``order``): ``"longest"`` (default) hands the pending runs out grouped by instance, the groups
+longest first by the times the store already holds, else by a prior per task kind
+(:func:`rho_bench.experiments.scheduling.longest_first`), so a sweep's tail is short runs;
+``"file"`` keeps the experiment's order. The order changes no row's numbers.
 """
 
 from __future__ import annotations
@@ -39,13 +44,16 @@ from typing import Any
 from rho_bench.experiments.config import Experiment, load_experiment, validate_specs
 from rho_bench.experiments.environment import environment_info
 from rho_bench.experiments.isolation import BLAS_ENV, IsolatedWorker, timeout_row
+from rho_bench.experiments.scheduling import longest_first
 from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.store import SUCCESS_STATUSES, ResultStore
 from rho_bench.experiments.tasks import RunTimeout, affinity_key, execute
 
-__all__ = ["EXECUTORS", "RunSummary", "make_row", "run_experiment", "run_specs"]
+__all__ = ["EXECUTORS", "ORDERS", "RunSummary", "make_row", "run_experiment", "run_specs"]
 
 EXECUTORS: tuple[str, ...] = ("serial", "process", "dask", "dask-local")
+#: How pending runs are ordered (module docstring).
+ORDERS: tuple[str, ...] = ("longest", "file")
 
 
 @dataclass
@@ -265,6 +273,7 @@ def run_specs(
     progress: bool = True,
     on_row: Callable[[dict[str, Any]], None] | None = None,
     retry_errors: bool = False,
+    order: str = "longest",
 ) -> RunSummary:
     """Execute the specs not yet stored (all of them with ``rerun``), writing a row per run.
 
@@ -286,11 +295,16 @@ def run_specs(
         simulator), keeping every other stored row.
     on_row : callable, optional
         Called with every stored row.
+    order : {"longest", "file"}
+        ``"longest"``: instances longest first by the times the store holds (module docstring);
+        ``"file"``: the specs' order.
 
     Returns
     -------
     RunSummary
     """
+    if order not in ORDERS:
+        raise ValueError(f"order: must be one of {', '.join(ORDERS)}, got {order!r}")
     if executor not in EXECUTORS:
         raise ValueError(f"executor: must be one of {', '.join(EXECUTORS)}, got {executor!r}")
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
@@ -310,6 +324,8 @@ def run_specs(
     t_start = time.monotonic()
     if not todo:
         return summary
+    if order == "longest" and len(todo) > 1:
+        todo = longest_first(todo, store.read())
     bar = _progress(len(todo), progress)
     with _terminate_as_interrupt():
         try:
@@ -369,6 +385,7 @@ def run_experiment(
     command: str | None = None,
     compact: bool = True,
     retry_errors: bool = False,
+    order: str = "longest",
 ) -> RunSummary:
     """Load (if needed), expand and run an experiment into the store at ``out``.
 
@@ -382,7 +399,7 @@ def run_experiment(
         Result store directory.
     seeds : int, optional
         Override the number of seeds of every block.
-    executor, workers, scheduler, rerun, progress, retry_errors
+    executor, workers, scheduler, rerun, progress, retry_errors, order
         See :func:`run_specs`.
     command : str, optional
         The command line to record (defaults to ``sys.argv``).
@@ -396,7 +413,7 @@ def run_experiment(
     store.root.mkdir(parents=True, exist_ok=True)
     started = time.time()
     summary = run_specs(
-        specs, store, executor, workers, scheduler, rerun, progress, retry_errors=retry_errors
+        specs, store, executor, workers, scheduler, rerun, progress, retry_errors=retry_errors, order=order
     )
     if compact:
         store.compact()
@@ -409,6 +426,7 @@ def run_experiment(
         "command": command if command is not None else " ".join(["rho-bench", *sys.argv[1:]]),
         "executor": executor,
         "workers": workers,
+        "order": order,
         "started_at": started,
         "finished_at": time.time(),
         "runs": summary.total,
