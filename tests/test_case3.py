@@ -50,6 +50,51 @@ def test_case3_scenarios_as_documented():
     city = load_scenario("case3-city")
     assert city.duration == 3600.0  # the paper's 60 min
     assert all(a.anomaly for a in city.attractors)  # so regular runs ignore N_a (one OLM for all)
+    for name in ("case3-city", "case3-city-sparse"):
+        assert all(a.anomaly for a in load_scenario(name).attractors)
+
+
+def test_city_anomalies_stand_on_the_start_goal_line_in_streets_within_the_patrols_reach():
+    # the placement rule of case3-city.toml (ours, issue 23): on the straight start-goal segment, at
+    # the middle of each walkable piece a flow crosses; every one within sensor range of the patrol
+    from shapely.geometry import LineString, Point
+
+    from rho_bench.worlds.geometry import scenario_obstacles
+
+    city = load_scenario("case3-city")
+    start, goal = np.asarray(city.robot.start), np.asarray(city.robot.goal)
+    obstacles = scenario_obstacles(city, 0)
+    patrol = LineString(city.sensor.path)
+    for a in city.attractors:
+        p = np.asarray(a.position)
+        u = np.dot(p - start, goal - start) / np.dot(goal - start, goal - start)
+        assert 0 < u < 1 and np.linalg.norm(start + u * (goal - start) - p) < 0.01, a.name
+        assert obstacles.distance_to_points(p)[0] > 1.9, a.name  # in a street, 2 m or more from the walls
+        assert patrol.distance(Point(p)) < city.sensor.range - 4.0, a.name
+    # the paper's placement (the crossings) is 7 m or more off the line
+    for a in load_scenario("case3-city-sparse").attractors:
+        p = np.asarray(a.position)
+        d = abs(np.cross(goal - start, p - start)) / np.linalg.norm(goal - start)
+        assert d > 7.0, a.name
+
+
+#: Case 2's mean density on the straight start-goal line at its smallest crowd (30 people),
+#: people/m²: the committed sweep's ``room_line_mean`` (reports/results.csv, 570 rows) was 0.069;
+#: the city's anomalies must put at least that on the city's line (issue 23).
+CASE2_LINE_MEAN_CROWD_30 = 0.069
+
+
+@pytest.mark.slow  # simulates two half-hour crowds with JuPedSim
+def test_city_line_density_at_n_a_20_reaches_case2s_and_exceeds_n_a_0():
+    # the first two path samples (15 and 30 min); the events are drawn over the whole hour either way
+    lines = {}
+    for n_a in (0, 20):
+        inst = instances.make_instance(
+            "case3-city", 0, memory="truth", n_anomaly_events=n_a, t_plan=900.0, duration=1860.0
+        )
+        lines[n_a] = np.mean([density_statistics(inst, t)["line_mean"] for t in (900.0, 1800.0)])
+    assert lines[20] > CASE2_LINE_MEAN_CROWD_30, lines
+    assert lines[20] > 3.0 * lines[0], lines
     corridor = load_scenario("case3-corridor")
     (a,) = corridor.attractors
     assert a.off == 600.0 and corridor.duration >= 1200.0 + 60.0

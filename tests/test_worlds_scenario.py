@@ -7,7 +7,7 @@ import pytest
 from rho_bench.worlds import list_scenarios, load_scenario
 from rho_bench.worlds.scenario import parse_scenario
 
-BUILTIN = ("case1-anomaly1", "case1-anomaly2", "case2", "case3-corridor", "case3-city")
+BUILTIN = ("case1-anomaly1", "case1-anomaly2", "case2", "case3-corridor", "case3-city", "case3-city-sparse")
 
 
 def test_builtins_listed():
@@ -33,7 +33,15 @@ def test_case_specifics():
     with pytest.raises(ValueError, match="crowd"):
         c2.with_crowd(42)
     city = load_scenario("case3-city")
-    assert len(city.gates) == 7 and len(city.flows) == 4 and len(city.attractors) == 4
+    assert len(city.gates) == 7 and len(city.flows) == 4 and len(city.attractors) == 3
+    sparse = load_scenario("case3-city-sparse")  # the paper's placement: the four crossings
+    assert sorted(a.position for a in sparse.attractors) == [
+        (23.0, 23.0),
+        (23.0, 47.0),
+        (47.0, 23.0),
+        (47.0, 47.0),
+    ]
+    assert sparse.flows == city.flows and sparse.geometry == city.geometry and sparse.robot == city.robot
     assert all(f.interval == 180.0 for f in city.flows)
     assert city.geometry.bounds == (0.0, 70.0, 0.0, 70.0)
     assert city.with_anomaly_events(10).n_anomaly_events == 10
