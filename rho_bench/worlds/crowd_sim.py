@@ -24,6 +24,13 @@ parameters) on the walkable polygon of :func:`~rho_bench.worlds.geometry.walkabl
   for ``N(dwell_mean, dwell_sd)`` s (≥ 1 s), then continue their own journey (flows: to their exit;
   roamers: their round). When an attractor switches off, everyone it holds walks on at once.
 
+**Where Case 3.2's anomalies stand** (ours, issue 23; the paper puts its four attractors "at the cross
+points" and says no more). ``case3-city``: an anomaly attractor at the middle of each piece of the
+straight start–goal segment that runs through a street a flow uses — (23, 39.5), (47, 30.5),
+(61.67, 25.0) m — so what an event holds stands on the robot's routes and on the line the density
+statistics read; ``case3-city-sparse``: the paper's crossings, where the crowd met the line at
+0.02 people/m² at every N_a. The rule and its measurements are in ``case3-city.toml``.
+
 **Who the attractors drew in.** ``attrs["attracted"]`` lists every attraction episode of the run as
 ``[id, attractor, t_drawn, t_released]`` (person id of the table, attractor index, s, s): from the
 control step the person was drawn in until the one they were let go (the run's end if still held).
