@@ -7,7 +7,13 @@ import json
 import pandas as pd
 import pytest
 
-from rho_bench.experiments.scheduling import DEFAULT_PRIOR_S, PRIOR_S, expected_durations, longest_first
+from rho_bench.experiments.scheduling import (
+    BACKEND_PRIOR_S,
+    DEFAULT_PRIOR_S,
+    PRIOR_S,
+    expected_durations,
+    longest_first,
+)
 from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.tasks import affinity_key
 
@@ -72,10 +78,18 @@ def test_runs_of_unknown_kind_take_their_task_prior_and_options_fall_back_a_leve
     unseen = _plan(1, 60, "cg2")  # no row of cg2: the (task, scenario) level, mean of both rows
     got = expected_durations([mem, odd, cg1_other, unseen, _plan(3, 60, "astar")], rows)
     assert got == [PRIOR_S["memory-eval"], DEFAULT_PRIOR_S, 50.0, 27.0, 4.0]
-    # with nothing stored every run takes its prior: memory evaluations (8 s) before plans (2.6 s)
+    # with nothing stored every run takes its prior: a random map's IPOPT and CVXPY runs lead, then
+    # the qpsolvers one, then plans without a back-end (A*), then the (cached) memory evaluation
+    maps = [
+        RunSpec("e", "random-map", "random", planner=p, backend=b, seed=s)
+        for s in (0, 1)
+        for p, b in (("astar", None), ("rho", "qp-daqp"), ("rho", "casadi-ipopt"), ("rho", "cvxpy-clarabel"))
+    ]
+    b, p = BACKEND_PRIOR_S, PRIOR_S
+    assert expected_durations(maps[:4], None) == [p["random-map"], b["qp"], b["casadi-ipopt"], b["cvxpy"]]
     plans = [_plan(s, 60, "astar") for s in range(3)]
-    out = longest_first([*plans, mem], None)
-    assert out == [mem, *plans]
+    out = longest_first([mem, *plans, *maps], None)
+    assert out == [*maps, *plans, mem]  # seed 0's map group (ties: the experiment's order), seed 1's, ...
 
 
 def test_ties_keep_the_experiment_order():

@@ -18,10 +18,13 @@ same experiment and run kind, the first level that has rows of:
 2. task, scenario, crowd, planner, back-end;
 3. task and scenario;
 
-else the prior of its task kind, :data:`PRIOR_S` (ours: the mean wall time per run of each task kind
-in the committed report's sweeps, ``reports/results.csv`` at commit bf84362, rounded), and
-:data:`DEFAULT_PRIOR_S` for a task kind it does not list. A stored row's time includes the instance
-build its run happened to do, so the mean over a kind spreads the builds over its runs.
+else a prior (ours): for a run with a back-end, :data:`BACKEND_PRIOR_S` of its back-end (full name,
+else its family, the name's part before the first ``-``); otherwise :data:`PRIOR_S` of its task kind,
+and :data:`DEFAULT_PRIOR_S` for a task kind not listed. The priors are the mean time per run measured
+on ``quick`` (2 workers, warm cache, a shared machine at load 6-14, rounded); what matters is their
+order: IPOPT and CVXPY runs take 5-10x a qpsolvers run, A* and the CG planners less than a second on a
+random map. A stored row's time includes the instance build its run happened to do, so the mean over
+a kind spreads the builds over its runs.
 
 The order changes no number of any row: every run is seeded by its own spec and executed alone.
 """
@@ -38,17 +41,26 @@ import pandas as pd
 from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.tasks import affinity_key
 
-__all__ = ["PRIOR_S", "DEFAULT_PRIOR_S", "expected_durations", "longest_first"]
+__all__ = ["PRIOR_S", "DEFAULT_PRIOR_S", "BACKEND_PRIOR_S", "prior_s", "expected_durations", "longest_first"]
 
-#: Prior duration (s) of one run per task kind, used when the store holds no row of the run's kind.
+#: Prior duration (s) of one run without a back-end per task kind (module docstring).
 PRIOR_S: dict[str, float] = {
-    "plan": 2.6,
-    "random-map": 0.5,
-    "memory-eval": 8.0,
+    "plan": 2.5,
+    "random-map": 0.2,
+    "memory-eval": 1.0,
     "real-olm": 25.0,
 }
 #: Prior duration (s) of a run of a task kind :data:`PRIOR_S` does not list.
-DEFAULT_PRIOR_S: float = 2.6
+DEFAULT_PRIOR_S: float = 2.5
+#: Prior duration (s) of one run with a back-end, by back-end name or family (module docstring).
+BACKEND_PRIOR_S: dict[str, float] = {
+    "casadi-ipopt": 40.0,
+    "casadi-sqp": 10.0,
+    "casadi": 10.0,
+    "cvxpy": 25.0,
+    "cvxpygen": 25.0,
+    "qp": 4.0,
+}
 
 _LEVELS: tuple[tuple[str, ...], ...] = (
     ("task", "scenario", "crowd", "planner", "backend", "options"),
@@ -70,6 +82,15 @@ def _spec_part(spec: RunSpec, name: str) -> Any:
     if name == "options":
         return json.dumps(spec.options_dict(), sort_keys=True)
     return _cell(getattr(spec, name))
+
+
+def prior_s(spec: RunSpec) -> float:
+    """The prior duration (s) of ``spec`` (module docstring)."""
+    if spec.backend:
+        for name in (spec.backend, spec.backend.split("-", 1)[0]):
+            if name in BACKEND_PRIOR_S:
+                return BACKEND_PRIOR_S[name]
+    return PRIOR_S.get(spec.task, DEFAULT_PRIOR_S)
 
 
 def expected_durations(specs: Sequence[RunSpec], rows: pd.DataFrame | None) -> list[float]:
@@ -112,7 +133,7 @@ def expected_durations(specs: Sequence[RunSpec], rows: pd.DataFrame | None) -> l
             if hit is not None:
                 found = hit
                 break
-        out.append(found if found is not None else PRIOR_S.get(spec.task, DEFAULT_PRIOR_S))
+        out.append(found if found is not None else prior_s(spec))
     return out
 
 
