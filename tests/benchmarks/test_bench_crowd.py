@@ -15,16 +15,16 @@ iterations of one timed round / its time).
   centrifugal force model at 30, 100 and 300 agents and the social force model at 100 and 300 did so
   within the 520 iterations, pushed through the obstacles' polygons) is skipped with JuPedSim's
   message.
+- group ``jupedsim-scenario``: :func:`rho_bench.worlds.crowd_sim.simulate` as the sweeps call it
+  (control steps every 0.25 s, attractors, sampling, the table), Case 2 with 100 people for 60 s and
+  the city (``case3-city``, N_a = 20) for its first 300 s; agent-steps counted from the table
+  (people per sample × iterations per sample).
 
 Measured (issue 24, shared 2-core machine at load ~9, min of 5 rounds, agent-steps/s): cfsm 27,300 /
 14,100 / 4,020 at 30 / 100 / 300 agents; cfsm-v2 15,300 / 8,700 / 4,130; avm 20,900 / 9,000 / 4,160;
 sfm 15,000 at 30. ``simulate`` as the sweeps call it: Case 2 (100 people, 60 s) 5,070, the city
 (N_a = 20, 300 s) 12,300 agent-steps/s: against the bare model at 100 agents, Case 2 spends more
 than half its time outside JuPedSim's iterations (the Python control every 0.25 s, sampling, table).
-- group ``jupedsim-scenario``: :func:`rho_bench.worlds.crowd_sim.simulate` as the sweeps call it
-  (control steps every 0.25 s, attractors, sampling, the table), Case 2 with 100 people for 60 s and
-  the city (``case3-city``, N_a = 20) for its first 300 s; agent-steps counted from the table
-  (people per sample × iterations per sample).
 """
 
 from __future__ import annotations
