@@ -119,11 +119,17 @@ def git_state(root: str | os.PathLike[str] | None = None) -> tuple[str, bool | N
     return commit.stdout.strip(), dirty
 
 
+#: The checkout's state when this process imported the code (:func:`git_state`): read at import, not
+#: at the first row, so a commit made while a long sweep runs is not credited to code loaded before it.
+_GIT_AT_IMPORT: tuple[str, bool | None] = git_state()
+
+
 @functools.cache
 def environment_info() -> dict[str, str | bool | None]:
     """Columns ``host``, ``cpu``, ``python``, ``versions`` (a JSON object), ``git_commit`` and
-    ``git_dirty`` (see :func:`git_state`) for result rows, computed once per process."""
-    commit, dirty = git_state()
+    ``git_dirty`` (see :func:`git_state`, read when this module was imported) for result rows,
+    computed once per process."""
+    commit, dirty = _GIT_AT_IMPORT
     return {
         "host": socket.gethostname(),
         "cpu": cpu_name(),
