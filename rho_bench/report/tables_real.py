@@ -26,6 +26,7 @@ import math
 import numpy as np
 import pandas as pd
 
+from rho_bench.report.provenance import source_of
 from rho_bench.report.stats import fmt_ci, mean_ci, paired_ts
 from rho_bench.report.table_kit import Table, label_key, plan_runs, run_options
 
@@ -127,7 +128,15 @@ def real_crowd_tables(df: pd.DataFrame) -> list[Table]:
         "over the plans that reached. Closed loop ok: arrived without any collision (plans that ran it, "
         "count in brackets). " + " ".join(real_crowd_sentences(runs))
     )
-    return [Table("Real crowds: plans scored against the recorded people", pd.DataFrame(rows), note)]
+    ysticks = sorted(map(str, runs["yardstick"].dropna().unique())) if "yardstick" in runs else ["–"]
+    return [
+        Table(
+            f"Real crowds: plans scored against the recorded people (yardstick {', '.join(ysticks)})",
+            pd.DataFrame(rows),
+            note,
+            source_of(runs),
+        )
+    ]
 
 
 def _paired(runs: pd.DataFrame, a: str, b: str, column: str) -> tuple[pd.Series, pd.Series]:
