@@ -262,3 +262,10 @@ def test_crashed_and_timed_out_runs_count_as_failures_in_the_solver_table():
     assert by.loc["rho/cvxpy-highs", "success %"] == "0.0"
     assert by.loc["rho/cvxpy-highs", "SGM plan time (s)"] == "60.0000"
     assert by.loc["rho/qp-daqp", "success %"] == "100.0"
+
+
+def test_figure_file_names_are_portable():
+    from rho_bench.report.build import _file_part
+
+    assert _file_part("recorded:eth_ucy/biwi_hotel") == "recorded-eth_ucy-biwi_hotel"
+    assert _file_part("case3-city") == "case3-city"

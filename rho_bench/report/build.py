@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
+import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -354,12 +355,26 @@ def _figures(df: pd.DataFrame, out: Path) -> list[str]:
     )
     if not groups:
         lines += ["Runtime performance profile: no plan runs.", ""]
-    for exp, scen in groups:
+    recorded = [g for g in groups if str(g[1]).startswith("recorded:")]
+    for exp, scen in (g for g in groups if g not in recorded):
         _figure(
             lines,
             f"Runtime performance profile: {exp} / {scen}",
-            lambda e=exp, s=scen: F.performance_profile(df, out / f"profile_{e}_{s}.png", e, s),
+            lambda e=exp, s=scen: F.performance_profile(
+                df, out / f"profile_{_file_part(e)}_{_file_part(s)}.png", e, s
+            ),
             "no plan runs.",
             out,
         )
+    if recorded:  # one profile per recorded scene would be a dozen figures of the same planners
+        lines += [
+            f"Runtime performance profiles of the {len(recorded)} recorded scenes: not drawn (their plan "
+            "times are in `results.csv` and the Real crowds section's runs).",
+            "",
+        ]
     return lines
+
+
+def _file_part(name: str) -> str:
+    """``name`` as one portable file-name part: every character outside ``[A-Za-z0-9._-]`` becomes ``-``."""
+    return re.sub(r"[^A-Za-z0-9._-]", "-", str(name))
