@@ -31,6 +31,7 @@ PACKAGES: tuple[str, ...] = (
     "quadprog",
     "ecos",
     "scs",
+    "qpalm",
     "scikit-image",
     "jupedsim",
     "pyrvo",
