@@ -23,8 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from memory.c_compiler import find_compiler, shared_library
-from memory.cache_location import artefact_dir
+from memory.c_compiler import load_compiled
 
 __all__ = ["ENV_KERNELS", "FLAGS", "enabled_by_env", "load_library", "loops"]
 
@@ -45,20 +44,9 @@ def enabled_by_env() -> bool:
 def load_library() -> tuple[ctypes.CDLL | None, str]:
     """The compiled loops (built on first use, then from the cache) and a description, or None and
     why not (no compiler, or the compile failed)."""
-    compiler, why = find_compiler()
-    if compiler is None:
-        return None, why
-    folder = artefact_dir("memory-c")
-    try:
-        path, built = shared_library(_SOURCE.read_text(), "memory_kernels", compiler, FLAGS, folder)
-        try:
-            lib = ctypes.CDLL(str(path))
-        except OSError:  # a corrupt cache entry: rebuild it once
-            path.unlink(missing_ok=True)
-            path, built = shared_library(_SOURCE.read_text(), "memory_kernels", compiler, FLAGS, folder)
-            lib = ctypes.CDLL(str(path))
-    except (OSError, RuntimeError) as exc:
-        return None, f"{type(exc).__name__}: {exc}"
+    lib, form = load_compiled(_SOURCE.read_text(), "memory_kernels", FLAGS, "memory-c")
+    if lib is None:
+        return None, form
     P, L, D = ctypes.c_void_p, ctypes.c_int64, ctypes.c_double
     lib.fremen_predict.restype = None
     lib.fremen_predict.argtypes = [P, P, P, P, L, L, P, P, P]
@@ -72,7 +60,7 @@ def load_library() -> tuple[ctypes.CDLL | None, str]:
     lib.kalman_predict.argtypes = [P, P, P, P, P, P, L]
     lib.kalman_update.restype = None
     lib.kalman_update.argtypes = [P, P, P, D, P, P, L]
-    return lib, f"C ({compiler.version}, {' '.join(FLAGS)}; {'built' if built else 'cached'})"
+    return lib, form
 
 
 #: id(array) → (weak reference, data address): reading an address costs microseconds per array (an

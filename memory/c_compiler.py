@@ -17,6 +17,7 @@ workers see either no library or a whole one.
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import os
 import shutil
@@ -27,7 +28,9 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
-__all__ = ["Compiler", "find_compiler", "shared_library"]
+from memory.cache_location import artefact_dir
+
+__all__ = ["Compiler", "find_compiler", "shared_library", "load_compiled"]
 
 
 @dataclass(frozen=True)
@@ -112,3 +115,39 @@ def shared_library(
         raise RuntimeError(f"C compile of {stem} failed: exit {proc.returncode}: {log}")
     os.replace(tmp_lib, lib)
     return lib, True
+
+
+def load_compiled(
+    source: str, stem: str, flags: Sequence[str], subdir: str
+) -> tuple[ctypes.CDLL | None, str]:
+    """Build (or take from the cache) and load the shared library of C ``source``.
+
+    Parameters
+    ----------
+    source, stem, flags
+        As :func:`shared_library`.
+    subdir : str
+        The cache sub-folder (:func:`memory.cache_location.artefact_dir`), e.g. ``"qp-c"``.
+
+    Returns
+    -------
+    (ctypes.CDLL or None, str)
+        The loaded library (its functions' ``argtypes`` still to be set by the caller) and a
+        description ``"C (<compiler>, <flags>; built|cached)"``, or ``None`` and why not (no compiler,
+        or the compile failed). A cache entry that does not load is rebuilt once.
+    """
+    compiler, why = find_compiler()
+    if compiler is None:
+        return None, why
+    folder = artefact_dir(subdir)
+    try:
+        path, built = shared_library(source, stem, compiler, flags, folder)
+        try:
+            lib = ctypes.CDLL(str(path))
+        except OSError:  # a corrupt cache entry: rebuild it once
+            path.unlink(missing_ok=True)
+            path, built = shared_library(source, stem, compiler, flags, folder)
+            lib = ctypes.CDLL(str(path))
+    except (OSError, RuntimeError) as exc:
+        return None, f"{type(exc).__name__}: {exc}"
+    return lib, f"C ({compiler.version}, {' '.join(flags)}; {'built' if built else 'cached'})"

@@ -5,6 +5,6 @@ import it: the module moved down to :mod:`memory`, the lowest layer, when the me
 loops (:mod:`memory._ckernels`) began to compile C too, since no layer may import one above it.
 """
 
-from memory.c_compiler import Compiler, find_compiler, shared_library
+from memory.c_compiler import Compiler, find_compiler, load_compiled, shared_library
 
-__all__ = ["Compiler", "find_compiler", "shared_library"]
+__all__ = ["Compiler", "find_compiler", "load_compiled", "shared_library"]

@@ -28,8 +28,7 @@ from numpy.typing import NDArray
 
 from formulations import expressions as ex
 from formulations.field import SplineField
-from solvers.c_compiler import find_compiler, shared_library
-from solvers.cache_location import artefact_dir
+from solvers.c_compiler import load_compiled
 
 __all__ = ["ENV_KERNELS", "FLAGS", "CKernels", "NumpyKernels", "make", "load_library"]
 
@@ -67,20 +66,9 @@ def enabled_by_env() -> bool:
 def load_library() -> tuple[ctypes.CDLL | None, str]:
     """The compiled kernels (built on first use, then from the cache) and a description, or None
     and why not (no compiler, or the compile failed)."""
-    compiler, why = find_compiler()
-    if compiler is None:
-        return None, why
-    folder = artefact_dir("qp-c")
-    try:
-        path, built = shared_library(_SOURCE.read_text(), "qp_sqp_kernels", compiler, FLAGS, folder)
-        try:
-            lib = ctypes.CDLL(str(path))
-        except OSError:  # a corrupt cache entry: rebuild it once
-            path.unlink(missing_ok=True)
-            path, built = shared_library(_SOURCE.read_text(), "qp_sqp_kernels", compiler, FLAGS, folder)
-            lib = ctypes.CDLL(str(path))
-    except (OSError, RuntimeError) as exc:
-        return None, f"{type(exc).__name__}: {exc}"
+    lib, form = load_compiled(_SOURCE.read_text(), "qp_sqp_kernels", FLAGS, "qp-c")
+    if lib is None:
+        return None, form
     P, I, D = ctypes.c_void_p, ctypes.c_int, ctypes.c_double
     lib.qp_point.restype = D
     lib.qp_point.argtypes = [I, I, P, P, D, D, P, P, P, D, D, P, P, P, P, P]
@@ -95,7 +83,7 @@ def load_library() -> tuple[ctypes.CDLL | None, str]:
     lib.qp_after.restype = I
     lib.qp_after.argtypes = [I, I, I, I, I, P, P, D, D, P, P, P, P, P, P, P, P, D, D, P, P, I, P, I]
     lib.qp_after.argtypes += [P] * 5
-    return lib, f"C ({compiler.version}, {' '.join(FLAGS)}; {'built' if built else 'cached'})"
+    return lib, form
 
 
 class NumpyKernels:
