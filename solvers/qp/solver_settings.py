@@ -18,9 +18,12 @@ __all__ = ["SOLVER_DEFAULTS", "SOLVER_MARGIN", "EXCLUDED", "SUPPORTED"]
 #: one (as qpbenchmark's high-accuracy settings), an iteration cap, and its primal-infeasibility
 #: solving mode (see :data:`_CLOSEST_FEASIBLE`). QPALM (qpalm 1.3): ``eps_abs = eps_rel`` by OSQP's rule,
 #: ``κ`` twice it (:data:`SOLVER_MARGIN`); {1e-3, 1e-4, 1e-5, 1e-6} all solve 4/4 conformance
-#: sub-problems in 4 QPs, so (our tie-break, as for ``cvxpy-qpalm``) the plans on random maps 0-2
-#: decide: most that pass the stored qp-daqp references (tests/reference_check.py), then the loosest:
-#: 0/3 at 1e-3, 2/3 at 1e-4, 3/3 at 1e-5 and 1e-6.
+#: sub-problems in 4 QPs, so (our tie-break, as for ``cvxpy-qpalm``) whole plans decide: most
+#: ``rho-warm`` plans that hold to qp-daqp's plan of the same map by the cross-CPU rule
+#: (tests/reference_check.py), then the loosest. On development maps 100-102 (never in a report):
+#: 0/3 at 1e-3, 1/3 at 1e-4, 2/3 at 1e-5 and 1e-6, so 1e-5 (`python tests/benchmarks/qpalm_rule.py`: each map
+#: planned by qp-daqp, then by qp-qpalm at each tolerance, held by ``mismatches``). First chosen on the stored
+#: reference maps 0-2 (0/3, 2/3, 3/3, 3/3: the same choice), which the solvers race also shows.
 SOLVER_DEFAULTS: dict[str, dict] = {
     "daqp": {"primal_tol": 1e-10},
     "quadprog": {},
