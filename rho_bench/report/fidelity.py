@@ -27,7 +27,9 @@ __all__ = ["Element", "Parameter", "ELEMENTS", "PARAMETERS", "missing_variants",
 AS_PRINTED = "as printed"
 OUR_READING = "our reading"
 OUR_ADDITION = "our addition"
-STATUSES = (AS_PRINTED, OUR_READING, OUR_ADDITION)
+#: Where we run something else than the paper prints (the printed form kept as a registered variant).
+OUR_DEPARTURE = "ours, not as printed"
+STATUSES = (AS_PRINTED, OUR_READING, OUR_ADDITION, OUR_DEPARTURE)
 
 
 @dataclass(frozen=True)
@@ -177,6 +179,21 @@ ELEMENTS: tuple[Element, ...] = (
             OUR_READING, "as printed where given; how the crowd moves (groups gathering at 3–6 spots), the "
             "obstacle radii, start (1, 1) and goal (19, 19) are ours (worlds/scenarios/case2.toml)",
             ("scenario:case2", "scenario:case2-roaming")),
+    Element("Section IV-C (Case 3.1 corridor)", "a path every minute for 20 min; no seed count given",
+            OUR_READING, "10 seeds (15 before 2026-12-18: cut for the committed report's sweep budget, "
+            "`--seeds 15` restores them); start and goal drawn per (seed, minute) on the corridor's ends"),
+    Element("Section IV-C (Case 3.2 city)",
+            "four attractors at the map's cross points; N_a = 0, 5, 10, 15, 20",
+            OUR_DEPARTURE, "`case3-city`: three attractors on the start–goal line where flows cross it, so "
+            "the anomalies' crowd meets the routes (issue 23; at the cross points the line saw 0.02 "
+            "people/m²); N_a ∈ {0, 20} (the grid's ends, for the sweep budget), 10 seeds, no closed loop. "
+            "The printed placement is `case3-city-sparse` (3 seeds)",
+            ("scenario:case3-city-sparse",)),
+    Element("Section IV (evaluation)", "travel time only", OUR_ADDITION,
+            "the ORCA closed loop (tethered and strict replay: arrival, collision, timeout rates) and the "
+            "social-navigation metrics (Vintr's encounters within 0.45 / 1.2 m, minimum distance, path "
+            "efficiency and irregularity; rho_bench/evaluation/social.py), and the plans through recorded "
+            "crowds (experiment real-crowds)"),
 )
 
 

@@ -232,6 +232,11 @@ def _city_note(g: pd.DataFrame) -> str:
     """Seeds, the crowd along the straight start–goal line and the sweep time of the city's rows."""
     seeds = int(g["seed"].nunique())
     parts = [f"{seeds} seeds."]
+    if set(g["scenario"].dropna()) == {paper.CASE3_CITY}:
+        parts.append(
+            f"The city `{paper.CASE3_CITY}` is ours, not as printed: its anomaly attractors stand on the "
+            "start–goal line; the paper's four at the cross points are `case3-city-sparse`."
+        )
     if "room_line_mean" in g and g["room_line_mean"].notna().any():
         inst = g.drop_duplicates(["seed", "n_a", "t_plan_s"])
         m, h, n = per_seed_mean_ci(inst["room_line_mean"].astype(float), inst["seed"])
