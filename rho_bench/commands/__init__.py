@@ -4,6 +4,7 @@
 #: The help strings live here so that ``rho-bench --help`` imports no command (and so no solver).
 COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("run", "run an experiment (built-in name or TOML file) into a result store"),
+    "merge": ("merge", "merge finished result stores into one (rows, map snapshots, every sweep's record)"),
     "report": ("report", "write the Markdown + PNG report of stored results"),
     "plan": ("plan", "plan with RHO and/or the baselines on a random map or a scenario instance, and score"),
     "memory-eval": ("memory_eval", "average RMSE of OLM / PUM / PPUM against ground truth (Table I)"),

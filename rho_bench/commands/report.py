@@ -33,6 +33,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--from-benchmark-json", default=None, metavar="FILE", help="pytest --benchmark-json output"
     )
     p.add_argument(
+        "--benchmark-json",
+        default=None,
+        metavar="FILE",
+        help="pytest --benchmark-json output of tests/benchmarks/test_bench_crowd.py for the section "
+        "'Crowd simulator throughput' (JuPedSim agent-steps/s per model x crowd); with "
+        "--from-benchmark-json that file is used",
+    )
+    p.add_argument(
         "--no-figures",
         action="store_true",
         help="tables only (the example figures rebuild scenario instances, which can take minutes)",
@@ -48,6 +56,12 @@ def main(args: argparse.Namespace) -> int:
     check_out_dir(args.out)
     command = "rho-bench " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     source = read_benchmark_json(args.from_benchmark_json) if args.from_benchmark_json else args.results
-    path = write_report(source, out=args.out, command=command, figures=not args.no_figures)
+    path = write_report(
+        source,
+        out=args.out,
+        command=command,
+        figures=not args.no_figures,
+        benchmark_json=args.benchmark_json or args.from_benchmark_json,
+    )
     print(f"report written to {path}")
     return 0

@@ -47,7 +47,9 @@ from rho_bench.experiments.isolation import BLAS_ENV, IsolatedWorker, timeout_ro
 from rho_bench.experiments.scheduling import longest_first
 from rho_bench.experiments.spec import RunSpec
 from rho_bench.experiments.store import SUCCESS_STATUSES, ResultStore
+from rho_bench.experiments.sweep_meta import cache_census, load_average, utc_text, write_sweep
 from rho_bench.experiments.tasks import RunTimeout, affinity_key, execute
+from solvers.cache_location import cache_root
 
 __all__ = ["EXECUTORS", "ORDERS", "RunSummary", "make_row", "run_experiment", "run_specs"]
 
@@ -274,6 +276,7 @@ def run_specs(
     on_row: Callable[[dict[str, Any]], None] | None = None,
     retry_errors: bool = False,
     order: str = "longest",
+    summary: RunSummary | None = None,
 ) -> RunSummary:
     """Execute the specs not yet stored (all of them with ``rerun``), writing a row per run.
 
@@ -298,6 +301,9 @@ def run_specs(
     order : {"longest", "file"}
         ``"longest"``: instances longest first by the times the store holds (module docstring);
         ``"file"``: the specs' order.
+    summary : RunSummary, optional
+        Filled in place as runs finish (so a caller sees the counts of an interrupted sweep);
+        a new one by default.
 
     Returns
     -------
@@ -320,7 +326,9 @@ def run_specs(
     if retry_errors and done:
         done -= store.keys_with_status("error")
     todo = [s for s in specs if s.key not in done]
-    summary = RunSummary(total=len(specs), skipped=len(specs) - len(todo), store=store.root)
+    if summary is None:
+        summary = RunSummary(total=len(specs), skipped=0, store=store.root)
+    summary.total, summary.skipped, summary.store = len(specs), len(specs) - len(todo), store.root
     t_start = time.monotonic()
     if not todo:
         return summary
@@ -389,7 +397,9 @@ def run_experiment(
 ) -> RunSummary:
     """Load (if needed), expand and run an experiment into the store at ``out``.
 
-    Also writes ``out/meta/<experiment>.json`` (the command, executor, workers, times) for the report.
+    Also records the sweep (the command, executor, workers, UTC times, wall seconds, runs executed /
+    already stored, load averages, cache state, commit: :mod:`rho_bench.experiments.sweep_meta`) in
+    ``out/meta/sweeps/`` and as ``out/meta/<experiment>.json``, also when the sweep is interrupted.
 
     Parameters
     ----------
@@ -411,15 +421,9 @@ def run_experiment(
     validate_specs(specs)
     store = ResultStore(out)
     store.root.mkdir(parents=True, exist_ok=True)
-    started = time.time()
-    summary = run_specs(
-        specs, store, executor, workers, scheduler, rerun, progress, retry_errors=retry_errors, order=order
-    )
-    if compact:
-        store.compact()
-    meta_dir = store.root / "meta"
-    meta_dir.mkdir(parents=True, exist_ok=True)
-    meta = {
+    cache = cache_root()
+    meta: dict[str, Any] = {
+        "sweep_id": uuid.uuid4().hex[:16],
         "experiment": exp.name,
         "source": exp.source,
         "description": exp.description,
@@ -427,15 +431,49 @@ def run_experiment(
         "executor": executor,
         "workers": workers,
         "order": order,
-        "started_at": started,
-        "finished_at": time.time(),
-        "runs": summary.total,
-        "executed": summary.done,
-        "skipped": summary.skipped,
-        "failures": summary.failures,
-        "wall_time_s": summary.wall_time_s,
+        "rerun": rerun,
+        "retry_errors": retry_errors,
+        "cpu_count": os.cpu_count(),
+        "load_avg_start": load_average(),
+        "cache_dir": None if cache is None else str(cache),
+        "cache_files_start": cache_census(cache),
+        **{k: v for k, v in environment_info().items() if k in ("host", "cpu", "git_commit", "git_dirty")},
     }
-    tmp = meta_dir / f".{exp.name}.json.tmp"
-    tmp.write_text(json.dumps(meta, indent=1, sort_keys=True), encoding="utf-8")
-    os.replace(tmp, meta_dir / f"{exp.name}.json")
+    started = time.time()
+    summary = RunSummary(total=len(specs), skipped=0, store=store.root)
+    interrupted = True
+    try:
+        summary = run_specs(
+            specs,
+            store,
+            executor,
+            workers,
+            scheduler,
+            rerun,
+            progress,
+            retry_errors=retry_errors,
+            order=order,
+            summary=summary,
+        )
+        interrupted = False
+    finally:  # an interrupted sweep's cost is recorded too (it is part of what the rows cost)
+        finished = time.time()
+        meta.update(
+            started_at=started,
+            finished_at=finished,
+            started_utc=utc_text(started),
+            finished_utc=utc_text(finished),
+            wall_time_s=finished - started,
+            interrupted=interrupted,
+            runs=summary.total,
+            executed=summary.done,
+            skipped=summary.skipped,
+            failures=summary.failures,
+            statuses=dict(summary.statuses),
+            load_avg_end=load_average(),
+            cache_files_end=cache_census(cache),
+        )
+        write_sweep(store.root, meta)
+    if compact:
+        store.compact()
     return summary

@@ -20,6 +20,7 @@ import pandas as pd
 
 from rho_bench.experiments.scenarios import RANDOM_MAP
 from rho_bench.experiments.store import read_results
+from rho_bench.experiments.sweep_meta import read_sweeps
 from rho_bench.report import figures as F
 from rho_bench.report import figures_ts as FT
 from rho_bench.report.constraints import (
@@ -29,6 +30,12 @@ from rho_bench.report.constraints import (
     header_lines,
     report_versions,
 )
+from rho_bench.report.crowd_throughput import SECTION as THROUGHPUT
+from rho_bench.report.crowd_throughput import (
+    read_throughput_json,
+    throughput_header_line,
+    throughput_section,
+)
 from rho_bench.report.fidelity import fidelity_tables
 from rho_bench.report.findings import findings_section
 from rho_bench.report.maps import map_scores
@@ -36,6 +43,7 @@ from rho_bench.report.paper import CASE2_SCENARIO, CASE3_CITY, CASE3_CORRIDOR
 from rho_bench.report.provenance import UNKNOWN_COMMIT, caption, commit_column
 from rho_bench.report.section_real import SECTION as REAL_CROWDS
 from rho_bench.report.section_real import real_crowds_section
+from rho_bench.report.sweep_cost import sweep_cost_lines
 from rho_bench.report.tables import (
     Table,
     benchmark_tables,
@@ -96,6 +104,7 @@ SECTIONS: tuple[str, ...] = (
     FINDINGS,
     *(h for h, _, _ in SECTION_BUILDERS),
     REAL_CROWDS,
+    THROUGHPUT,
     BENCHMARK,
     "Figures",
 )
@@ -107,6 +116,7 @@ def _commands(meta: list[dict[str, Any]]) -> dict[str, str]:
 
 
 def _meta(results: Path | None) -> list[dict[str, Any]]:
+    """Each experiment's last sweep (``meta/<experiment>.json``), by experiment name."""
     if results is None or not (results / "meta").is_dir():
         return []
     out = []
@@ -119,7 +129,13 @@ def _meta(results: Path | None) -> list[dict[str, Any]]:
 
 
 def _header(
-    df: pd.DataFrame, command: str, meta: list[dict[str, Any]], now: _dt.datetime, rv: ReportVersions
+    df: pd.DataFrame,
+    command: str,
+    meta: list[dict[str, Any]],
+    now: _dt.datetime,
+    rv: ReportVersions,
+    sweeps: list[dict[str, Any]] | None = None,
+    benchmark_json: str | Path | None = None,
 ) -> list[str]:
     lines = ["# rho-bench report", ""]
     lines.append(f"- Generated: {now.strftime('%Y-%m-%d %H:%M UTC')}")
@@ -127,8 +143,9 @@ def _header(
     for m in meta:
         lines.append(
             f"- Results of `{m.get('command', '?')}` ({m.get('experiment')}: {m.get('runs')} runs, "
-            f"executor {m.get('executor')} x {m.get('workers')}, last sweep {m.get('wall_time_s', 0):.1f} s)"
+            f"executor {m.get('executor')} x {m.get('workers')}; what it cost: below)"
         )
+    lines.append(throughput_header_line(benchmark_json))
     cpus = sorted(str(c) for c in df["cpu"].dropna().unique()) if "cpu" in df and len(df) else []
     lines.append(f"- CPU: {'; '.join(cpus) if cpus else 'unknown'}")
     pys = sorted(str(c) for c in df["python"].dropna().unique()) if "python" in df and len(df) else []
@@ -146,7 +163,7 @@ def _header(
         )
     lines += header_lines(rv)
     lines.append("")
-    return lines
+    return lines + sweep_cost_lines(sweeps or [])
 
 
 def _tables(tables: list[Table], absent: str, commands: dict[str, str] | None = None) -> list[str]:
@@ -194,6 +211,7 @@ def write_report(
     command: str | None = None,
     now: _dt.datetime | None = None,
     figures: bool = True,
+    benchmark_json: str | Path | None = None,
 ) -> Path:
     """Write ``out/report.md``, its PNG figures, ``out/results.csv`` and ``out/constraints.txt``
     (the library versions, :mod:`rho_bench.report.constraints`); returns the Markdown path.
@@ -210,7 +228,12 @@ def write_report(
         The report's date (UTC now by default).
     figures : bool
         Draw the figures (else the Figures section says they were skipped).
+    benchmark_json : str or Path, optional
+        ``pytest --benchmark-json`` output of ``tests/benchmarks/test_bench_crowd.py`` for the
+        section "Crowd simulator throughput" (:mod:`rho_bench.report.crowd_throughput`); read first,
+        so a bad file stops the report before anything is written.
     """
+    throughput = read_throughput_json(benchmark_json) if benchmark_json is not None else None
     src = None
     if isinstance(results, pd.DataFrame):
         df = results.copy()
@@ -227,11 +250,13 @@ def write_report(
 
     rv = report_versions(df)
     commands = _commands(meta)
-    lines = _header(df, command, meta, now, rv)
+    sweeps = read_sweeps(src if src is not None and src.is_dir() else None)
+    lines = _header(df, command, meta, now, rv, sweeps, benchmark_json)
     lines += [f"## {FINDINGS}", ""] + _findings(df, commands)
     for heading, build, absent in SECTION_BUILDERS:
         lines += [f"## {heading}", ""] + _tables(build(df), absent, commands)
     lines += real_crowds_section(df, out, figures, render=lambda ts, absent: _tables(ts, absent, commands))
+    lines += throughput_section(throughput, lambda ts, absent: _tables(ts, absent, commands))
     lines += [f"## {BENCHMARK}", ""] + _tables(benchmark_tables(df), "No pytest-benchmark results.", commands)
     lines += ["## Figures", ""]
     lines += _figures(df, out) if figures else ["Figures skipped (--no-figures).", ""]
