@@ -429,7 +429,7 @@ def run_experiment(
         "description": exp.description,
         "command": command if command is not None else " ".join(["rho-bench", *sys.argv[1:]]),
         "executor": executor,
-        "workers": workers,
+        "workers": 1 if executor == "serial" else workers,
         "order": order,
         "rerun": rerun,
         "retry_errors": retry_errors,

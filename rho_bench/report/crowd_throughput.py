@@ -83,6 +83,19 @@ def _rate(b: dict[str, Any]) -> float | None:
     return None
 
 
+def _load(data: dict[str, Any]) -> str:
+    """``, load avg (1 min) 0.4–6.6`` over the benchmarks that recorded it (``extra_info["load_avg"]``)."""
+    loads = []
+    for b in data.get("benchmarks", []):
+        v = (b.get("extra_info") or {}).get("load_avg")
+        if isinstance(v, list | tuple) and v and isinstance(v[0], int | float):
+            loads.append(float(v[0]))
+    if not loads:
+        return ", load not recorded"
+    lo, hi = min(loads), max(loads)
+    return f", load avg (1 min) {lo:.1f}" + (f"–{hi:.1f}" if hi - lo >= 0.05 else "")
+
+
 def _machine(data: dict[str, Any]) -> str:
     m = data.get("machine_info") or {}
     cpu = m.get("cpu") or {}
@@ -91,9 +104,8 @@ def _machine(data: dict[str, Any]) -> str:
     cores = f" ({count} logical cores)" if count else ""
     commit = (data.get("commit_info") or {}).get("id")
     when = str(data.get("datetime") or "?")[:16].replace("T", " ")
-    return f"{brand}{cores}, Python {m.get('python_version', '?')}, at {when} UTC" + (
-        f", commit {str(commit)[:10]}" if commit else ""
-    )
+    where = f", commit {str(commit)[:10]}" if commit else ""
+    return f"{brand}{cores}, Python {m.get('python_version', '?')}, at {when} UTC{where}{_load(data)}"
 
 
 def throughput_tables(data: dict[str, Any]) -> list[Table]:

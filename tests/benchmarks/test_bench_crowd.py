@@ -2,7 +2,9 @@
 
 Run: ``.venv/bin/pytest tests/benchmarks/test_bench_crowd.py --benchmark-only --benchmark-enable``.
 Figures go in reports and notes, never asserted (``extra_info["agent_steps_per_s"]``: agents × JuPedSim
-iterations of one timed round / its time).
+iterations of one timed round / its time; ``extra_info["load_avg"]``: the machine's 1, 5, 15 min load
+averages when the case started). ``rho-bench report RESULTS --benchmark-json FILE`` tabulates them in
+the section "Crowd simulator throughput".
 
 - group ``jupedsim-models``: the bare simulator on the Case 2 room of seed 0 (20 m × 20 m, 15 random
   obstacles; :func:`rho_bench.worlds.geometry.walkable_polygon`), ``n`` agents at random free spots
@@ -29,6 +31,7 @@ than half its time outside JuPedSim's iterations (the Python control every 0.25 
 
 from __future__ import annotations
 
+import os
 import time
 
 import jupedsim as jps
@@ -97,7 +100,7 @@ def _room(model: str, n: int) -> jps.Simulation:
 @pytest.mark.parametrize("model", list(MODELS))
 def test_jupedsim_model_throughput(benchmark, model, n):
     benchmark.group = "jupedsim-models"
-    benchmark.extra_info.update(model=model, agents=n, dt_s=DT, iterations=ROUND)
+    benchmark.extra_info.update(model=model, agents=n, dt_s=DT, iterations=ROUND, load_avg=os.getloadavg())
     try:
         sim = _room(model, n)
         benchmark.pedantic(sim.iterate, args=(ROUND,), rounds=5, iterations=1)
@@ -130,6 +133,7 @@ def test_scenario_simulation_throughput(benchmark, name, kw, seconds):
     per_sample = round(scn.sample_dt / df.attrs["sim_dt"])
     agent_steps = len(df) * per_sample
     benchmark.extra_info.update(
+        load_avg=os.getloadavg(),
         scenario=name,
         simulated_s=seconds,
         agent_steps=int(agent_steps),
