@@ -336,7 +336,7 @@ def test_throughput_section_tabulates_agent_steps_per_model_and_crowd(tmp_path, 
     section = text.split("## Crowd simulator throughput\n")[1].split("\n## ")[0]
     assert "| model | 30 agents | 100 agents |" in section
     assert "| cfsm (the sweeps' model) | 27,300 | 12,500 |" in section  # 12,500 = 100 × 100 / 0.8
-    assert "| avm | 20,900 | – |" in section
+    assert "| avm | 20,900 | – |" in section and "| gcfm | – | – |" in section  # gcfm: none in the file
     assert "| case2 | 60 | 24,000 | 5,070 |" in section
     assert "Bench CPU (2 logical cores), Python 3.11.7, at 2026-12-18 18:00 UTC, commit 0123456789" in section
     assert "load avg (1 min) 0.4–6.6" in section

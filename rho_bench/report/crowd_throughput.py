@@ -46,6 +46,8 @@ MODELS_GROUP = "jupedsim-models"
 SCENARIO_GROUP = "jupedsim-scenario"
 #: The model every sweep simulates with (JuPedSim's collision-free speed model).
 SWEEP_MODEL = "cfsm"
+#: The models ``tests/benchmarks/test_bench_crowd.py`` times (a row each, '–' where the file has none).
+BENCH_MODELS = ("cfsm", "cfsm-v2", "gcfm", "sfm", "avm")
 
 
 def read_throughput_json(path: str | Path) -> dict[str, Any]:
@@ -131,6 +133,8 @@ def throughput_tables(data: dict[str, Any]) -> list[Table]:
     machine = _machine(data)
     out: list[Table] = []
     if models:
+        for m in BENCH_MODELS:
+            models.setdefault(m, {})
         sizes = sorted({n for v in models.values() for n in v})
         order = sorted(models, key=lambda m: (m != SWEEP_MODEL, m))
         frame = pd.DataFrame(
