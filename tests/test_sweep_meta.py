@@ -232,6 +232,10 @@ def test_merge_two_stores_is_idempotent_and_takes_a_rerun(tmp_path):
     assert json.loads((target / "meta" / "ea.json").read_text())["started_at"] == 30.0
     log = json.loads((target / MERGED_FROM).read_text())
     assert log["command"] == "rho-bench merge all a b" and log["sources"][str(a.root.resolve())]["rows"] == 4
+    md = write_report(target, out=tmp_path / "rep", command="c", figures=False).read_text()
+    head = md.split("## What this benchmark found")[0]
+    assert f"- Store merged by `rho-bench merge all a b` from 2 stores: `{a.root.resolve()}` (4 rows)" in head
+    assert head.count("| ea |") == 2 and head.count("| eb |") == 1  # every sweep's record, the re-run's too
 
 
 def test_merge_refuses_bad_input_before_writing(tmp_path, capsys):

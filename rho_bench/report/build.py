@@ -43,7 +43,7 @@ from rho_bench.report.paper import CASE2_SCENARIO, CASE3_CITY, CASE3_CORRIDOR
 from rho_bench.report.provenance import UNKNOWN_COMMIT, caption, commit_column
 from rho_bench.report.section_real import SECTION as REAL_CROWDS
 from rho_bench.report.section_real import real_crowds_section
-from rho_bench.report.sweep_cost import sweep_cost_lines
+from rho_bench.report.sweep_cost import merged_from_line, sweep_cost_lines
 from rho_bench.report.tables import (
     Table,
     benchmark_tables,
@@ -136,6 +136,7 @@ def _header(
     rv: ReportVersions,
     sweeps: list[dict[str, Any]] | None = None,
     benchmark_json: str | Path | None = None,
+    store: Path | None = None,
 ) -> list[str]:
     lines = ["# rho-bench report", ""]
     lines.append(f"- Generated: {now.strftime('%Y-%m-%d %H:%M UTC')}")
@@ -145,6 +146,8 @@ def _header(
             f"- Results of `{m.get('command', '?')}` ({m.get('experiment')}: {m.get('runs')} runs, "
             f"executor {m.get('executor')} x {m.get('workers')}; what it cost: below)"
         )
+    if merged := merged_from_line(store):
+        lines.append(merged)
     lines.append(throughput_header_line(benchmark_json))
     cpus = sorted(str(c) for c in df["cpu"].dropna().unique()) if "cpu" in df and len(df) else []
     lines.append(f"- CPU: {'; '.join(cpus) if cpus else 'unknown'}")
@@ -250,8 +253,8 @@ def write_report(
 
     rv = report_versions(df)
     commands = _commands(meta)
-    sweeps = read_sweeps(src if src is not None and src.is_dir() else None)
-    lines = _header(df, command, meta, now, rv, sweeps, benchmark_json)
+    store = src if src is not None and src.is_dir() else None
+    lines = _header(df, command, meta, now, rv, read_sweeps(store), benchmark_json, store)
     lines += [f"## {FINDINGS}", ""] + _findings(df, commands)
     for heading, build, absent in SECTION_BUILDERS:
         lines += [f"## {heading}", ""] + _tables(build(df), absent, commands)

@@ -21,9 +21,12 @@ come from ``case2-fidelity``, so both are held to the 15-minute goal, each on it
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
+from rho_bench.experiments.store_merge import MERGED_FROM
 from rho_bench.experiments.sweep_meta import utc_text
 
 __all__ = [
@@ -34,6 +37,7 @@ __all__ = [
     "QUIET_END_MARGIN",
     "CASE2_EXPERIMENTS",
     "sweep_cost_lines",
+    "merged_from_line",
 ]
 
 #: The issue's goal for every sweep of the report (min, on :data:`GOAL_WORKERS` workers, empty cache).
@@ -227,3 +231,17 @@ def sweep_cost_lines(sweeps: Sequence[dict[str, Any]]) -> list[str]:
                 _goal(f"`{name}` alone on {GOAL_WORKERS} workers from an empty cache", CASE2_GOAL_MIN, own)
             )
     return [*lines, ""]
+
+
+def merged_from_line(store_root: Path | None) -> str | None:
+    """The header line naming the stores ``rho-bench merge`` merged into this one (``None``: not merged)."""
+    if store_root is None:
+        return None
+    try:
+        log = json.loads((Path(store_root) / MERGED_FROM).read_text(encoding="utf-8"))
+        sources = dict(log["sources"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    parts = ", ".join(f"`{p}` ({int(v.get('rows', 0))} rows)" for p, v in sorted(sources.items()))
+    cmd = log.get("command")
+    return f"- Store merged{f' by `{cmd}`' if cmd else ''} from {len(sources)} stores: {parts}"
