@@ -79,7 +79,7 @@ def test_a_sweep_records_its_cost_and_the_cache_it_started_from(tmp_path, tasks)
     assert len(first["load_avg_start"]) == 3 and len(first["load_avg_end"]) == 3
     assert first["git_commit"] == environment_info()["git_commit"]
     assert first["finished_at"] >= first["started_at"]
-    assert first["wall_time_s"] == pytest.approx(first["finished_at"] - first["started_at"])
+    assert first["wall_time_s"] == pytest.approx(first["finished_at"] - first["started_at"], abs=0.05)
     assert first["started_utc"].endswith("Z") and first["started_utc"][:2] == "20"
 
     run_experiment(exp, out=out, executor="process", workers=2, progress=False)  # all stored already
@@ -103,6 +103,11 @@ def test_an_interrupted_sweep_is_recorded_too(tmp_path, tasks):
     (rec,) = read_sweeps(out)
     assert rec["interrupted"] is True and rec["executed"] == 1 and rec["runs"] == 2
     assert "(interrupted)" in "\n".join(sweep_cost_lines([rec]))
+
+    killed = {**_rec("case2", 0.0, 0.0), "finished_at": None, "wall_time_s": None}  # what SIGKILL leaves
+    text = "\n".join(sweep_cost_lines([killed]))
+    assert "? of 10 (no end recorded: killed, or still running)" in text
+    assert "no end recorded (case2: its cost is missing)" in text and "**met**" not in text
 
 
 def _rec(exp: str, start: float, wall: float, **kw) -> dict:

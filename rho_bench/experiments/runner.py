@@ -439,7 +439,9 @@ def run_experiment(
         "cache_files_start": cache_census(cache),
         **{k: v for k, v in environment_info().items() if k in ("host", "cpu", "git_commit", "git_dirty")},
     }
-    started = time.time()
+    started, t0 = time.time(), time.monotonic()
+    meta.update(started_at=started, started_utc=utc_text(started), finished_at=None, wall_time_s=None)
+    write_sweep(store.root, meta)  # a sweep killed outright (SIGKILL) still leaves its start on record
     summary = RunSummary(total=len(specs), skipped=0, store=store.root)
     interrupted = True
     try:
@@ -455,15 +457,15 @@ def run_experiment(
             order=order,
             summary=summary,
         )
+        if compact:
+            store.compact()
         interrupted = False
     finally:  # an interrupted sweep's cost is recorded too (it is part of what the rows cost)
         finished = time.time()
         meta.update(
-            started_at=started,
             finished_at=finished,
-            started_utc=utc_text(started),
             finished_utc=utc_text(finished),
-            wall_time_s=finished - started,
+            wall_time_s=time.monotonic() - t0,
             interrupted=interrupted,
             runs=summary.total,
             executed=summary.done,
@@ -474,6 +476,4 @@ def run_experiment(
             cache_files_end=cache_census(cache),
         )
         write_sweep(store.root, meta)
-    if compact:
-        store.compact()
     return summary

@@ -94,7 +94,14 @@ def _load(rec: dict[str, Any]) -> str:
     return f"{fa} → {fb}"
 
 
+def _no_end(rec: dict[str, Any]) -> bool:
+    """A sweep whose end was never recorded: killed outright (SIGKILL, a crash), or still running."""
+    return rec.get("finished_at") is None and "finished_at" in rec
+
+
 def _runs(rec: dict[str, Any]) -> str:
+    if _no_end(rec):
+        return f"? of {rec.get('runs', '?')} (no end recorded: killed, or still running)"
     text = f"{rec.get('executed', '?')} / {rec.get('skipped', '?')} / {rec.get('failures', '?')}"
     return text + (" (interrupted)" if rec.get("interrupted") else "")
 
@@ -169,6 +176,8 @@ def _goal(name: str, goal_min: float, sweeps: Sequence[dict[str, Any]]) -> str:
         why.append("load not recorded")
     if ov := _overlaps(sweeps):
         why.append(f"overlapped ({len(ov)} pairs, e.g. {ov[0][0]} and {ov[0][1]})")
+    if unended := [str(r.get("experiment")) for r in sweeps if _no_end(r)]:
+        why.append(f"no end recorded ({', '.join(unended)}: its cost is missing)")
     if stopped := [str(r.get("experiment")) for r in sweeps if r.get("interrupted")]:
         why.append(f"interrupted ({', '.join(stopped)}; resumed sweeps are summed)")
     pre = [e for e, r in first.items() if int(r.get("skipped") or 0) > 0 and not r.get("rerun")]
