@@ -160,8 +160,8 @@ def throughput_tables(data: dict[str, Any]) -> list[Table]:
             Table(
                 "The sweeps' crowd simulation (rho_bench.worlds.crowd_sim.simulate), agent-steps per second",
                 pd.DataFrame(scenes),
-                f"Machine: {machine}. One round each: control steps, attractors, sampling and the table "
-                "included, so below the bare model's rate at the same crowd.",
+                f"Machine: {machine}. One round each, the Python control every 0.25 s, attractors, "
+                "sampling and the table included (the bare model's rates above exclude them).",
             )
         )
     return out
