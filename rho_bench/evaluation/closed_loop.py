@@ -32,6 +32,7 @@ reaches the goal afterwards.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -39,7 +40,7 @@ import pandas as pd
 import pyrvo
 from numpy.typing import ArrayLike, NDArray
 
-from formulations.obstacles import Obstacles
+from formulations.obstacles import Obstacles, point_segment_distance
 
 __all__ = [
     "ClosedLoopConfig",
@@ -301,7 +302,17 @@ def _obstacle_polygons(obstacles: Obstacles, sides: int) -> list[list[tuple[floa
 
 
 class _Pursuit:
-    """Pure pursuit on a polyline with a forward-only projection."""
+    """Pure pursuit on a polyline with a forward-only projection.
+
+    Each step projects the robot only onto the segments that can hold the window
+    ``[s, s + 2 lookahead + 1]`` of arc length (found by bisection on the cumulative lengths, with a
+    margin far beyond rounding), so a long path costs per step what its window holds; the window
+    test and the choice (first nearest in path order) are those of the whole path, so the target is
+    the same to the bit.
+    """
+
+    #: m: margin of the segment pre-selection around the window (rounding of ``cum + u·seg`` is ~1e-12 m)
+    _MARGIN = 1e-3
 
     def __init__(self, path: NDArray[np.float64], lookahead: float) -> None:
         d = np.diff(path, axis=0)
@@ -313,22 +324,31 @@ class _Pursuit:
         self.length = float(self.cum[-1])
         self.lookahead = lookahead
         self.s = 0.0
+        # per-path constants of the projection (the same expressions as per step before)
+        self._a = pts[:-1]
+        self._ab = pts[1:] - pts[:-1]
+        self._den = np.maximum(self.seg**2, 1e-24)
+        self._px, self._py = pts[:, 0].copy(), pts[:, 1].copy()
 
     def point_at(self, s: float) -> NDArray[np.float64]:
         if self.p.shape[0] == 1:
             return self.p[0]
         s = min(max(s, 0.0), self.length)
-        return np.array([np.interp(s, self.cum, self.p[:, 0]), np.interp(s, self.cum, self.p[:, 1])])
+        return np.array([np.interp(s, self.cum, self._px), np.interp(s, self.cum, self._py)])
 
     def target(self, pos: NDArray[np.float64]) -> NDArray[np.float64]:
         if self.p.shape[0] == 1:
             return self.p[0]
-        a, b = self.p[:-1], self.p[1:]
-        ab = b - a
-        u = np.clip(np.sum((pos - a) * ab, axis=1) / np.maximum(self.seg**2, 1e-24), 0.0, 1.0)
-        s_proj = self.cum[:-1] + u * self.seg
+        lo_s, hi_s = self.s - 1e-9, self.s + 2 * self.lookahead + 1.0
+        # segments i whose span [cum[i], cum[i+1]] meets the window (a superset of those whose
+        # projection can fall inside it); the rest never pass the window test below
+        i0 = max(int(np.searchsorted(self.cum, lo_s - self._MARGIN, side="left")) - 1, 0)
+        i1 = min(int(np.searchsorted(self.cum, hi_s + self._MARGIN, side="right")), self.seg.size)
+        a, ab = self._a[i0:i1], self._ab[i0:i1]
+        u = np.clip(np.sum((pos - a) * ab, axis=1) / self._den[i0:i1], 0.0, 1.0)
+        s_proj = self.cum[i0:i1] + u * self.seg[i0:i1]
         dist = np.linalg.norm(a + u[:, None] * ab - pos, axis=1)
-        window = (s_proj >= self.s - 1e-9) & (s_proj <= self.s + 2 * self.lookahead + 1.0)
+        window = (s_proj >= lo_s) & (s_proj <= hi_s)
         if np.any(window):
             k = np.flatnonzero(window)[np.argmin(dist[window])]
             self.s = max(self.s, float(s_proj[k]))
@@ -373,7 +393,13 @@ def _orca_world(
 
 
 class _PlacedCrowd:
-    """The replayed people in ORCA's simulator: present ones placed (strict) or pulled (tethered)."""
+    """The replayed people in ORCA's simulator: present ones placed (strict) or pulled (tethered).
+
+    One frame's people are handled together: the tethered pull ``v + (p_table − p) / tether_time``
+    and its speed cap are numpy over the frame (the same IEEE operations, in the same order, as per
+    person; the cap's square root is taken per person, as before, for the few whose speed is near
+    it), and ORCA's setters and getters are bound once.
+    """
 
     def __init__(
         self, sim: pyrvo.RVOSimulator, people: list[int], replay: CrowdReplay, cfg: ClosedLoopConfig
@@ -382,51 +408,82 @@ class _PlacedCrowd:
         self.tethered = cfg.crowd_mode == "tethered"
         self.present = np.zeros(replay.n_people, dtype=bool)
         self.idx = np.zeros(0, dtype=np.int64)
+        self._ids = np.asarray(people, dtype=np.int64)
+        # below it, sqrt and pow(·, 0.5) (either within 1 ulp) both leave the speed under the cap
+        self._cap_check = cfg.person_max_speed * (1.0 - 1e-12)
 
     def place(self, t: float) -> NDArray[np.float64]:
         """Update the people for time ``t``; return the positions (P, 2) of those present (their agent
         indices are left in :attr:`idx`)."""
-        sim, people, cfg, tethered, present = self.sim, self.people, self.cfg, self.tethered, self.present
+        sim, cfg, tethered, present = self.sim, self.cfg, self.tethered, self.present
+        set_pos, set_vel = sim.set_agent_position, sim.set_agent_velocity
+        set_pref = sim.set_agent_pref_velocity
         fr = self.replay.frame(t)
         idx, data = (np.zeros(0, dtype=np.int64), np.zeros((0, 4))) if fr is None else fr
         now = np.zeros(self.replay.n_people, dtype=bool)
         now[idx] = True
-        for k in np.flatnonzero(present & ~now):
-            sim.set_agent_position(people[k], (_PARK + 10.0 * k, _PARK))
-            sim.set_agent_velocity(people[k], (0.0, 0.0))
-            sim.set_agent_pref_velocity(people[k], (0.0, 0.0))
+        for k in np.flatnonzero(present & ~now).tolist():
+            a = self.people[k]
+            set_pos(a, (_PARK + 10.0 * k, _PARK))
+            set_vel(a, (0.0, 0.0))
+            set_pref(a, (0.0, 0.0))
         pos = data[:, :2].copy()
-        was = present.copy()
-        for j, (k, (x, y, vx, vy)) in enumerate(zip(idx.tolist(), data.tolist(), strict=True)):
-            a = people[k]
-            if not tethered or not was[k]:
-                sim.set_agent_position(a, (x, y))
-                sim.set_agent_velocity(a, (vx, vy))
-                if tethered:
-                    sim.set_agent_pref_velocity(a, (vx, vy))
-                continue
-            q = sim.get_agent_position(a)
-            qx, qy = q.x, q.y
-            px = vx + (x - qx) / cfg.tether_time
-            py = vy + (y - qy) / cfg.tether_time
-            sp = (px * px + py * py) ** 0.5
-            if sp > cfg.person_max_speed:
-                px, py = px * cfg.person_max_speed / sp, py * cfg.person_max_speed / sp
-            sim.set_agent_pref_velocity(a, (px, py))
-            pos[j] = (qx, qy)
+        ids = self._ids[idx]
+        pull = present[idx] if tethered else np.zeros(idx.size, dtype=bool)
+        fresh = np.flatnonzero(~pull)
+        for a, (x, y, vx, vy) in zip(ids[fresh].tolist(), data[fresh].tolist(), strict=True):
+            set_pos(a, (x, y))
+            set_vel(a, (vx, vy))
+            if tethered:
+                set_pref(a, (vx, vy))
+        js = np.flatnonzero(pull)
+        if js.size:
+            get_pos = sim.get_agent_position
+            pulled = ids[js].tolist()
+            q = np.array([get_pos(a).to_tuple() for a in pulled], dtype=float).reshape(-1, 2)
+            d = data[js]
+            px = d[:, 2] + (d[:, 0] - q[:, 0]) / cfg.tether_time
+            py = d[:, 3] + (d[:, 1] - q[:, 1]) / cfg.tether_time
+            pxl, pyl = px.tolist(), py.tolist()
+            for i in np.flatnonzero(np.sqrt(px * px + py * py) >= self._cap_check).tolist():
+                x, y = pxl[i], pyl[i]
+                sp = (x * x + y * y) ** 0.5
+                if sp > cfg.person_max_speed:
+                    pxl[i], pyl[i] = x * cfg.person_max_speed / sp, y * cfg.person_max_speed / sp
+            for a, x, y in zip(pulled, pxl, pyl, strict=True):
+                set_pref(a, (x, y))
+            pos[js] = q
         present[:] = now
         self.idx = idx
         return pos
 
 
 class _Contacts:
-    """The robot's smallest gap to a person and its collisions (counted once per contact)."""
+    """The robot's smallest gap to a person and its collisions (counted once per contact).
+
+    The obstacle clearance is :meth:`Obstacles.distance_to_points` of the one point, with the
+    obstacles' arrays taken once (the same operations, so the same value).
+    """
 
     def __init__(self, obstacles: Obstacles, cfg: ClosedLoopConfig) -> None:
         self.obstacles, self.cfg = obstacles, cfg
         self.min_gap = np.inf
         self.n_person = self.n_obst = 0
         self.in_person = self.in_obst = False
+        c, sg = obstacles.circles, obstacles.segments
+        self._cxy = c[:, :2] if obstacles.n_circles else None
+        self._cr = c[:, 2] if obstacles.n_circles else None
+        self._sa = sg[:, :2] if obstacles.n_segments else None
+        self._sb = sg[:, 2:] if obstacles.n_segments else None
+
+    def clearance(self, pos: NDArray) -> float:
+        """Signed clearance (m) of the point ``pos`` to the nearest obstacle surface (inf: none)."""
+        d = np.inf
+        if self._cxy is not None:
+            d = min(d, float((np.linalg.norm(pos - self._cxy, axis=1) - self._cr).min()))
+        if self._sa is not None:
+            d = min(d, float(point_segment_distance(pos, self._sa, self._sb).min()))
+        return d
 
     def update(self, pos: NDArray, crowd_xy: NDArray) -> None:
         """Take the robot at ``pos`` (m) among the people at ``crowd_xy`` (P, 2) (m)."""
@@ -435,11 +492,16 @@ class _Contacts:
         if crowd_xy.shape[0]:
             d = float(np.min(np.linalg.norm(crowd_xy - pos, axis=1)))
             g_p = d - cfg.robot_radius - cfg.person_radius
-        g_o = float(self.obstacles.distance_to_points(pos)[0]) - cfg.robot_radius
+        g_o = self.clearance(pos) - cfg.robot_radius
         self.min_gap = min(self.min_gap, g_p)
         self.n_person += int(g_p < 0 and not self.in_person)
         self.n_obst += int(g_o < 0 and not self.in_obst)
         self.in_person, self.in_obst = g_p < 0, g_o < 0
+
+
+def _norm2(v: NDArray[np.float64]) -> float:
+    """``np.linalg.norm`` of a 1-D vector (m) without its dispatch: ``sqrt(v · v)``, numpy's own formula."""
+    return math.sqrt(v.dot(v))
 
 
 def _pref_velocity(
@@ -449,10 +511,10 @@ def _pref_velocity(
     step onto the goal."""
     target = pursuit.target(pos)
     to_goal = goal - pos
-    if np.linalg.norm(goal - target) < 1e-9 and np.linalg.norm(to_goal) < cfg.v0 * cfg.dt:
+    if _norm2(goal - target) < 1e-9 and _norm2(to_goal) < cfg.v0 * cfg.dt:
         return to_goal / cfg.dt
     d = target - pos
-    nd = float(np.linalg.norm(d))
+    nd = _norm2(d)
     return cfg.v0 * d / nd if nd > 1e-12 else np.zeros(2)
 
 
@@ -526,9 +588,8 @@ def run_closed_loop(
         sim.set_agent_pref_velocity(robot, (float(pref[0]), float(pref[1])))
         sim.do_step()
         t += cfg.dt
-        q = sim.get_agent_position(robot)
-        new = np.array([q.x, q.y])
-        speed = float(np.linalg.norm(new - pos)) / cfg.dt
+        new = np.array(sim.get_agent_position(robot).to_tuple(), dtype=float)
+        speed = _norm2(new - pos) / cfg.dt
         pos = new
         if speed < cfg.stall_fraction * cfg.v0:
             stalled += cfg.dt
@@ -536,7 +597,7 @@ def run_closed_loop(
             crowd_ended = True
         meet(len(traj), pos, placed.place(t))
         traj.append((t, pos[0], pos[1]))
-        arrived = np.linalg.norm(pos - goal) <= cfg.goal_tol
+        arrived = _norm2(pos - goal) <= cfg.goal_tol
     n_person, n_obst = contacts.n_person, contacts.n_obst
     if arrived:
         status = "reached" if n_person + n_obst == 0 else "collision"

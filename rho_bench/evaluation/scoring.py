@@ -15,6 +15,8 @@ status becomes ``infeasible`` with a message saying so. Every other status is ke
 from __future__ import annotations
 
 import json
+import weakref
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -87,11 +89,63 @@ class Scoring:
     alpha: float = METRIC_ALPHA
 
 
+class _TruthMemo:
+    """``truth(t)`` remembered per instant: the same map for every planner of an instance.
+
+    The truth of an instance is a pure function of ``t`` (the rasterised true positions), and the
+    space–time estimate rounds its instants to the crowd table's sample period, so the planners of
+    one instance ask for mostly the same instants. The last ``size`` maps are kept (least recently
+    used out) and handed out read-only, so no caller can change what the next one reads.
+    """
+
+    def __init__(self, truth: Callable[[float], DensityMap], size: int = 128) -> None:
+        self._truth, self._size = truth, int(size)
+        self._maps: OrderedDict[float, DensityMap] = OrderedDict()
+
+    def __call__(self, t: float) -> DensityMap:
+        key = float(t)
+        dm = self._maps.get(key)
+        if dm is not None:
+            self._maps.move_to_end(key)
+            return dm
+        dm = self._truth(key)
+        dm.values.flags.writeable = False
+        self._maps[key] = dm
+        if len(self._maps) > self._size:
+            self._maps.popitem(last=False)
+        return dm
+
+
+#: Per-instance parts of the scoring (the crowd replay and the truth memo), by instance identity;
+#: an entry goes when its instance is collected (weak keys), so it never outlives the runner's
+#: instance cache.
+_PER_INSTANCE: weakref.WeakKeyDictionary[Instance, tuple[CrowdReplay, _TruthMemo]] = (
+    weakref.WeakKeyDictionary()
+)
+
+
+def _instance_parts(inst: Instance) -> tuple[CrowdReplay, _TruthMemo]:
+    """The crowd replay and the truth memo of ``inst``, built on its first scoring and reused by every
+    later planner of the same instance (both are deterministic functions of the instance)."""
+    try:
+        parts = _PER_INSTANCE.get(inst)
+    except TypeError:  # an object that takes no weak reference: build afresh
+        return CrowdReplay(inst.trajectories), _TruthMemo(inst.truth)
+    if parts is None or parts[1]._truth is not inst.truth:
+        parts = (CrowdReplay(inst.trajectories), _TruthMemo(inst.truth))
+        _PER_INSTANCE[inst] = parts
+    return parts
+
+
 def scoring_for_instance(inst: Instance, yardstick: str = DEFAULT_YARDSTICK) -> Scoring:
-    """The scoring of a simulated instance: its truth over time, its crowd replayed, its robot's speed."""
-    replay = CrowdReplay(inst.trajectories)
+    """The scoring of a simulated instance: its truth over time, its crowd replayed, its robot's speed.
+
+    The replay and the truth's maps are built once per instance and shared by its planners
+    (:func:`_instance_parts`).
+    """
+    replay, truth = _instance_parts(inst)
     return Scoring(
-        truth=inst.truth,
+        truth=truth,
         t0=inst.t_plan,
         obstacles=inst.obstacles,
         d_safe=inst.world.d_safe,
