@@ -156,7 +156,7 @@ def test_truth_memo_hands_out_the_same_read_only_maps():
         calls.append(t)
         return DensityMap(grid, np.full(grid.shape, t), t=t)
 
-    memo = _TruthMemo(truth, size=2)
+    memo = _TruthMemo(truth, max_bytes=2 * 16 * 8)  # two 4 x 4 maps
     first = memo(1.0)
     assert memo(1.0) is first and calls == [1.0]
     with pytest.raises(ValueError):

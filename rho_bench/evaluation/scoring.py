@@ -94,13 +94,15 @@ class _TruthMemo:
 
     The truth of an instance is a pure function of ``t`` (the rasterised true positions), and the
     space–time estimate rounds its instants to the crowd table's sample period, so the planners of
-    one instance ask for mostly the same instants. The last ``size`` maps are kept (least recently
-    used out) and handed out read-only, so no caller can change what the next one reads.
+    one instance ask for mostly the same instants. Maps are kept up to ``max_bytes`` of density
+    values (least recently used out; 64 MB is 200 maps of a 200 × 200 grid) and handed out
+    read-only, so no caller can change what the next one reads.
     """
 
-    def __init__(self, truth: Callable[[float], DensityMap], size: int = 128) -> None:
-        self._truth, self._size = truth, int(size)
+    def __init__(self, truth: Callable[[float], DensityMap], max_bytes: int = 64 * 2**20) -> None:
+        self._truth, self._max_bytes = truth, int(max_bytes)
         self._maps: OrderedDict[float, DensityMap] = OrderedDict()
+        self._bytes = 0
 
     def __call__(self, t: float) -> DensityMap:
         key = float(t)
@@ -111,8 +113,9 @@ class _TruthMemo:
         dm = self._truth(key)
         dm.values.flags.writeable = False
         self._maps[key] = dm
-        if len(self._maps) > self._size:
-            self._maps.popitem(last=False)
+        self._bytes += dm.values.nbytes
+        while self._bytes > self._max_bytes and len(self._maps) > 1:
+            self._bytes -= self._maps.popitem(last=False)[1].values.nbytes
         return dm
 
 
