@@ -28,6 +28,15 @@ obstacles (count of contact onsets), timeout, and where every present person was
 step (``people_placed``: what the robot met, for the social metrics). ``success`` is arrival
 **without any collision** — a run that touched anyone or anything is never a success, even if it
 reaches the goal afterwards.
+
+**Cost** (issue 24, CPU): a loop is ORCA's own ``do_step`` (≈ 1.3 ms a step with 100 tethered
+people), the per-person setters and getters (pyrvo 0.4.3 has no bulk ones) and, with many obstacles,
+``process_obstacles`` (≈ 0.28 s for ATC's 125 circles as 16-gons, paid by every loop: a simulator
+cannot be reused exactly, since ``clear_agents`` leaves the agent k-d tree's pointers behind and a
+stepped simulator's k-d tree order differs from a fresh one's, which can reorder ORCA's tied
+neighbours). The per-step Python is kept small and exact: pure pursuit projects only onto the
+segments its window can hold, the tethered pull is numpy over a frame, the obstacle clearance takes
+the obstacles' arrays once (tests/test_closed_loop_exact.py pins each against the code it replaced).
 """
 
 from __future__ import annotations
