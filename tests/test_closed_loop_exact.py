@@ -18,10 +18,11 @@ from formulations.obstacles import Obstacles
 from memory.grid import DensityMap, Grid
 from rho_bench.evaluation import closed_loop as cl
 from rho_bench.evaluation.closed_loop import ClosedLoopConfig, CrowdReplay
+from rho_bench.evaluation.pursuit import Pursuit
 from rho_bench.evaluation.scoring import _TruthMemo
 
 
-def _target_whole_path(p: cl._Pursuit, pos: np.ndarray) -> np.ndarray:
+def _target_whole_path(p: Pursuit, pos: np.ndarray) -> np.ndarray:
     """The pure-pursuit step before issue 24: the projection onto every segment of the path."""
     a, b = p.p[:-1], p.p[1:]
     ab = b - a
@@ -44,7 +45,7 @@ def test_windowed_pursuit_equals_the_whole_path_projection(seed):
     steps = rng.normal(0.0, 0.3, size=(n, 2)) + np.array([0.25, 0.0])
     path = np.vstack([[0.0, 0.0], np.cumsum(steps, axis=0)])
     path = np.vstack([path, path[::-1][1:50] + 0.05])
-    fast, ref = cl._Pursuit(path, 1.0), cl._Pursuit(path, 1.0)
+    fast, ref = Pursuit(path, 1.0), Pursuit(path, 1.0)
     pos = path[0].copy()
     for _ in range(600):
         t_fast, t_ref = fast.target(pos), _target_whole_path(ref, pos)
