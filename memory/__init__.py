@@ -9,7 +9,7 @@ limits documented in :mod:`memory._checks`.
 """
 
 from memory._checks import MAX_ARRAY_ELEMENTS, MAX_GRID_CELLS, ArgumentTypeError
-from memory.crowd_memory import CrowdMemory
+from memory.crowd_memory import CrowdMemory, share_working_memories
 from memory.fremen import FreMEn
 from memory.fusion import (
     BPA_MODES,
@@ -30,7 +30,7 @@ from memory.offline_only import OfflineOnly
 from memory.ppum import PPUM
 from memory.pum import PUM
 from memory.tracker import MultiTargetTracker, Tracks
-from memory.working import WorkingMemory
+from memory.working import SharedWorkingMemory, WorkingMemory
 
 __all__ = [
     "WarpedHypertime",
@@ -50,6 +50,7 @@ __all__ = [
     "OfflineOnly",
     "PPUM",
     "PUM",
+    "SharedWorkingMemory",
     "SplineData",
     "StaticCounts",
     "Tracks",
@@ -64,6 +65,7 @@ __all__ = [
     "peak_bpa",
     "rasterize_gmm",
     "rasterize_gmm_dense",
+    "share_working_memories",
     "source_weight",
     "truncation_loss",
 ]

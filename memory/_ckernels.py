@@ -67,6 +67,10 @@ def load_library() -> tuple[ctypes.CDLL | None, str]:
 #: ``__array_interface__`` dict), so the buffers a caller passes every step (PPUM's per-cell evidence,
 #: kept as the same flat arrays) are looked up once; the weak reference makes a reused id miss.
 _ADDRESSES: dict[int, tuple[weakref.ref, int]] = {}
+#: Size at which the dead entries are dropped; doubled past the live ones after each sweep, so a
+#: caller keeping many live buffers (34 memories × 6 maps in a Case 1 line-up) does not sweep the
+#: whole table on every call.
+_SWEEP_AT = [256]
 
 
 def _ptr(a: np.ndarray) -> int:
@@ -77,9 +81,10 @@ def _ptr(a: np.ndarray) -> int:
     if not a.flags.c_contiguous:
         raise ValueError("memory kernels: array is not C-contiguous")
     address = a.__array_interface__["data"][0]
-    if len(_ADDRESSES) > 256:  # dead entries of short-lived arrays
+    if len(_ADDRESSES) > _SWEEP_AT[0]:  # dead entries of short-lived arrays
         for key in [k for k, (ref, _) in _ADDRESSES.items() if ref() is None]:
             del _ADDRESSES[key]
+        _SWEEP_AT[0] = max(256, 2 * len(_ADDRESSES))
     _ADDRESSES[id(a)] = (weakref.ref(a), address)
     return address
 

@@ -26,11 +26,16 @@ and stores every cell in view at once.)
 :class:`_Base` holds the OLM, the BPA mode, the input checks and the time stamp (the memories of
 :mod:`memory.offline_only`); :class:`_Observing` adds the working memory and the per-cell evidence
 (:mod:`memory.pum`, :mod:`memory.ppum`).
+
+:func:`share_working_memories` lets the memories of a line-up that are fed the same detections run
+one tracker and one working memory between them (:class:`memory.working.SharedWorkingMemory`)
+instead of one each: the same maps, computed once per sensor step.
 """
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+from collections.abc import Callable, Hashable, Iterable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -40,10 +45,10 @@ from memory.fusion import BPA_MODES, occupancy_bpa, occupancy_density, peak_bpa
 from memory.gmm import normalize
 from memory.grid import DensityMap, Grid
 from memory.offline import OfflineMemory
-from memory.tracker import Tracks
-from memory.working import WorkingMemory, check_tracks
+from memory.tracker import MultiTargetTracker, Tracks
+from memory.working import SharedWorkingMemory, WorkingMemory, check_tracks
 
-__all__ = ["CrowdMemory"]
+__all__ = ["CrowdMemory", "share_working_memories"]
 
 
 @runtime_checkable
@@ -200,3 +205,61 @@ class _Observing(_Base):
 
     def _store_extra(self, f: NDArray[np.bool_], t: float) -> None:
         pass
+
+
+def _wm_settings(wm: WorkingMemory) -> tuple:
+    """What makes two fresh working memories compute the same maps from the same inputs."""
+    tr = wm.tracker
+    return (
+        wm.grid,
+        wm.n_sigma,
+        wm.person_sigma,
+        (tr.r, tr.q, tr.gate, tr.birth_hits, tr.death_misses, tr.velocity_std),
+    )
+
+
+def share_working_memories(memories: Iterable[Any], key: Callable[[Any], Hashable] = type) -> int:
+    """Give the observing memories of each group one :class:`~memory.working.SharedWorkingMemory`.
+
+    A group is the memories with the same ``key(memory)`` (default: the same class; PUM and PPUM
+    are fed apart under the paper's Case 1 protocol) whose working memories have the same settings
+    (grid, truncation, person extent, tracker parameters; the plain classes, not a subclass) and
+    have not observed yet. Each group
+    then runs the tracker and rasterises the tracks once per sensor step instead of once per
+    memory; every map is the one its own working memory would have held. Feed each group the
+    same detections at each time stamp (a shared working memory raises otherwise). Memories that
+    do not observe (the OLM alone) and groups of one keep what they have.
+
+    Parameters
+    ----------
+    memories : iterable
+        Crowd memories (fresh: none has observed).
+    key : callable
+        ``key(memory) -> hashable``: memories with different keys never share.
+
+    Returns
+    -------
+    int
+        The number of working memories the observing memories now use.
+    """
+    groups: dict[tuple, list[_Observing]] = {}
+    for m in memories:
+        if isinstance(m, _Observing):
+            fresh = (
+                m.t is None
+                and m.wm.t is None
+                and type(m.wm) is WorkingMemory
+                and type(m.wm.tracker) is MultiTargetTracker
+            )
+            k = (key(m), _wm_settings(m.wm)) if fresh else ("own", id(m))
+            groups.setdefault(k, []).append(m)
+    for group in groups.values():
+        if len(group) < 2:
+            continue
+        wm = group[0].wm
+        tr = wm.tracker
+        tracker = MultiTargetTracker(tr.r, tr.q, tr.gate, tr.birth_hits, tr.death_misses, tr.velocity_std)
+        shared = SharedWorkingMemory(wm.grid, tracker, wm.n_sigma, wm.person_sigma)
+        for m in group:
+            m.wm = shared
+    return len(groups)

@@ -13,6 +13,11 @@ blob of that size rather than a point known to within the Kalman covariance (a f
 ground truth's kernel here when a WM map is compared with a smoothed truth, or the WM on a 1 m grid
 is a set of one-cell spikes. The sensor weight (eq. 29) still uses the Kalman covariance alone
 (:attr:`WorkingMemory.mean_variance`).
+
+:class:`SharedWorkingMemory` is one working memory that several memories read (a line-up fed the
+same detections: :func:`memory.crowd_memory.share_working_memories`): the first of them to observe a
+step runs the tracker, the others find that step done. Its maps are the ones each memory's own working
+memory would hold (the same inputs, the same code), computed once.
 """
 
 from __future__ import annotations
@@ -25,7 +30,7 @@ from memory.gmm import rasterize_gmm
 from memory.grid import Grid
 from memory.tracker import MultiTargetTracker, Tracks, check_detections
 
-__all__ = ["WorkingMemory", "check_fov", "check_in_grid", "check_tracks"]
+__all__ = ["WorkingMemory", "SharedWorkingMemory", "check_fov", "check_in_grid", "check_tracks"]
 
 
 def check_fov(grid: Grid, fov: ArrayLike, name: str = "fov") -> NDArray[np.bool_]:
@@ -212,3 +217,57 @@ class WorkingMemory:
         if self.grid_total <= 0.0:
             return self.grid.zeros()
         return self.counts / self.grid_total
+
+
+class SharedWorkingMemory(WorkingMemory):
+    """A :class:`WorkingMemory` several memories read, updated once per sensor step.
+
+    The memories sharing it each call :meth:`update` with the step's detections; the first call at a
+    time stamp runs the tracker and rebuilds the map, a repeated call at that time stamp with equal
+    inputs (detections, field of view; or tracks) is the step already done and changes nothing. The
+    same time stamp with other inputs raises: those memories were fed differently and cannot share.
+    :meth:`reset` (called by any sharing memory's ``reset``) forgets the tracks for all of them.
+
+    Parameters are :class:`WorkingMemory`'s.
+
+    Raises
+    ------
+    ValueError
+        ``working_memory: shared ...`` on a second step at the same time stamp with other inputs.
+    """
+
+    def reset(self) -> None:
+        """Forget the tracks, the map and the last step's inputs."""
+        super().reset()
+        self._last: tuple | None = None  # (t s, kind, inputs) of the last step taken
+
+    def _done(self, t: float, kind: str, inputs: tuple) -> bool:
+        last = self._last
+        if last is None or last[0] != t:
+            return False
+        if last[1] == kind and all(np.array_equal(a, b) for a, b in zip(last[2], inputs, strict=True)):
+            return True
+        raise ValueError(
+            f"working_memory: shared by memories fed different {kind} at t = {t} s; give each its own"
+        )
+
+    def update(self, detections: ArrayLike | None, fov: ArrayLike, t: float) -> None:
+        """:meth:`WorkingMemory.update`, once per time stamp (see the class docstring)."""
+        z = check_detections(detections)
+        mask = check_fov(self.grid, fov)
+        t = ck.scalar(t, "t", "s")
+        if self._done(t, "detections", (z, mask)):
+            return
+        super().update(z, mask, t)
+        self._last = (t, "detections", (z.copy(), mask.copy()))
+
+    def update_tracks(self, tracks: Tracks, fov: ArrayLike, t: float) -> None:
+        """:meth:`WorkingMemory.update_tracks`, once per time stamp (see the class docstring)."""
+        check_tracks(tracks)
+        mask = check_fov(self.grid, fov)
+        t = ck.scalar(t, "t", "s")
+        inputs = (tracks.ids, tracks.positions, tracks.covariances, mask)
+        if self._done(t, "tracks", inputs):
+            return
+        super().update_tracks(tracks, mask, t)
+        self._last = (t, "tracks", tuple(np.array(a, copy=True) for a in inputs))

@@ -36,22 +36,24 @@ The real-data variants are in :mod:`rho_bench.evaluation.real_crowds`: ``real-at
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import partial
 
 import numpy as np
 from numpy.typing import NDArray
 
+from memory import share_working_memories
 from memory.grid import DensityMap
 from rho_bench.memory_lineup import DEFAULT_OLM, MEMORY_NAMES, build_memories
 from rho_bench.worlds.feeds import PAPER_PROTOCOLS, feed_anomalous, feed_sensor, scan_times
 from rho_bench.worlds.geometry import scenario_obstacles
 from rho_bench.worlds.olm_fitting import fit_olm, simulate_cached
 from rho_bench.worlds.scenario import Scenario, load_scenario
+from rho_bench.worlds.scenario_schema import Evaluation
 from rho_bench.worlds.sensor import Sensor
 from rho_bench.worlds.truth import DEFAULT_SIGMA, normalized, truth_function
 
-__all__ = ["MemoryErrors", "memory_errors", "score_memories", "rmse"]
+__all__ = ["MemoryErrors", "memory_errors", "score_memories", "rmse", "crowd_world"]
 
 
 def rmse(a: DensityMap | NDArray, b: DensityMap | NDArray) -> float:
@@ -97,6 +99,28 @@ class MemoryErrors:
         return {k: float(np.mean(v)) for k, v in self.errors.items()}
 
 
+def crowd_world(scenario: Scenario) -> Scenario:
+    """The part of ``scenario`` the crowd simulation and the OLM's fit read, as a scenario.
+
+    The simulated runs (evaluated and training) and the OLM fitted on them depend on the geometry,
+    the crowd, the grid, the duration, the time steps and ``evaluation.train_runs`` /
+    ``train_bin``, never on the scenario's name, texts or the rest of ``[evaluation]`` (when and how
+    the memories are fed and scored). Case 1's protocol variants (``case1-anomaly1``,
+    ``-paper``, ``-paper-symmetric``) are one world: simulated and fitted with this scenario, they
+    share one disk-cache entry per run and OLM instead of one per variant (the same trajectories,
+    the same OLM). The name is emptied (it names a variant, not a world); the trajectories'
+    ``attrs["scenario"]`` is then ``""``.
+    """
+    ev = scenario.evaluation
+    return replace(
+        scenario,
+        name="",
+        description="",
+        source="",
+        evaluation=Evaluation(train_runs=ev.train_runs, train_bin=ev.train_bin),
+    )
+
+
 def memory_errors(
     scenario: Scenario | str,
     seed: int,
@@ -138,10 +162,13 @@ def memory_errors(
     seed = int(seed)
     # the truth's kernel everywhere: the OLM learns kernel-smoothed counts and the WM spreads each
     # tracked person by it (a WM of Kalman-sized spikes cannot match a truth smoothed by σ)
-    olm_model = fit_olm(scn, seed, runs=train_runs, sigma=sigma, olm=olm)
+    world = crowd_world(scn)  # the protocol variants of a world share its runs and OLM (cached)
+    olm_model = fit_olm(world, seed, runs=train_runs, sigma=sigma, olm=olm)
     mems = build_memories(olm_model, memories, person_sigma=sigma)  # validates names first
+    # memories of one class get the same detections under every protocol: one tracker between them
+    share_working_memories(mems.values())
     grid = next(iter(mems.values())).grid
-    df = simulate_cached(scn, seed, None, True, None)
+    df = simulate_cached(world, seed, None, True, None)
     truth = truth_function(df, grid, sigma=sigma)
     ev = scn.evaluation
     sensor = Sensor(scn.sensor, scenario_obstacles(scn, seed))
