@@ -2,9 +2,11 @@
 
 The same loops as the numba ones of :mod:`memory._kernels` (FreMEn's prediction, the evidence store,
 the OLM's mass pass, the Kalman prediction and update), each one pass in C instead of a dozen numpy
-passes, compiled once by :func:`memory.c_compiler.shared_library` (cached in ``<cache>/memory-c`` by a
-hash of the source, the compiler and :data:`FLAGS`) and called through :mod:`ctypes`. No fast-math and
-no FMA contraction: the results are the numpy code's floats except for the sums over the cells
+passes, and the tracker's association (gating, the matching cascade and the assignment, the same
+pairs as the numpy + ``scipy.optimize.linear_sum_assignment`` code; C only, numba has none),
+compiled once by :func:`memory.c_compiler.shared_library` (cached in ``<cache>/memory-c`` by a hash
+of the source, the compiler and :data:`FLAGS`) and called through :mod:`ctypes`. No fast-math and no
+FMA contraction: the results are the numpy code's floats except for the sums over the cells
 (sequential here) and the last bits of the Kalman gain (``tests/test_memory_pinned.py`` holds the
 maps to the pinned fingerprints at 1e-9 relative, ``tests/test_memory_c_kernels.py`` the numpy twin
 to this form). :func:`loops` exposes them with the numba loops' signatures, so each caller has one
@@ -60,6 +62,8 @@ def load_library() -> tuple[ctypes.CDLL | None, str]:
     lib.kalman_predict.argtypes = [P, P, P, P, P, P, L]
     lib.kalman_update.restype = None
     lib.kalman_update.argtypes = [P, P, P, D, P, P, L]
+    lib.associate.restype = L
+    lib.associate.argtypes = [P, P, P, L, P, L, D, D, P, P]
     return lib, form
 
 
@@ -133,6 +137,23 @@ class _CLoops:
 
     def kalman_update(self, x, p, z, r2, x2, p2) -> None:
         self._lib.kalman_update(_ptr(x), _ptr(p), _ptr(z), float(r2), _ptr(x2), _ptr(p2), x.shape[0])
+
+    def associate(self, x, p, confirmed, z, r2, gate) -> tuple[np.ndarray, np.ndarray]:
+        """The tracker's gated, cascaded assignment (``memory.tracker._associate_numpy``): matched
+        (tracks, detections), int64 arrays of one length. x (n, 4), p (n, 4, 4) C-contiguous float64."""
+        n, m = x.shape[0], z.shape[0]
+        z = np.ascontiguousarray(z, dtype=float)
+        conf = np.ascontiguousarray(confirmed, dtype=np.uint8)
+        mt = np.empty(min(n, m), np.int64)
+        md = np.empty(min(n, m), np.int64)
+        k = int(
+            self._lib.associate(
+                _ptr(x), _ptr(p), _ptr(conf), n, _ptr(z), m, float(r2), float(gate), _ptr(mt), _ptr(md)
+            )
+        )
+        if k < 0:
+            raise MemoryError("memory kernels: the tracker's association ran out of memory")
+        return mt[:k], md[:k]
 
 
 @lru_cache(maxsize=1)

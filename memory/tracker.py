@@ -24,8 +24,9 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linear_sum_assignment
 
 from memory import _checks as ck
+from memory import _kernels
 from memory.grid import as_points
-from memory.kalman import MAX_STEP_S, _innovation, _predict, _update
+from memory.kalman import MAX_STEP_S, _innovation, _plain, _predict, _update
 
 __all__ = ["Tracks", "MultiTargetTracker", "check_detections"]
 
@@ -86,6 +87,38 @@ def _assign(
     ti, di = linear_sum_assignment(cost)
     keep = cost[ti, di] <= gate
     return np.concatenate([rows[lone], rr[ti[keep]]]), np.concatenate([cols[lone], cc[di[keep]]])
+
+
+def _associate_numpy(
+    x: NDArray[np.float64],
+    p: NDArray[np.float64],
+    confirmed: NDArray[np.bool_],
+    z: NDArray[np.float64],
+    r: float,
+    gate: float,
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Step 2 of the module docstring: matched (tracks, detections) of states x (n, 4), P (n, 4, 4)
+    and detections z (m, 2) (m), n, m >= 1. The numpy form of the C loop ``associate``
+    (:mod:`memory._ckernels`), which gives the same pairs."""
+    rows, cols, d2 = _gated_pairs(x, _innovation(p, r), z, gate)
+    # Cascade: confirmed tracks choose first, tentative ones (wide covariances, hence small
+    # Mahalanobis distances) only get the detections left over.
+    free = np.ones(z.shape[0], bool)
+    mt, md = [], []
+    conf = confirmed[rows]
+    for sel in (conf, ~conf):
+        if not sel.any():
+            continue
+        ok = sel & free[cols]
+        if not ok.any():
+            continue
+        ti, di = _assign(rows[ok], cols[ok], d2[ok], gate)
+        mt.append(ti)
+        md.append(di)
+        free[di] = False
+    if not mt:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    return np.concatenate(mt), np.concatenate(md)
 
 
 def check_detections(detections: ArrayLike | None, name: str = "detections") -> NDArray[np.float64]:
@@ -286,24 +319,13 @@ class MultiTargetTracker:
         matched_t = np.zeros(0, np.int64)
         matched_d = np.zeros(0, np.int64)
         if n and m:
-            rows, cols, d2 = _gated_pairs(self.x, _innovation(self.P, self.r), z, self.gate)
-            # Cascade: confirmed tracks choose first, tentative ones (wide covariances, hence small
-            # Mahalanobis distances) only get the detections left over.
-            free = np.ones(m, bool)
-            mt, md = [], []
-            conf = self.confirmed[rows]
-            for sel in (conf, ~conf):
-                if not sel.any():
-                    continue
-                ok = sel & free[cols]
-                if not ok.any():
-                    continue
-                ti, di = _assign(rows[ok], cols[ok], d2[ok], self.gate)
-                mt.append(ti)
-                md.append(di)
-                free[di] = False
-            if mt:
-                matched_t, matched_d = np.concatenate(mt), np.concatenate(md)
+            kern = _kernels.kernels()
+            associate = getattr(kern, "associate", None)  # the C loops have it, numba's not
+            if associate is not None and _plain(self.x, self.P):
+                r2 = self.r * self.r
+                matched_t, matched_d = associate(self.x, self.P, self.confirmed, z, r2, self.gate)
+            else:
+                matched_t, matched_d = _associate_numpy(self.x, self.P, self.confirmed, z, self.r, self.gate)
         if matched_t.size:
             xu, pu = _update(self.x[matched_t], self.P[matched_t], z[matched_d], self.r)
             self.x[matched_t], self.P[matched_t] = xu, pu

@@ -196,3 +196,67 @@ def test_a_copied_ppum_goes_on_as_the_original():
     np.testing.assert_array_equal(a.in_view, b.in_view)
     assert int(b.in_view.max()) == 8
     np.testing.assert_array_equal(a.estimate(100.75).values, b.estimate(100.75).values)
+
+
+def _association_case(rng, ties: bool):
+    """Tracks and detections packed close enough for contested gates; with ``ties``, duplicated tracks
+    and detections (assignments of exactly equal cost, where only the tie rules decide)."""
+    n, m = int(rng.integers(1, 40)), int(rng.integers(1, 40))
+    spread = float(rng.choice([0.3, 1.0, 3.0]))
+    x = np.zeros((n, 4))
+    x[:, :2] = rng.uniform(0, spread, (n, 2))
+    x[:, 2:] = rng.normal(0, 1, (n, 2))
+    a = rng.normal(0, 1, (n, 4, 4)) * rng.choice([0.05, 0.3], (n, 1, 1))
+    p = a @ np.transpose(a, (0, 2, 1)) + 0.01 * np.eye(4)
+    z = rng.uniform(0, spread, (m, 2))
+    if ties:
+        x[n // 2 :], p[n // 2 :] = x[: n - n // 2], p[: n - n // 2]
+        z[m // 2 :] = z[: m - m // 2]
+    return x, p, rng.random(n) < 0.6, z
+
+
+@needs_c
+@pytest.mark.parametrize("ties", [False, True])
+def test_association_matches_the_numpy_and_scipy_form(ties):
+    """The C association (gating, cascade, assignment) pairs exactly as the numpy form with
+    scipy.optimize.linear_sum_assignment does, contested gates and exact ties included."""
+    from memory.tracker import _associate_numpy
+
+    rng = np.random.default_rng(7 + ties)
+    k = _ckernels.loops()
+    contested = 0
+    for _ in range(400):
+        x, p, conf, z = _association_case(rng, ties)
+        t1, d1 = _associate_numpy(x, p, conf, z, 0.1, 13.82)
+        t2, d2 = k.associate(x, p, conf, z, 0.1 * 0.1, 13.82)
+        pairs = [sorted(zip(t.tolist(), d.tolist(), strict=True)) for t, d in ((t1, d1), (t2, d2))]
+        assert pairs[0] == pairs[1]
+        contested += len(t1) < min(len(x), len(z))
+    assert contested > 40  # the cases left tracks or detections unmatched: the assignment decided
+
+
+@needs_c
+def test_tracker_with_c_association_keeps_the_numpy_association_tracks(monkeypatch):
+    """A crowd tracked over 60 steps (births, deaths, crossings): the same tracks, states and
+    covariances, bit for bit, whichever form associates (the Kalman loops are C in both)."""
+    from memory import MultiTargetTracker
+
+    rng = np.random.default_rng(3)
+    start, vel = rng.uniform(0, 6, (40, 2)), rng.normal(0, 0.8, (40, 2))
+    frames = []
+    for k in range(60):
+        pts = start + vel * 0.1 * k
+        pts = pts[rng.random(len(pts)) > 0.1]  # misses
+        frames.append(np.vstack([pts + rng.normal(0, 0.05, pts.shape), rng.uniform(0, 6, (2, 2))]))
+    runs = []
+    for form in ("c", "numpy"):
+        if form == "numpy":
+            monkeypatch.setattr(_ckernels._CLoops, "associate", None)
+        tr, out = MultiTargetTracker(r=0.05), []
+        for k, z in enumerate(frames):
+            out.append(tr.step(z, 0.1 * k))
+        runs.append(out)
+    assert max(len(t) for t in runs[0]) > 20
+    for a, b in zip(*runs, strict=True):
+        assert np.array_equal(a.ids, b.ids)
+        assert np.array_equal(a.positions, b.positions) and np.array_equal(a.covariances, b.covariances)
