@@ -64,6 +64,8 @@ def load_library() -> tuple[ctypes.CDLL | None, str]:
     lib.kalman_update.argtypes = [P, P, P, D, P, P, L]
     lib.associate.restype = L
     lib.associate.argtypes = [P, P, P, L, P, L, D, D, P, P]
+    lib.tracker_step.restype = L
+    lib.tracker_step.argtypes = [P, P, P, P, P, P, L, P, L, L, P, P, D, D, L, L, D, D, L] + [P] * 7
     return lib, form
 
 
@@ -91,6 +93,11 @@ def _ptr(a: np.ndarray) -> int:
         _SWEEP_AT[0] = max(256, 2 * len(_ADDRESSES))
     _ADDRESSES[id(a)] = (weakref.ref(a), address)
     return address
+
+
+def _addr(a: np.ndarray) -> int:
+    """The data address of an array made by the caller just now (C-contiguous, not worth caching)."""
+    return a.__array_interface__["data"][0]
 
 
 class _CLoops:
@@ -154,6 +161,38 @@ class _CLoops:
         if k < 0:
             raise MemoryError("memory kernels: the tracker's association ran out of memory")
         return mt[:k], md[:k]
+
+    def tracker_step(self, tr, z, f, qm) -> int:
+        """One :meth:`memory.MultiTargetTracker.step` after its checks, on the tracker ``tr``'s arrays
+        (replaced by the step's; its ``_next_id`` advanced): predict with ``f``, ``qm`` (4, 4) unless
+        they are None, associate, update, count, confirm, drop the dead, give births. Returns the
+        number of tracks."""
+        n, m = tr.x.shape[0], z.shape[0]
+        z = np.ascontiguousarray(z, dtype=float)
+        cap = n + m
+        x2, p2 = np.empty((cap, 4)), np.empty((cap, 4, 4))
+        ids2, hits2, misses2 = np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap, np.int64)
+        conf2 = np.empty(cap, bool)
+        born = np.zeros(1, np.int64)
+        predict = f is not None
+        if predict:
+            f = np.ascontiguousarray(f, dtype=float)
+            qm = np.ascontiguousarray(qm, dtype=float)
+        n2 = int(
+            self._lib.tracker_step(
+                _ptr(tr.x), _ptr(tr.P), _ptr(tr.ids), _ptr(tr.hits), _ptr(tr.misses), _ptr(tr.confirmed), n,
+                _ptr(z), m, int(predict), _addr(f) if predict else None, _addr(qm) if predict else None,
+                float(tr.r * tr.r), float(tr.gate), int(tr.birth_hits), int(tr.death_misses),
+                float(tr.r**2), float(tr.velocity_std**2), int(tr._next_id),
+                _addr(x2), _addr(p2), _addr(ids2), _addr(hits2), _addr(misses2), _addr(conf2), _addr(born),
+            )
+        )  # fmt: skip
+        if n2 < 0:
+            raise MemoryError("memory kernels: the tracker's step ran out of memory")
+        tr.x, tr.P, tr.ids = x2[:n2], p2[:n2], ids2[:n2]
+        tr.hits, tr.misses, tr.confirmed = hits2[:n2], misses2[:n2], conf2[:n2]
+        tr._next_id += int(born[0])
+        return n2
 
 
 @lru_cache(maxsize=1)

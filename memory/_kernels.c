@@ -344,3 +344,74 @@ done:
     free(sel); free(ta); free(tb); free(free_d); free(cost);
     return status;
 }
+
+/* One MultiTargetTracker.step after its checks (memory/tracker.py, steps 1-5 of its docstring), the
+ * same operations in the same order: predict every track with f, qm if ``predict`` (kalman_predict),
+ * associate (``associate``), update each matched track (kalman_update), count hits and misses,
+ * confirm, drop the dead (in order), append one tentative track per unmatched detection (in
+ * order; position variance rb2, velocity variance vb2, identities from next_id). The tracks after
+ * the step go to x2, p2, ids2, hits2, misses2, conf2 (capacity n + m), the number of tracks born to
+ * *born. Returns the number of tracks, or -1 (out of memory). */
+int64_t tracker_step(const double *x, const double *p, const int64_t *ids, const int64_t *hits,
+                     const int64_t *misses, const uint8_t *confirmed, int64_t n, const double *z, int64_t m,
+                     int64_t predict, const double *f, const double *qm, double r2, double gate, int64_t birth_hits,
+                     int64_t death_misses, double rb2, double vb2, int64_t next_id, double *x2, double *p2,
+                     int64_t *ids2, int64_t *hits2, int64_t *misses2, uint8_t *conf2, int64_t *born) {
+    int64_t k = 0, n2 = 0, first_born = next_id, cap = n < m ? n : m;
+    double *xp = malloc(sizeof(double) * (size_t)(4 * n + 1)), *pp = malloc(sizeof(double) * (size_t)(16 * n + 1));
+    int64_t *mt = malloc(sizeof(int64_t) * (size_t)(cap + 1)), *md = malloc(sizeof(int64_t) * (size_t)(cap + 1));
+    uint8_t *hit = calloc((size_t)n + 1, 1), *taken = calloc((size_t)m + 1, 1);
+    int64_t status = -1;
+    if (!xp || !pp || !mt || !md || !hit || !taken) goto done;
+    if (predict && n) {
+        kalman_predict(x, p, f, qm, xp, pp, n);
+    } else {
+        for (int64_t e = 0; e < 4 * n; ++e) xp[e] = x[e];
+        for (int64_t e = 0; e < 16 * n; ++e) pp[e] = p[e];
+    }
+    if (n && m) {
+        k = associate(xp, pp, confirmed, n, z, m, r2, gate, mt, md);
+        if (k < 0) goto done;
+    }
+    for (int64_t q = 0; q < k; ++q) {
+        double xu[4], pu[16];
+        int64_t t = mt[q];
+        kalman_update(xp + 4 * t, pp + 16 * t, z + 2 * md[q], r2, xu, pu, 1);
+        for (int e = 0; e < 4; ++e) xp[4 * t + e] = xu[e];
+        for (int e = 0; e < 16; ++e) pp[16 * t + e] = pu[e];
+        hit[t] = 1;
+        taken[md[q]] = 1;
+    }
+    for (int64_t t = 0; t < n; ++t) {
+        int64_t h = hits[t] + (hit[t] ? 1 : 0), mi = hit[t] ? 0 : misses[t] + 1;
+        uint8_t c = confirmed[t] || h >= birth_hits;
+        if (c ? !(mi < death_misses) : mi != 0) continue;
+        for (int e = 0; e < 4; ++e) x2[4 * n2 + e] = xp[4 * t + e];
+        for (int e = 0; e < 16; ++e) p2[16 * n2 + e] = pp[16 * t + e];
+        ids2[n2] = ids[t];
+        hits2[n2] = h;
+        misses2[n2] = mi;
+        conf2[n2] = c;
+        ++n2;
+    }
+    for (int64_t j = 0; j < m; ++j) {
+        if (taken[j]) continue;
+        double *xb = x2 + 4 * n2, *pb = p2 + 16 * n2;
+        xb[0] = z[2 * j];
+        xb[1] = z[2 * j + 1];
+        xb[2] = xb[3] = 0.0;
+        for (int e = 0; e < 16; ++e) pb[e] = 0.0;
+        pb[0] = pb[5] = rb2;
+        pb[10] = pb[15] = vb2;
+        ids2[n2] = next_id++;
+        hits2[n2] = 1;
+        misses2[n2] = 0;
+        conf2[n2] = birth_hits <= 1;
+        ++n2;
+    }
+    *born = next_id - first_born;
+    status = n2;
+done:
+    free(xp); free(pp); free(mt); free(md); free(hit); free(taken);
+    return status;
+}

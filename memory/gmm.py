@@ -153,6 +153,15 @@ def rasterize_gmm(
     ck.instance(grid, Grid, "grid", "a memory.Grid")
     n_sigma = ck.scalar(n_sigma, "n_sigma", "standard deviations, the truncation radius", gt=0.0)
     mu, cov, w = check_gmm(means, covs, weights)
+    return _rasterize_trusted(grid, mu, cov, w, n_sigma)
+
+
+def _rasterize_trusted(
+    grid: Grid, mu: NDArray[np.float64], cov: NDArray[np.float64], w: NDArray[np.float64], n_sigma: float
+) -> NDArray[np.float64]:
+    """:func:`rasterize_gmm` without the input checks, for inputs valid by construction (float64
+    means (n, 2), symmetric positive definite covariances (n, 2, 2), weights (n,) >= 0, n_sigma > 0:
+    a working memory's tracks)."""
     out = np.zeros(grid.ny * grid.nx)
     if mu.shape[0] == 0:
         return out.reshape(grid.shape)

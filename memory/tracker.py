@@ -26,7 +26,7 @@ from scipy.optimize import linear_sum_assignment
 from memory import _checks as ck
 from memory import _kernels
 from memory.grid import as_points
-from memory.kalman import MAX_STEP_S, _innovation, _plain, _predict, _update
+from memory.kalman import MAX_STEP_S, _innovation, _plain, _predict, _update, cv_model
 
 __all__ = ["Tracks", "MultiTargetTracker", "check_detections"]
 
@@ -119,6 +119,14 @@ def _associate_numpy(
     if not mt:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
     return np.concatenate(mt), np.concatenate(md)
+
+
+def _plain_counts(tr: MultiTargetTracker) -> bool:
+    """Whether the C step takes the tracker's bookkeeping arrays: C-contiguous int64 and bool."""
+    return all(
+        a.flags.c_contiguous and a.dtype == d
+        for a, d in ((tr.ids, np.int64), (tr.hits, np.int64), (tr.misses, np.int64), (tr.confirmed, np.bool_))
+    )
 
 
 def check_detections(detections: ArrayLike | None, name: str = "detections") -> NDArray[np.float64]:
@@ -312,6 +320,13 @@ class MultiTargetTracker:
         if self.t is not None and not t - self.t <= MAX_STEP_S:
             raise ValueError(f"t: {t} s is more than MAX_STEP_S = {MAX_STEP_S:g} s after the previous step")
         z = check_detections(detections)
+        kern = _kernels.kernels()
+        whole = getattr(kern, "tracker_step", None)  # the C loops have it, numba's not
+        if whole is not None and _plain(self.x, self.P) and _plain_counts(self):
+            f, qm = cv_model(t - self.t, self.q) if self.t is not None and self.x.shape[0] else (None, None)
+            self.t = t
+            whole(self, z, f, qm)
+            return self.tracks()
         if self.t is not None and self.x.shape[0]:
             self.x, self.P = _predict(self.x, self.P, t - self.t, self.q)
         self.t = t
@@ -319,7 +334,6 @@ class MultiTargetTracker:
         matched_t = np.zeros(0, np.int64)
         matched_d = np.zeros(0, np.int64)
         if n and m:
-            kern = _kernels.kernels()
             associate = getattr(kern, "associate", None)  # the C loops have it, numba's not
             if associate is not None and _plain(self.x, self.P):
                 r2 = self.r * self.r

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from memory import _checks as ck
-from memory.gmm import rasterize_gmm
+from memory.gmm import _rasterize_trusted
 from memory.grid import Grid
 from memory.tracker import MultiTargetTracker, Tracks, check_detections
 
@@ -182,7 +182,8 @@ class WorkingMemory:
             cov = tracks.covariances
             if self.person_sigma > 0:
                 cov = cov + (self.person_sigma**2) * np.eye(2)
-            c = rasterize_gmm(self.grid, tracks.positions, cov, np.ones(len(tracks)), self.n_sigma)
+            # the tracks are checked (a Tracks is, when built; update_tracks re-checks): no second pass
+            c = _rasterize_trusted(self.grid, tracks.positions, cov, np.ones(len(tracks)), self.n_sigma)
             total = float(c.sum())
             if not mask.all():  # a full view keeps every cell
                 c *= mask

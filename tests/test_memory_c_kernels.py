@@ -236,9 +236,10 @@ def test_association_matches_the_numpy_and_scipy_form(ties):
 
 
 @needs_c
-def test_tracker_with_c_association_keeps_the_numpy_association_tracks(monkeypatch):
-    """A crowd tracked over 60 steps (births, deaths, crossings): the same tracks, states and
-    covariances, bit for bit, whichever form associates (the Kalman loops are C in both)."""
+def test_the_c_tracker_step_keeps_the_numpy_steps_tracks(monkeypatch):
+    """A crowd tracked over 60 steps (births, deaths, crossings, false alarms): the same tracks,
+    states, covariances and bookkeeping, bit for bit, whether the whole step runs in C, only the
+    association, or neither (numpy + scipy; the Kalman loops are C in all three)."""
     from memory import MultiTargetTracker
 
     rng = np.random.default_rng(3)
@@ -248,15 +249,23 @@ def test_tracker_with_c_association_keeps_the_numpy_association_tracks(monkeypat
         pts = start + vel * 0.1 * k
         pts = pts[rng.random(len(pts)) > 0.1]  # misses
         frames.append(np.vstack([pts + rng.normal(0, 0.05, pts.shape), rng.uniform(0, 6, (2, 2))]))
-    runs = []
-    for form in ("c", "numpy"):
+    runs, states = [], []
+    for form in ("c", "c-association", "numpy"):
+        if form == "c-association":
+            monkeypatch.setattr(_ckernels._CLoops, "tracker_step", None)
         if form == "numpy":
             monkeypatch.setattr(_ckernels._CLoops, "associate", None)
         tr, out = MultiTargetTracker(r=0.05), []
         for k, z in enumerate(frames):
             out.append(tr.step(z, 0.1 * k))
         runs.append(out)
+        states.append((tr.x, tr.P, tr.ids, tr.hits, tr.misses, tr.confirmed, tr._next_id))
     assert max(len(t) for t in runs[0]) > 20
-    for a, b in zip(*runs, strict=True):
-        assert np.array_equal(a.ids, b.ids)
-        assert np.array_equal(a.positions, b.positions) and np.array_equal(a.covariances, b.covariances)
+    for steps in zip(*runs, strict=True):
+        for b in steps[1:]:
+            a = steps[0]
+            assert np.array_equal(a.ids, b.ids)
+            assert np.array_equal(a.positions, b.positions) and np.array_equal(a.covariances, b.covariances)
+            assert np.array_equal(a.velocities, b.velocities)
+    for b in states[1:]:
+        assert all(np.array_equal(u, v) for u, v in zip(states[0], b, strict=True))
