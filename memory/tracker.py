@@ -13,6 +13,12 @@ array of positions in m, possibly empty) and its time stamp (s):
 4. a confirmed track is deleted after ``death_misses`` consecutive steps without a detection; a
    tentative track is deleted on its first miss;
 5. each unassigned detection starts a tentative track (velocity 0 with prior std ``velocity_std``).
+
+Steps 1-5 run as one C call where the memory's C loops are in use (:mod:`memory._ckernels`
+``tracker_step``, the default where a C compiler works): the same operations in the same order,
+the assignment breaking ties as ``linear_sum_assignment`` does, so the same tracks bit for bit
+(``tests/test_memory_c_kernels.py``). The numpy form below (with scipy's assignment) runs under
+``RHO_BENCH_MEMORY_KERNELS=numpy``, with the numba loops, and without a compiler.
 """
 
 from __future__ import annotations
