@@ -2,9 +2,11 @@
 
 The same loops as the numba ones of :mod:`memory._kernels` (FreMEn's prediction, the evidence store,
 the OLM's mass pass, the Kalman prediction and update), each one pass in C instead of a dozen numpy
-passes, compiled once by :func:`memory.c_compiler.shared_library` (cached in ``<cache>/memory-c`` by a
-hash of the source, the compiler and :data:`FLAGS`) and called through :mod:`ctypes`. No fast-math and
-no FMA contraction: the results are the numpy code's floats except for the sums over the cells
+passes, and the tracker's association (gating, the matching cascade and the assignment, the same
+pairs as the numpy + ``scipy.optimize.linear_sum_assignment`` code; C only, numba has none),
+compiled once by :func:`memory.c_compiler.shared_library` (cached in ``<cache>/memory-c`` by a hash
+of the source, the compiler and :data:`FLAGS`) and called through :mod:`ctypes`. No fast-math and no
+FMA contraction: the results are the numpy code's floats except for the sums over the cells
 (sequential here) and the last bits of the Kalman gain (``tests/test_memory_pinned.py`` holds the
 maps to the pinned fingerprints at 1e-9 relative, ``tests/test_memory_c_kernels.py`` the numpy twin
 to this form). :func:`loops` exposes them with the numba loops' signatures, so each caller has one
@@ -60,6 +62,10 @@ def load_library() -> tuple[ctypes.CDLL | None, str]:
     lib.kalman_predict.argtypes = [P, P, P, P, P, P, L]
     lib.kalman_update.restype = None
     lib.kalman_update.argtypes = [P, P, P, D, P, P, L]
+    lib.associate.restype = L
+    lib.associate.argtypes = [P, P, P, L, P, L, D, D, P, P]
+    lib.tracker_step.restype = L
+    lib.tracker_step.argtypes = [P, P, P, P, P, P, L, P, L, L, P, P, D, D, L, L, D, D, L] + [P] * 7
     return lib, form
 
 
@@ -67,6 +73,10 @@ def load_library() -> tuple[ctypes.CDLL | None, str]:
 #: ``__array_interface__`` dict), so the buffers a caller passes every step (PPUM's per-cell evidence,
 #: kept as the same flat arrays) are looked up once; the weak reference makes a reused id miss.
 _ADDRESSES: dict[int, tuple[weakref.ref, int]] = {}
+#: Size at which the dead entries are dropped; doubled past the live ones after each sweep, so a
+#: caller keeping many live buffers (34 memories × 6 maps in a Case 1 line-up) does not sweep the
+#: whole table on every call.
+_SWEEP_AT = [256]
 
 
 def _ptr(a: np.ndarray) -> int:
@@ -77,11 +87,17 @@ def _ptr(a: np.ndarray) -> int:
     if not a.flags.c_contiguous:
         raise ValueError("memory kernels: array is not C-contiguous")
     address = a.__array_interface__["data"][0]
-    if len(_ADDRESSES) > 256:  # dead entries of short-lived arrays
+    if len(_ADDRESSES) > _SWEEP_AT[0]:  # dead entries of short-lived arrays
         for key in [k for k, (ref, _) in _ADDRESSES.items() if ref() is None]:
             del _ADDRESSES[key]
+        _SWEEP_AT[0] = max(256, 2 * len(_ADDRESSES))
     _ADDRESSES[id(a)] = (weakref.ref(a), address)
     return address
+
+
+def _addr(a: np.ndarray) -> int:
+    """The data address of an array made by the caller just now (C-contiguous, not worth caching)."""
+    return a.__array_interface__["data"][0]
 
 
 class _CLoops:
@@ -128,6 +144,55 @@ class _CLoops:
 
     def kalman_update(self, x, p, z, r2, x2, p2) -> None:
         self._lib.kalman_update(_ptr(x), _ptr(p), _ptr(z), float(r2), _ptr(x2), _ptr(p2), x.shape[0])
+
+    def associate(self, x, p, confirmed, z, r2, gate) -> tuple[np.ndarray, np.ndarray]:
+        """The tracker's gated, cascaded assignment (``memory.tracker._associate_numpy``): matched
+        (tracks, detections), int64 arrays of one length. x (n, 4), p (n, 4, 4) C-contiguous float64."""
+        n, m = x.shape[0], z.shape[0]
+        z = np.ascontiguousarray(z, dtype=float)
+        conf = np.ascontiguousarray(confirmed, dtype=np.uint8)
+        mt = np.empty(min(n, m), np.int64)
+        md = np.empty(min(n, m), np.int64)
+        k = int(
+            self._lib.associate(
+                _ptr(x), _ptr(p), _ptr(conf), n, _ptr(z), m, float(r2), float(gate), _ptr(mt), _ptr(md)
+            )
+        )
+        if k < 0:
+            raise MemoryError("memory kernels: the tracker's association ran out of memory")
+        return mt[:k], md[:k]
+
+    def tracker_step(self, tr, z, f, qm) -> int:
+        """One :meth:`memory.MultiTargetTracker.step` after its checks, on the tracker ``tr``'s arrays
+        (replaced by the step's; its ``_next_id`` advanced): predict with ``f``, ``qm`` (4, 4) unless
+        they are None, associate, update, count, confirm, drop the dead, give births. Returns the
+        number of tracks."""
+        n, m = tr.x.shape[0], z.shape[0]
+        z = np.ascontiguousarray(z, dtype=float)
+        cap = n + m
+        x2, p2 = np.empty((cap, 4)), np.empty((cap, 4, 4))
+        ids2, hits2, misses2 = np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap, np.int64)
+        conf2 = np.empty(cap, bool)
+        born = np.zeros(1, np.int64)
+        predict = f is not None
+        if predict:
+            f = np.ascontiguousarray(f, dtype=float)
+            qm = np.ascontiguousarray(qm, dtype=float)
+        n2 = int(
+            self._lib.tracker_step(
+                _ptr(tr.x), _ptr(tr.P), _ptr(tr.ids), _ptr(tr.hits), _ptr(tr.misses), _ptr(tr.confirmed), n,
+                _ptr(z), m, int(predict), _addr(f) if predict else None, _addr(qm) if predict else None,
+                float(tr.r * tr.r), float(tr.gate), int(tr.birth_hits), int(tr.death_misses),
+                float(tr.r**2), float(tr.velocity_std**2), int(tr._next_id),
+                _addr(x2), _addr(p2), _addr(ids2), _addr(hits2), _addr(misses2), _addr(conf2), _addr(born),
+            )
+        )  # fmt: skip
+        if n2 < 0:
+            raise MemoryError("memory kernels: the tracker's step ran out of memory")
+        tr.x, tr.P, tr.ids = x2[:n2], p2[:n2], ids2[:n2]
+        tr.hits, tr.misses, tr.confirmed = hits2[:n2], misses2[:n2], conf2[:n2]
+        tr._next_id += int(born[0])
+        return n2
 
 
 @lru_cache(maxsize=1)

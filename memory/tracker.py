@@ -13,6 +13,12 @@ array of positions in m, possibly empty) and its time stamp (s):
 4. a confirmed track is deleted after ``death_misses`` consecutive steps without a detection; a
    tentative track is deleted on its first miss;
 5. each unassigned detection starts a tentative track (velocity 0 with prior std ``velocity_std``).
+
+Steps 1-5 run as one C call where the memory's C loops are in use (:mod:`memory._ckernels`
+``tracker_step``, the default where a C compiler works): the same operations in the same order,
+the assignment breaking ties as ``linear_sum_assignment`` does, so the same tracks bit for bit
+(``tests/test_memory_c_kernels.py``). The numpy form below (with scipy's assignment) runs under
+``RHO_BENCH_MEMORY_KERNELS=numpy``, with the numba loops, and without a compiler.
 """
 
 from __future__ import annotations
@@ -24,8 +30,9 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linear_sum_assignment
 
 from memory import _checks as ck
+from memory import _kernels
 from memory.grid import as_points
-from memory.kalman import MAX_STEP_S, _innovation, _predict, _update
+from memory.kalman import MAX_STEP_S, _innovation, _plain, _predict, _update, cv_model
 
 __all__ = ["Tracks", "MultiTargetTracker", "check_detections"]
 
@@ -86,6 +93,46 @@ def _assign(
     ti, di = linear_sum_assignment(cost)
     keep = cost[ti, di] <= gate
     return np.concatenate([rows[lone], rr[ti[keep]]]), np.concatenate([cols[lone], cc[di[keep]]])
+
+
+def _associate_numpy(
+    x: NDArray[np.float64],
+    p: NDArray[np.float64],
+    confirmed: NDArray[np.bool_],
+    z: NDArray[np.float64],
+    r: float,
+    gate: float,
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Step 2 of the module docstring: matched (tracks, detections) of states x (n, 4), P (n, 4, 4)
+    and detections z (m, 2) (m), n, m >= 1. The numpy form of the C loop ``associate``
+    (:mod:`memory._ckernels`), which gives the same pairs."""
+    rows, cols, d2 = _gated_pairs(x, _innovation(p, r), z, gate)
+    # Cascade: confirmed tracks choose first, tentative ones (wide covariances, hence small
+    # Mahalanobis distances) only get the detections left over.
+    free = np.ones(z.shape[0], bool)
+    mt, md = [], []
+    conf = confirmed[rows]
+    for sel in (conf, ~conf):
+        if not sel.any():
+            continue
+        ok = sel & free[cols]
+        if not ok.any():
+            continue
+        ti, di = _assign(rows[ok], cols[ok], d2[ok], gate)
+        mt.append(ti)
+        md.append(di)
+        free[di] = False
+    if not mt:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    return np.concatenate(mt), np.concatenate(md)
+
+
+def _plain_counts(tr: MultiTargetTracker) -> bool:
+    """Whether the C step takes the tracker's bookkeeping arrays: C-contiguous int64 and bool."""
+    return all(
+        a.flags.c_contiguous and a.dtype == d
+        for a, d in ((tr.ids, np.int64), (tr.hits, np.int64), (tr.misses, np.int64), (tr.confirmed, np.bool_))
+    )
 
 
 def check_detections(detections: ArrayLike | None, name: str = "detections") -> NDArray[np.float64]:
@@ -279,6 +326,13 @@ class MultiTargetTracker:
         if self.t is not None and not t - self.t <= MAX_STEP_S:
             raise ValueError(f"t: {t} s is more than MAX_STEP_S = {MAX_STEP_S:g} s after the previous step")
         z = check_detections(detections)
+        kern = _kernels.kernels()
+        whole = getattr(kern, "tracker_step", None)  # the C loops have it, numba's not
+        if whole is not None and _plain(self.x, self.P) and _plain_counts(self):
+            f, qm = cv_model(t - self.t, self.q) if self.t is not None and self.x.shape[0] else (None, None)
+            self.t = t
+            whole(self, z, f, qm)
+            return self.tracks()
         if self.t is not None and self.x.shape[0]:
             self.x, self.P = _predict(self.x, self.P, t - self.t, self.q)
         self.t = t
@@ -286,24 +340,12 @@ class MultiTargetTracker:
         matched_t = np.zeros(0, np.int64)
         matched_d = np.zeros(0, np.int64)
         if n and m:
-            rows, cols, d2 = _gated_pairs(self.x, _innovation(self.P, self.r), z, self.gate)
-            # Cascade: confirmed tracks choose first, tentative ones (wide covariances, hence small
-            # Mahalanobis distances) only get the detections left over.
-            free = np.ones(m, bool)
-            mt, md = [], []
-            conf = self.confirmed[rows]
-            for sel in (conf, ~conf):
-                if not sel.any():
-                    continue
-                ok = sel & free[cols]
-                if not ok.any():
-                    continue
-                ti, di = _assign(rows[ok], cols[ok], d2[ok], self.gate)
-                mt.append(ti)
-                md.append(di)
-                free[di] = False
-            if mt:
-                matched_t, matched_d = np.concatenate(mt), np.concatenate(md)
+            associate = getattr(kern, "associate", None)  # the C loops have it, numba's not
+            if associate is not None and _plain(self.x, self.P):
+                r2 = self.r * self.r
+                matched_t, matched_d = associate(self.x, self.P, self.confirmed, z, r2, self.gate)
+            else:
+                matched_t, matched_d = _associate_numpy(self.x, self.P, self.confirmed, z, self.r, self.gate)
         if matched_t.size:
             xu, pu = _update(self.x[matched_t], self.P[matched_t], z[matched_d], self.r)
             self.x[matched_t], self.P[matched_t] = xu, pu
