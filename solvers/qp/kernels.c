@@ -412,3 +412,56 @@ int qp_after(int k, int m, int nv, int rows, int exitflag, const double *x, cons
     out[4] = step_inf;
     return duals;
 }
+
+/* ---- the fused step through one context (solvers/qp/fused.py) -------------------------------
+ * The same three kernels (qp_point, qp_prepare, qp_after) with their arguments read from one
+ * struct that Python fills once per shape (buffers), once per solve (goal, circles, bounds,
+ * scalars) and with a few fields per QP: passing ~50 arguments through ctypes costs ~20 us a call,
+ * more than the arithmetic. The numbers are those of the argument-list kernels (same calls). */
+typedef struct {
+    double beta, goal_eps, ridge, S, L, kappa, reach, reach_extra, rho, V, mu, scale, row_tol;
+    const double *cph, *sph, *c_e;
+    const spline_t *sp;
+    const double *goal, *O, *R, *lo, *hi; /* per solve */
+    const double *W, *lam;                /* per QP: iterate (k+1, 2), carried multipliers (k+1) */
+    const double *x, *lamd;               /* DAQP's answer, for qp_ctx_after */
+    double *g, *B, *G, *h;
+    int *ss, *ee, *counts;
+    double *Nx, *Ny, *nd;
+    double *lb, *ub, *H, *f, *bu, *bl;
+    int *sense;
+    double *z, *lam_new, *out;
+    double *D[2], *ell[2], *E[2], *dist[2], *fc[2], *Wn[2]; /* the two geometry slots */
+    int k, m, ne, nv, use_len, need_model, slot, out_slot, exitflag, rows, n_step, i_len;
+} qp_ctx_t;
+
+/* qp_point at c->W into geometry slot c->slot; returns the violation (the cost in fc[slot][0]) */
+double qp_ctx_point(const qp_ctx_t *c) {
+    int s = c->slot;
+    return qp_point(c->k, c->m, c->W, c->goal, c->beta, c->goal_eps, c->sp, c->O, c->R, c->S, c->L,
+                    c->D[s], c->ell[s], c->E[s], c->dist[s], c->fc[s]);
+}
+
+/* qp_prepare at c->W with the geometry of slot c->slot; sets c->rows, c->n_step, c->i_len */
+int qp_ctx_prepare(qp_ctx_t *c) {
+    int s = c->slot;
+    int rows = qp_prepare(c->k, c->m, c->ne, c->nv, c->use_len, c->need_model, c->W, c->D[s],
+                          c->ell[s], c->E[s], c->dist[s], c->goal, c->beta, c->goal_eps, c->sp,
+                          c->lam, c->ridge, c->cph, c->sph, c->c_e, c->O, c->R, c->S, c->L, c->kappa,
+                          c->reach, c->reach_extra, c->lo, c->hi, c->rho, c->V, c->mu, c->scale,
+                          c->g, c->B, c->G, c->h, c->ss, c->ee, c->counts, c->Nx, c->Ny, c->nd,
+                          c->lb, c->ub, c->H, c->f, c->bu, c->bl, c->sense);
+    c->rows = rows;
+    c->n_step = c->counts[0];
+    c->i_len = c->use_len ? c->n_step + c->k * c->ne : -1;
+    return rows;
+}
+
+/* qp_after for the QP of the last qp_ctx_prepare (same c->W and slot), the next iterate into
+ * Wn[c->out_slot] */
+int qp_ctx_after(const qp_ctx_t *c) {
+    int s = c->slot;
+    return qp_after(c->k, c->m, c->nv, c->rows, c->exitflag, c->x, c->lamd, c->scale, c->row_tol,
+                    c->G, c->h, c->lb, c->ub, c->g, c->B, c->R, c->dist[s], c->V, c->mu, c->ss, c->ee,
+                    c->n_step, c->c_e, c->i_len, c->W, c->z, c->lam_new, c->Wn[c->out_slot], c->out);
+}

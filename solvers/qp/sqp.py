@@ -63,6 +63,7 @@ from solvers.family_kit import (
     silence_highs_banner,
 )
 from solvers.qp import kernels
+from solvers.qp.fused import FusedContext
 from solvers.qp.recording import QPRecord, current_recorder
 from solvers.qp.solver_settings import (  # noqa: F401 - re-exported: the family's settings
     _CLOSEST_FEASIBLE,
@@ -193,6 +194,7 @@ class QPCompiled(CompiledBase):
         self._clock = SolveClock()  # the current solve's (replaced at the start of each)
         # DAQP is called directly (same arrays as through qpsolvers); buffers for its bounds
         self._daqp = _daqp_solve_function() if self.solver == "daqp" else None
+        self._ctx: FusedContext | None = None
         k = self.k
         self._bounds_buffers(3 * k + 1 + 2 * k * self._edges[0].size + 1 + 2 * k * self.subproblem.m)
 
@@ -232,7 +234,17 @@ class QPCompiled(CompiledBase):
         cur = 0  # the kernels' buffer slot holding the current iterate's geometry
 
         lo, hi = params.box(k)  # the map bounds on the free waypoints (±inf if none)
-        W, (D, ell, E, dist, V, f) = self._first_point(params, np.clip(x, lo, hi), goal, O, R, field_)
+        # DAQP with the C kernels and no recorder: one C call builds the QP, one uses the answer,
+        # their arguments kept in one C struct (solvers.qp.fused)
+        fused = self._daqp is not None and isinstance(kern, kernels.CKernels) and current_recorder() is None
+        ctx = None
+        if fused:
+            ctx = self._fused_context()
+            ctx.begin(
+                goal, O, R, S, L, beta, field_, opt.ridge, kappa, opt.reach, use_len, nv, lo, hi, mu, S,
+                self.row_tol, kernels._GOAL_EPS,
+            )  # fmt: skip
+        W, (D, ell, E, dist, V, f) = self._first_point(params, np.clip(x, lo, hi), goal, O, R, field_, ctx)
         phi = f + mu * V
         rho = 0.5 * S if opt.trust_radius is None else opt.trust_radius
         rho_max = 2.0 * S
@@ -241,8 +253,6 @@ class QPCompiled(CompiledBase):
         it = 0
         need_model = True
         qp_failures = 0
-        # DAQP with the C kernels and no recorder: one C call builds the QP, one uses the answer
-        fused = self._daqp is not None and isinstance(kern, kernels.CKernels) and current_recorder() is None
         if not fused:
             P = np.zeros((nv, nv))
             P[2 * k :, 2 * k :] = np.eye(nt + 1) * opt.ridge
@@ -253,10 +263,7 @@ class QPCompiled(CompiledBase):
         for it in range(1, opt.max_iter + 1):  # noqa: B007 - it is reported
             reach = 2.0 * np.sqrt(2.0) * rho
             if fused:
-                step = self._fused_step(
-                    need_model, W, D, ell, E, dist, goal, beta, field_, lam, O, R, S, L, reach,
-                    use_len, nv, lo, hi, rho, V, 1 - cur,
-                )  # fmt: skip
+                step = self._fused_step(ctx, need_model, W, cur, lam, reach, rho, V)
                 need_model = False
                 if step is not None:
                     z, lam_new, Wn, sigma, dq, v_model, pred, step_inf = step
@@ -300,7 +307,10 @@ class QPCompiled(CompiledBase):
             if Wn is None:
                 Wn = W.copy()
                 Wn[1:] += dx.reshape(k, 2)
-            Dn, elln, En, distn, Vn, fn = kern.point(Wn, 1 - cur, O, R, S, L, goal, beta, density, field_)
+            if fused:
+                Dn, elln, En, distn, Vn, fn = ctx.point(Wn, 1 - cur)
+            else:
+                Dn, elln, En, distn, Vn, fn = kern.point(Wn, 1 - cur, O, R, S, L, goal, beta, density, field_)
             phin = fn + mu * Vn
             ratio = (phi - phin) / pred
             if ratio >= 0.1:
@@ -338,42 +348,50 @@ class QPCompiled(CompiledBase):
         )  # fmt: skip
 
     def _first_point(
-        self, params: Params, x: NDArray, goal: NDArray, O: NDArray, R: NDArray, field_: SplineField
-    ) -> tuple[NDArray, tuple]:
+        self, params: Params, x: NDArray, goal: NDArray, O: NDArray, R: NDArray, field_: SplineField,
+        ctx: FusedContext | None = None,
+    ) -> tuple[NDArray, tuple]:  # fmt: skip
         """The SQP's first iterate ``W`` (n, 2) (m) from the clipped warm start ``x`` (or the
         formulation's initial guess if ``x`` violates a constraint) and its geometry from
-        ``kern.point`` in buffer slot 0: ``(D, ell, E, dist, V, f)``."""
+        ``kern.point`` (or the same kernel through ``ctx``) in buffer slot 0: ``(D, ell, E, dist, V, f)``."""
         k, kern = self.k, self._kern
         S, L, beta, density = params.step_max, params.length_max, params.beta, params.density
+
+        def point(W: NDArray) -> tuple:
+            if ctx is not None:
+                return ctx.point(W, 0)
+            return kern.point(W, 0, O, R, S, L, goal, beta, density, field_)
+
         W = np.vstack([params.start, x.reshape(k, 2)])
-        geometry = kern.point(W, 0, O, R, S, L, goal, beta, density, field_)
+        geometry = point(W)
         if geometry[4] > 0:  # infeasible warm start (e.g. the bounds shrank near the goal): start afresh
             x = self.subproblem.initial_guess(params)
             W = np.vstack([params.start, x.reshape(k, 2)])
-            geometry = kern.point(W, 0, O, R, S, L, goal, beta, density, field_)
+            geometry = point(W)
         return W, geometry
 
-    def _fused_step(
-        self, need_model, W, D, ell, E, dist, goal, beta, field_, lam, O, R, S, L, reach, use_len, nv,
-        lo, hi, rho, V, slot,
-    ):  # fmt: skip
-        """One outer iteration's QP through DAQP with the C kernels: ``kern.prepare`` (the cost
+    def _fused_context(self) -> FusedContext:
+        """The :class:`solvers.qp.fused.FusedContext` over this shape's C kernels (made once)."""
+        ctx = self._ctx
+        if ctx is None or ctx.kern is not self._kern:
+            ctx = self._ctx = FusedContext(self._kern)
+        return ctx
+
+    def _fused_step(self, ctx: FusedContext, need_model, W, cur: int, lam, reach, rho, V):
+        """One outer iteration's QP through DAQP with the C kernels: ``ctx.prepare`` (the cost
         model when ``need_model``, the rows, the bounds and DAQP's arrays scaled by ``S``, as
-        :meth:`_daqp_solve` scales them), DAQP, and ``kern.after`` (the row check of
-        :meth:`_daqp_solve`, then the step's figures and the next iterate in buffer ``slot``).
+        :meth:`_daqp_solve` scales them) at ``W`` whose geometry is in buffer ``cur``, DAQP, and
+        ``ctx.after`` (the row check of :meth:`_daqp_solve`, then the step's figures and the next
+        iterate in buffer ``1 - cur``).
 
         Returns None when the QP gave no usable step, else what ``CKernels.after`` returns.
         """
-        opt, kern = self.opt, self._kern
-        H, fq, G, bu, bl, sense = kern.prepare(
-            need_model, W, D, ell, E, dist, goal, beta, field_, lam, opt.ridge, O, R, S, L,
-            self.margin, reach, opt.reach, use_len, nv, lo, hi, rho, V, opt.penalty, S,
-        )  # fmt: skip
+        H, fq, G, bu, bl, sense = ctx.prepare(need_model, W, cur, lam, reach, rho, V)
         clock = self._clock
         with clock.solver():
             x, _, exitflag, info = self._daqp(H, fq, G, bu, bl, sense, **self.solver_kwargs)
         clock.add_own(info["solve_time"] + info["setup_time"])
-        return kern.after(exitflag, x, info["lam"], S, self.row_tol, R, dist, V, opt.penalty, W, slot)
+        return ctx.after(exitflag, x, info["lam"], 1 - cur)
 
     def _qp(self, P, q, G, h, lb, ub, scale: float = 1.0, iteration: int = 0):
         """Solve the QP in units of ``scale`` (m): ``Δ = scale · z``; rows divided by ``scale``.
