@@ -67,7 +67,8 @@ class FusedContext:
         self.kern = kern
         lib = kern.lib
         _bind_library(lib)
-        self._point_fn, self._prepare_fn, self._after_fn = lib.qp_ctx_point, lib.qp_ctx_prepare, lib.qp_ctx_after
+        self._point_fn, self._prepare_fn = lib.qp_ctx_point, lib.qp_ctx_prepare
+        self._after_fn = lib.qp_ctx_after
         c = self._c = _Ctx()
         self._ref = ctypes.addressof(c)
         c.k, c.ne = kern.k, kern.ne
@@ -130,7 +131,9 @@ class FusedContext:
             return D, ell, None, None, V, float(f[0])
         return D, ell, E, dist, V, float(f[0])
 
-    def prepare(self, need_model: bool, W: NDArray, slot: int, lam: NDArray, reach: float, rho: float, V: float):
+    def prepare(
+        self, need_model: bool, W: NDArray, slot: int, lam: NDArray, reach: float, rho: float, V: float
+    ) -> tuple:
         """:meth:`CKernels.prepare` at ``W`` whose geometry is in buffer ``slot``: DAQP's
         ``(H, f, G, bu, bl, sense)`` (views of the kernels' buffers, valid until the next call)."""
         self._set_W(W)
