@@ -85,9 +85,18 @@ class FusedContext:
         for s in range(2):
             c.Wn[s] = kern._W[s].ctypes.data
         self._views: dict[tuple[int, int], tuple] = {}
-        self._keep: tuple = ()
         self._W: NDArray | None = None
-        self._lam: NDArray | None = None
+        # inputs copied into buffers of their own (a copy of a few dozen numbers is cheaper than
+        # reading a new array's address through .ctypes): the carried multipliers, DAQP's answer
+        self._lam_in = np.empty(kern.k + 1)
+        self._x_in = np.empty(kern._H.size)  # ≥ nv
+        self._lamd_in = np.empty(kern._bu.size)  # ≥ nv + rows
+        c.lam, c.x, c.lamd = (a.ctypes.data for a in (self._lam_in, self._x_in, self._lamd_in))
+        self._W_ptr = {id(w): (w, w.ctypes.data) for w in kern._W}  # the kernels' own iterates
+        mm = max(kern.m, 1)
+        k2 = 2 * kern.k
+        self._inputs = (np.empty(2), np.empty((mm, 2)), np.empty(mm), np.empty(k2), np.empty(k2))
+        c.goal, c.O, c.R, c.lo, c.hi = (a.ctypes.data for a in self._inputs)
 
     def begin(
         self, goal: NDArray, O: NDArray, R: NDArray, S: float, L: float, beta: float,
@@ -104,20 +113,28 @@ class FusedContext:
             raise ValueError(f"circles: the kernels were built for {kern.m} circles, got {m}")
         kern._bind(field_)
         c = self._c
-        arrays = tuple(np.ascontiguousarray(a, dtype=float) for a in (goal, O, R, lo, hi))
-        self._keep = arrays  # alive while the solve's QPs read them
-        c.goal, c.O, c.R, c.lo, c.hi = (a.ctypes.data for a in arrays)
+        # copied into the context's own buffers (cheaper than reading new arrays' addresses)
+        g_, O_, R_, lo_, hi_ = self._inputs
+        g_[:] = goal
+        lo_[:] = lo
+        hi_[:] = hi
+        if m:
+            O_[:] = O
+            R_[:] = R
         c.m = kern.m if m else 0
         c.S, c.L, c.beta, c.ridge, c.kappa, c.reach_extra = S, L, beta, ridge, kappa, reach_extra
         c.use_len, c.nv, c.mu, c.scale, c.row_tol, c.goal_eps = int(use_len), nv, mu, scale, row_tol, goal_eps
         self._W = None
-        self._lam = None
 
     def _set_W(self, W: NDArray) -> None:
         if W is not self._W:
-            W = np.ascontiguousarray(W, dtype=float)
-            self._c.W = W.ctypes.data
-            self._W = W
+            hit = self._W_ptr.get(id(W))
+            if hit is not None and hit[0] is W:
+                self._c.W = hit[1]
+            else:
+                W = np.ascontiguousarray(W, dtype=float)
+                self._c.W = W.ctypes.data
+            self._W = W  # (kept alive while the C reads it)
 
     def point(self, W: NDArray, slot: int) -> tuple:
         """:meth:`CKernels.point` at ``W`` (k+1, 2) into buffer ``slot``: ``(D, ell, E, dist, V, f)``."""
@@ -138,10 +155,7 @@ class FusedContext:
         ``(H, f, G, bu, bl, sense)`` (views of the kernels' buffers, valid until the next call)."""
         self._set_W(W)
         c = self._c
-        if lam is not self._lam:
-            lam = np.ascontiguousarray(lam, dtype=float)
-            c.lam = lam.ctypes.data
-            self._lam = lam
+        self._lam_in[:] = lam
         c.need_model, c.slot, c.reach, c.rho, c.V = need_model, slot, reach, rho, V
         rows = self._prepare_fn(self._ref)
         nv = c.nv
@@ -151,7 +165,8 @@ class FusedContext:
             n = nv + rows
             views = (
                 kern._H[: nv * nv].reshape(nv, nv), kern._f[:nv], kern._G[: rows * nv].reshape(rows, nv),
-                kern._bu[:n], kern._bl[:n], kern._sense[:n], kern._z[:nv],
+                kern._bu[:n], kern._bl[:n], kern._sense[:n], kern._z[:nv], self._x_in[:nv],
+                self._lamd_in[:n],
             )  # fmt: skip
             self._views[(nv, rows)] = views
         return views[:6]
@@ -160,14 +175,14 @@ class FusedContext:
         """:meth:`CKernels.after` for the QP of the last :meth:`prepare`, the next iterate into
         buffer ``out_slot``: None, or ``(z, lam_new or None, Wn, sigma, dq, v_model, pred, step_inf)``."""
         c = self._c
-        x = np.ascontiguousarray(x, dtype=float)
-        lamd = np.ascontiguousarray(lamd, dtype=float)
-        c.x, c.lamd = x.ctypes.data, lamd.ctypes.data
+        views = self._views[(c.nv, c.rows)]
+        views[7][:] = x  # (DAQP's x has nv entries, its multipliers nv + rows)
+        views[8][:] = lamd
         c.exitflag, c.out_slot = int(exitflag), out_slot
         code = self._after_fn(self._ref)
         if code < 0:
             return None
         kern = self.kern
         sigma, dq, vm, pred, step_inf = kern._out.tolist()
-        z = self._views[(c.nv, c.rows)][6]
+        z = views[6]
         return z, (kern._lam_new if code == 1 else None), kern._W[out_slot], sigma, dq, vm, pred, step_inf
