@@ -455,16 +455,22 @@ def _best_candidate(sols: list[SubSolution], sp: SubProblem, params: Params) -> 
     feasible, the first on a tie; -1 if there is none. ``sols[0]`` is the warm start's, ``sols[i]`` the
     i-th random start's.
 
-    Each solution is judged again by :meth:`formulations.SubProblem.evaluate` at its waypoints (cost
-    and exact violation ≤ 1e-6 m), besides the back-end's own verdict (:func:`_usable`): a back-end's
-    reported cost is not trusted to rank candidates.
+    Each solution is judged again by the formulation at its waypoints (cost
+    :meth:`formulations.SubProblem.cost` and exact violation :meth:`~formulations.SubProblem.violation`
+    ≤ 1e-6 m, the two numbers of :meth:`~formulations.SubProblem.evaluate`), besides the back-end's
+    own verdict (:func:`_usable`): a back-end's reported cost is not trusted to rank candidates. The
+    violation is computed only for a candidate whose cost would win (the same choice, fewer checks).
     """
     best, at = np.inf, -1
+    nx = sp.nx
     for i, s in enumerate(sols):
         if not _usable(s):
             continue
-        cost, violation = sp.evaluate(np.asarray(s.waypoints, dtype=float)[1:].reshape(-1), params)
-        if violation <= 1e-6 and np.isfinite(cost) and cost < best:
+        x = np.asarray(s.waypoints, dtype=float)[1:].reshape(-1)
+        if x.shape != (nx,) or not np.isfinite(x).all():  # (evaluate's (nan, inf): never chosen)
+            continue
+        cost = sp.cost(x, params)
+        if np.isfinite(cost) and cost < best and sp.violation(x, params) <= 1e-6:
             best, at = float(cost), i
     return at
 

@@ -93,6 +93,8 @@ class FusedContext:
         self._lamd_in = np.empty(kern._bu.size)  # ≥ nv + rows
         c.lam, c.x, c.lamd = (a.ctypes.data for a in (self._lam_in, self._x_in, self._lamd_in))
         self._W_ptr = {id(w): (w, w.ctypes.data) for w in kern._W}  # the kernels' own iterates
+        self._W_in = np.empty((kern.k + 1, 2))
+        self._W_in_ptr = self._W_in.ctypes.data
         mm = max(kern.m, 1)
         k2 = 2 * kern.k
         self._inputs = (np.empty(2), np.empty((mm, 2)), np.empty(mm), np.empty(k2), np.empty(k2))
@@ -131,10 +133,10 @@ class FusedContext:
             hit = self._W_ptr.get(id(W))
             if hit is not None and hit[0] is W:
                 self._c.W = hit[1]
-            else:
-                W = np.ascontiguousarray(W, dtype=float)
-                self._c.W = W.ctypes.data
-            self._W = W  # (kept alive while the C reads it)
+            else:  # a first iterate: copied into the context's own buffer
+                self._W_in[:] = W
+                self._c.W = self._W_in_ptr
+            self._W = W  # (an array the solve does not change in place)
 
     def point(self, W: NDArray, slot: int) -> tuple:
         """:meth:`CKernels.point` at ``W`` (k+1, 2) into buffer ``slot``: ``(D, ell, E, dist, V, f)``."""
