@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from formulations.obstacles import is_path_clear
+from formulations.obstacles import Obstacles, is_path_clear
 from rho_bench.planners.grid_search import plan_on_grid
 from rho_bench.worlds.snapshot import World
 
@@ -132,7 +132,29 @@ class GuideRoute:
 
 
 def _clear(a: NDArray, b: NDArray, world: World) -> bool:
-    return bool(is_path_clear(np.stack([a, b]), world.obstacles, world.d_safe))
+    """Whether the segment ``a → b`` is exactly clear of ``world.obstacles`` at ``world.d_safe``
+    (:func:`formulations.obstacles.is_path_clear`), judged against the obstacles whose bounding
+    box lies within ``d_safe + 1`` m of the segment's: every other one is farther than that from
+    every point of the segment, so it cannot fail the test (the same verdict, with a city's
+    thousands of wall segments reduced to the few near the robot)."""
+    P = np.stack([a, b])
+    return bool(is_path_clear(P, _near(world.obstacles, P, world.d_safe + 1.0), world.d_safe))
+
+
+def _near(obs: Obstacles, P: NDArray, reach: float) -> Obstacles:
+    """The circles and wall segments of ``obs`` whose bounding box is within ``reach`` (m) of the
+    bounding box of the points ``P`` (N, 2) (a lower bound of their distance to the polyline)."""
+    lo, hi = P.min(axis=0), P.max(axis=0)
+    c, s = obs.circles, obs.segments
+    gap = np.maximum(np.maximum(lo - c[:, :2], c[:, :2] - hi), 0.0)
+    keep_c = np.hypot(gap[:, 0], gap[:, 1]) - c[:, 2] <= reach
+    s_lo = np.minimum(s[:, :2], s[:, 2:])
+    s_hi = np.maximum(s[:, :2], s[:, 2:])
+    gap = np.maximum(np.maximum(lo - s_hi, s_lo - hi), 0.0)
+    keep_s = np.hypot(gap[:, 0], gap[:, 1]) <= reach
+    if keep_c.all() and keep_s.all():
+        return obs
+    return Obstacles(c[keep_c], s[keep_s])
 
 
 def guide_route(world: World, beta: float, cell: float) -> GuideRoute | None:
