@@ -27,7 +27,9 @@ returned point passes the exact 1e-6 m check. Dense matrices are used throughout
 ≤ 20 nearby obstacles (≤ 19 variables, a few dozen rows) dense beats sparse; sparse-only solvers get
 ``scipy.sparse`` copies. The per-iteration model (geometry, cost model, rows) is built by
 :mod:`solvers.qp.kernels`, in compiled C where a C compiler works, else in numpy (option
-``compiled``; the form is in ``backend_form``).
+``compiled``; the form is in ``backend_form``). With DAQP, the C kernels and no recorder, each QP
+is one C call to build, DAQP, one C call to use the answer, their arguments kept in one C struct
+(:mod:`solvers.qp.fused`: the same kernels on the same numbers).
 
 **Recording the QPs.** Every QP this family hands to ``qpsolvers`` is reported to the recorder
 of :func:`solvers.qp.recording.recording`, if one is active (``rho-bench export-qps``).
