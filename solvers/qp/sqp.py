@@ -360,9 +360,7 @@ class QPCompiled(CompiledBase):
         S, L, beta, density = params.step_max, params.length_max, params.beta, params.density
 
         def point(W: NDArray) -> tuple:
-            if ctx is not None:
-                return ctx.point(W, 0)
-            return kern.point(W, 0, O, R, S, L, goal, beta, density, field_)
+            return ctx.point(W, 0) if ctx else kern.point(W, 0, O, R, S, L, goal, beta, density, field_)
 
         W = np.vstack([params.start, x.reshape(k, 2)])
         geometry = point(W)
@@ -380,14 +378,10 @@ class QPCompiled(CompiledBase):
         return ctx
 
     def _fused_step(self, ctx: FusedContext, need_model, W, cur: int, lam, reach, rho, V):
-        """One outer iteration's QP through DAQP with the C kernels: ``ctx.prepare`` (the cost
-        model when ``need_model``, the rows, the bounds and DAQP's arrays scaled by ``S``, as
-        :meth:`_daqp_solve` scales them) at ``W`` whose geometry is in buffer ``cur``, DAQP, and
-        ``ctx.after`` (the row check of :meth:`_daqp_solve`, then the step's figures and the next
-        iterate in buffer ``1 - cur``).
-
-        Returns None when the QP gave no usable step, else what ``CKernels.after`` returns.
-        """
+        """One outer iteration's QP through DAQP with the C kernels (``ctx.prepare`` at ``W``, whose
+        geometry is in buffer ``cur``: model, rows, bounds, DAQP's arrays scaled as
+        :meth:`_daqp_solve` scales them; DAQP; ``ctx.after``: the row check, the step's figures,
+        the next iterate in buffer ``1 - cur``). None when the QP gave no usable step."""
         H, fq, G, bu, bl, sense = ctx.prepare(need_model, W, cur, lam, reach, rho, V)
         clock = self._clock
         with clock.solver():
