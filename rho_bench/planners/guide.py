@@ -135,10 +135,14 @@ def _clear(a: NDArray, b: NDArray, world: World) -> bool:
     """Whether the segment ``a → b`` is exactly clear of ``world.obstacles`` at ``world.d_safe``
     (:func:`formulations.obstacles.is_path_clear`), judged against the obstacles whose bounding
     box lies within ``d_safe + 1`` m of the segment's: every other one is farther than that from
-    every point of the segment, so it cannot fail the test (the same verdict, with a city's
-    thousands of wall segments reduced to the few near the robot)."""
+    every point of the segment, so it cannot fail the test (the same verdict). Only where there
+    are walls: the exact segment–segment distances cost far more than the filter, circles alone
+    less."""
     P = np.stack([a, b])
-    return bool(is_path_clear(P, _near(world.obstacles, P, world.d_safe + 1.0), world.d_safe))
+    obs = world.obstacles
+    if obs.n_segments:
+        obs = _near(obs, P, world.d_safe + 1.0)
+    return bool(is_path_clear(P, obs, world.d_safe))
 
 
 def _near(obs: Obstacles, P: NDArray, reach: float) -> Obstacles:
