@@ -64,7 +64,7 @@ PLUGINS: dict[str, str] = {"ipopt": "ipopt", "sqp": "sqpmethod"}
 #: Warm-start modes of :class:`CasadiOptions`.
 WARM_STARTS = ("primal-dual", "primal", "none")
 #: How ``casadi-sqp`` makes its Hessian positive definite (:class:`CasadiOptions` ``convexify``).
-CONVEXIFY = ("callback", "eigen-clip", "eigen-reflect", "regularize")
+CONVEXIFY = ("clip", "callback", "eigen-clip", "eigen-reflect", "regularize")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -228,7 +228,7 @@ class CasadiOptions:
     warm_start: str = "primal-dual"
     fallback: bool = True
     hessian_floor: float = 1e-6
-    convexify: str = "callback"
+    convexify: str = "clip"
     ipopt: Mapping[str, Any] = field(default_factory=dict)
     ipopt_warm: Mapping[str, Any] = field(default_factory=dict)
     sqpmethod: Mapping[str, Any] = field(default_factory=dict)
@@ -315,7 +315,8 @@ class CasadiCompiled(CompiledBase):
                 reach=reach,
                 compiler=compiler,
                 compile_flags=opt.compile_flags,
-                hessian_clip=opt.convexify == "callback",
+                hessian_clip=opt.convexify in ("clip", "callback"),
+                clip_in_c=self.plugin == "sqpmethod" and opt.convexify == "clip",
             )
 
         try:
@@ -356,7 +357,7 @@ class CasadiCompiled(CompiledBase):
         else:
             sqp = {**SQP_DEFAULTS, **({} if opt.max_iter is None else {"max_iter": opt.max_iter})}
             qp_opts = {"error_on_fail": False, **opt.qpsol_options}
-            if opt.convexify != "callback":
+            if opt.convexify not in ("clip", "callback"):
                 sqp.update(convexify_strategy=opt.convexify, convexify_margin=opt.hessian_floor)
             sqp.update(qpsol=opt.qpsol, qpsol_options=qp_opts, **opt.sqpmethod)
             opts = {**base, **self.nlp.derivatives.get(self.plugin, {}), **sqp}

@@ -27,7 +27,7 @@ import os
 import subprocess
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -106,12 +106,12 @@ def cache_dir() -> Path:
     return artefact_dir(CACHE_SUBDIR)
 
 
-def _generate(function: ca.Function, reverse: bool) -> str:
+def _generate(function: ca.Function, reverse: bool, extra: str = "") -> str:
     cg = ca.CodeGenerator("rho_codegen.c", {"with_header": False})
     cg.add(function)
     if reverse:  # CasADi's external finds it by its name (adj1_<name>) and differentiates with it
         cg.add(function.reverse(1))
-    return cg.dump()
+    return cg.dump() + extra
 
 
 def _load(name: str, path: Path) -> ca.Function | None:
@@ -127,6 +127,7 @@ def compile_functions(
     flags: Sequence[str] = DEFAULT_FLAGS,
     folder: Path | None = None,
     reverse: Sequence[str] = (),
+    wrappers: Mapping[str, tuple[str, str, tuple[str, ...]]] | None = None,
 ) -> tuple[list[ca.Function], CodegenReport]:
     """``casadi.external`` twins of ``functions`` (same names, inputs, outputs and sparsity).
 
@@ -145,6 +146,11 @@ def compile_functions(
         Names of the functions whose first-order reverse derivative goes into their library too, so
         that CasADi can differentiate the external (e.g. for a derivative a solver builds but the
         caller does not supply).
+    wrappers : mapping, optional
+        Function name → ``(export, C code, link arguments)``: the C code is appended to that
+        function's generated file (it may call the generated function), the library is linked with
+        the arguments (part of the cache key) and the external loaded is ``export`` instead (e.g.
+        :func:`solvers.casadi.hessian_clip.clip_source`).
 
     Raises
     ------
@@ -158,13 +164,16 @@ def compile_functions(
     out: list[ca.Function | None] = [None] * len(functions)
     jobs: list[tuple[int, Path, Path, subprocess.Popen]] = []
     cached = 0
+    wrappers = dict(wrappers or {})
+    export = [wrappers.get(f.name(), (f.name(), "", ()))[0] for f in functions]
     for i, f in enumerate(functions):
-        code = _generate(f, f.name() in reverse)
-        key = "\n".join([ca.__version__, compiler.version, " ".join(flags), f.name(), code])
+        _, extra, link = wrappers.get(f.name(), ("", "", ()))
+        code = _generate(f, f.name() in reverse, extra)
+        key = "\n".join([ca.__version__, compiler.version, " ".join(flags), " ".join(link), f.name(), code])
         digest = hashlib.sha256(key.encode("utf-8")).hexdigest()[:32]
-        lib = folder / f"{f.name()}-{digest}.so"
+        lib = folder / f"{export[i]}-{digest}.so"
         if lib.exists():
-            loaded = _load(f.name(), lib)
+            loaded = _load(export[i], lib)
             if loaded is not None:
                 out[i] = loaded
                 cached += 1
@@ -173,7 +182,7 @@ def compile_functions(
         with os.fdopen(fd, "w") as fh:
             fh.write(code)
         tmp_lib = Path(src_name[:-2] + ".so")
-        cmd = [compiler.command, *flags, "-fPIC", "-shared", src_name, "-o", str(tmp_lib), "-lm"]
+        cmd = [compiler.command, *flags, "-fPIC", "-shared", src_name, "-o", str(tmp_lib), *link, "-lm"]
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         jobs.append((i, lib, tmp_lib, proc))
     errors = []
@@ -186,7 +195,7 @@ def compile_functions(
             errors.append(f"{functions[i].name()}: exit {proc.returncode}: {log[-400:]}")
             continue
         os.replace(tmp_lib, lib)
-        loaded = _load(functions[i].name(), lib)
+        loaded = _load(export[i], lib)
         if loaded is None:
             errors.append(f"{functions[i].name()}: the compiled library {lib} does not load")
             continue

@@ -29,6 +29,7 @@ from formulations import expressions as ex
 from memory import DensityMap
 from solvers.casadi.codegen import DEFAULT_FLAGS, CodegenReport, Compiler, compile_functions
 from solvers.casadi.density import CASADI_OPS, CasadiDensity
+from solvers.casadi.hessian_clip import clip_source, numpy_lapack
 
 __all__ = ["CasadiNLP"]
 
@@ -102,6 +103,7 @@ class CasadiNLP:
         compiler: Compiler | None = None,
         compile_flags: tuple[str, ...] = DEFAULT_FLAGS,
         hessian_clip: bool = True,
+        clip_in_c: bool = False,
     ) -> None:
         self.subproblem = subproblem
         n, m, nx = subproblem.n, subproblem.m, subproblem.nx
@@ -129,6 +131,9 @@ class CasadiNLP:
         self.codegen: CodegenReport | None = None
         self._hessian_floor, self._hessian_cap = hessian_floor, hessian_cap
         self._hessian_clip = hessian_clip
+        self._clip_in_c = hessian_clip and clip_in_c
+        #: Where ``sqpmethod``'s Hessian is eigen-clipped: "C", "numpy callback" or "none".
+        self.clip_form = "none" if not hessian_clip else "numpy callback"
         x = ca.MX.sym("x", nx)
         p = ca.MX.sym("p", self.n_p)
         if density_mode == "bspline":
@@ -202,6 +207,8 @@ class CasadiNLP:
         sx_grad = ca.Function("rho_grad_f", [xs, ps, Gs], [fs, grad])
         sx_jac = ca.Function("rho_jac_g", [xs, ps], [g, jac])
         sx_hess_triu = ca.Function("rho_hess_l_triu", [xs, ps, Gs, lam_f, lam_g], [ca.triu(H)])
+        # the same triangle under its own name, wrapped by the C eigen-clip (its own library)
+        sx_hess_sqp = ca.Function("rho_hess_l_triu_sqp", [xs, ps, Gs, lam_f, lam_g], [ca.triu(H)])
         Q = self.density.clamp_sx(ca.horzcat(p[0:2], ca.reshape(x, 2, n - 1)))  # the waypoints (2, n)
         win = None
         if self.window is not None:
@@ -211,9 +218,8 @@ class CasadiNLP:
         lf = ca.MX.sym("lam_f")
         lg = ca.MX.sym("lam_g", self.ng)
         if compiler is not None:
-            self._compiled_derivatives(
-                compiler, flags, (sx_f, sx_g, sx_grad, sx_jac, sx_hess_triu), x, p, pss, G, lf, lg
-            )
+            sx = (sx_f, sx_g, sx_grad, sx_jac, sx_hess_triu) + ((sx_hess_sqp,) if self._clip_in_c else ())
+            self._compiled_derivatives(compiler, flags, sx, x, p, pss, G, lf, lg)
             return self._f_mx, self._g_mx
         sx_jac_fg = ca.Function("rho_jac_fg", [xs, ps, Gs], [fs, grad, g, jac])
         sx_hess = ca.Function("rho_hess_l", [xs, ps, Gs, lam_f, lam_g], [H])
@@ -292,12 +298,23 @@ class CasadiNLP:
         f + ∇f, g + Jg, upper triangle of the Lagrangian Hessian), shared by both plug-ins: the
         ``sqpmethod`` ones combine them in MX (``jac_fg`` from two calls, the full Hessian as
         ``U + Uᵀ − diag U`` before the eigen-clip), so one library set serves ``casadi-ipopt`` and
-        ``casadi-sqp``. Raises ``RuntimeError`` if the compiler fails."""
+        ``casadi-sqp``. A sixth function in ``sx`` (the triangle again, with ``clip_in_c``) is
+        compiled with the C eigen-clip around it (:mod:`solvers.casadi.hessian_clip`) and is then
+        ``sqpmethod``'s Hessian. Raises ``RuntimeError`` if the compiler fails."""
         # sqpmethod builds (and never calls) a Lagrangian gradient from f and g: they carry their
         # reverse derivative so it can be built
         names = (sx[0].name(), sx[1].name())
-        compiled, self.codegen = compile_functions(sx, compiler, flags, reverse=names)
-        c_f, c_g, c_grad, c_jac, c_hess = compiled
+        wrappers = {}
+        if len(sx) > 5:
+            lapack, why = numpy_lapack()
+            if lapack is None:  # the numpy callback (bit-identical needs numpy's very LAPACK)
+                sx = sx[:5]
+                self.clip_form = f"numpy callback ({why})"
+            else:
+                code = clip_source(sx[5], "rho_hess_l_clip", self._hessian_floor, lapack)
+                wrappers[sx[5].name()] = ("rho_hess_l_clip", code, lapack.link_args())
+        compiled, self.codegen = compile_functions(sx, compiler, flags, reverse=names, wrappers=wrappers)
+        c_f, c_g, c_grad, c_jac, c_hess = compiled[:5]
         xp, hin = ["x", "p"], ["x", "p", "lam_f", "lam_g"]
         self.sx = {f.name(): f for f in sx}
         self._f_mx = c_f(x, pss, G)
@@ -308,9 +325,13 @@ class CasadiNLP:
             "jac_g": ca.Function("nlp_jac_g", [x, p], c_jac(x, pss), xp, ["g", "jac_g_x"]),
             "hess_lag": ca.Function("nlp_hess_l", [x, p, lf, lg], [U], hin, ["triu_hess_gamma_x_x"]),
         }
-        Ud = ca.densify(U)
-        H = Ud + Ud.T - ca.diag(ca.diag(Ud))
-        self._clip = self._hessian_clipper()
+        if len(compiled) > 5:  # the C eigen-clip: no Python inside sqpmethod's iterations
+            H_pd = compiled[5](x, pss, G, lf, lg)
+            self.clip_form = "C"
+        else:
+            Ud = ca.densify(U)
+            self._clip = self._hessian_clipper()
+            H_pd = self._clip(Ud + Ud.T - ca.diag(ca.diag(Ud)))
         self.derivatives["sqpmethod"] = {
             "jac_fg": ca.Function(
                 "nlp_jac_fg",
@@ -319,7 +340,7 @@ class CasadiNLP:
                 xp,
                 ["f", "grad_f_x", "g", "jac_g_x"],
             ),
-            "hess_lag": ca.Function("nlp_hess_l", [x, p, lf, lg], [self._clip(H)], hin, ["hess_gamma_x_x"]),
+            "hess_lag": ca.Function("nlp_hess_l", [x, p, lf, lg], [H_pd], hin, ["hess_gamma_x_x"]),
         }
 
     def runner(self, solver: ca.Function) -> ca.Function:
