@@ -20,6 +20,7 @@ from rho_bench.experiments.rows import plan_columns
 from rho_bench.planners.rho import RHOPlanner
 from rho_bench.worlds.random_map import random_world
 from solvers.casadi import codegen as cg
+from solvers.casadi.hessian_clip import numpy_lapack
 
 COMPILER, WHY = cg.find_compiler()
 needs_cc = pytest.mark.skipif(COMPILER is None, reason=WHY or "no C compiler")
@@ -130,3 +131,54 @@ def test_cache_folder_follows_the_project_conventions(monkeypatch, tmp_path):
     assert cg.cache_dir() == tmp_path / "xdg" / "rho-bench" / cg.CACHE_SUBDIR
     monkeypatch.setenv("RHO_BENCH_NO_CACHE", "1")
     assert cg.cache_dir() != tmp_path / "xdg" / "rho-bench" / cg.CACHE_SUBDIR and cg.cache_dir().is_dir()
+
+
+# ---- casadi-sqp's eigen-clip as compiled C (convexify="clip") --------------------------------
+needs_lapack = pytest.mark.skipif(
+    numpy_lapack()[0] is None, reason=numpy_lapack()[1] or "numpy's LAPACK not found"
+)
+
+
+@needs_cc
+@needs_lapack
+def test_the_c_eigen_clip_equals_the_numpy_callback_bit_for_bit():
+    """The compiled Hessian (C clip over numpy's own dpotrf/dsyevd/dgemm) against the numpy
+    callback's at random points and multipliers (where the exact Hessian must be clipped; the
+    plans below also run the branch where it is kept)."""
+    sp = subproblem()
+    c_form = solvers.get("casadi-sqp", compiled=True).compile(sp)
+    numpy_form = solvers.get("casadi-sqp", compiled=True, convexify="callback").compile(sp)
+    assert c_form.nlp.clip_form == "C" and "eigen-clip: C" in c_form.form
+    assert numpy_form.nlp.clip_form == "numpy callback"
+    h_c = c_form.nlp.derivatives["sqpmethod"]["hess_lag"]
+    h_np = numpy_form.nlp.derivatives["sqpmethod"]["hess_lag"]
+    rng = np.random.default_rng(5)
+    params = make_case(1, False)
+    p = c_form.nlp.p_value(params)
+    assert np.array_equal(p, numpy_form.nlp.p_value(params))
+    x0 = sp.initial_guess(params)
+    for k in range(40):
+        x = x0 + rng.normal(0.0, 0.3, x0.shape)
+        lam_g = rng.exponential(10.0 ** rng.uniform(-3, 2), c_form.nlp.ng) * (rng.random(c_form.nlp.ng) < 0.3)
+        a = np.asarray(h_c(x, p, 1.0, lam_g))
+        b = np.asarray(h_np(x, p, 1.0, lam_g))
+        assert np.array_equal(a, b), f"case {k}: max |difference| {np.abs(a - b).max():.3g}"
+        assert np.linalg.eigvalsh(a).min() >= 0.99e-6  # the floor, up to the round-off of V Λ Vᵀ
+    assert numpy_form.nlp._clip.n_clipped == 40  # the eigen-decomposition branch (plans: both)
+
+
+@needs_cc
+@needs_lapack
+@pytest.mark.parametrize("seed", [0, 4])
+def test_c_clip_plans_equal_the_callback_plans_bit_for_bit(seed):
+    """Whole random-map plans (seed 4: 422 QPs, one sub-problem of 129 iterations): the same
+    path to the last bit, the same statuses and QP counts."""
+    world = random_world(seed)
+    a = planner("casadi-sqp").plan(world)
+    numpy_form = RHOPlanner("casadi-sqp", compiled=True, convexify="callback")
+    b = numpy_form.plan(world)
+    assert "eigen-clip: C" in a.backend_form and "eigen-clip" not in b.backend_form
+    clips = [c.nlp._clip for c in numpy_form._compiled.values()]
+    assert sum(c.n_pd for c in clips) > 0 and sum(c.n_clipped for c in clips) > 0  # both branches
+    assert a.status == b.status and a.inner_iterations == b.inner_iterations
+    assert np.array_equal(np.asarray(a.path), np.asarray(b.path))

@@ -8,8 +8,8 @@ Solving (:class:`CasadiCompiled`)
 Primal and dual warm start (``lam_g0``/``lam_x0`` of the previous solve, shifted one waypoint on when
 the warm start is the shifted previous path; a repeated last waypoint is first moved one step
 towards the goal). IPOPT uses a cold and a warm instance (``warm_start_init_point``,
-``mu_init`` 1e-6). ``sqpmethod`` uses the exact Hessian, eigen-clipped to positive definite in a
-small numpy callback (CasADi's ``regularize`` made convergence linear; its ``eigen-clip`` misbehaves
+``mu_init`` 1e-6). ``sqpmethod`` uses the exact Hessian, eigen-clipped to positive definite (compiled C
+calling numpy's LAPACK, or a small numpy callback) (CasADi's ``regularize`` made convergence linear; its ``eigen-clip`` misbehaves
 in 3.8.2; BFGS needs ~5× more iterations), with DAQP as QP solver and a longer line search.
 A failed or early-stopped attempt is followed by a cold retry from the formulation's initial guess
 and, if still unsolved, by fallbacks of the same plug-in (IPOPT: monotone barrier, then L-BFGS;
@@ -22,7 +22,8 @@ functions of the NLP (cost, constraints, cost + gradient, constraints + Jacobian
 the Lagrangian Hessian) are generated as C by CasADi, compiled by the system compiler and loaded as
 ``casadi.external`` functions (:mod:`solvers.casadi.codegen`; cached on disk by a hash of the code,
 CasADi's version, the compiler and its flags; one library set per shape serves both routes). The
-coefficient gather, the eigen-clip callback and the solvers stay as they are. The paths equal the
+coefficient gather and the solvers stay as they are; ``casadi-sqp``'s eigen-clip is compiled too
+(option ``convexify``, :mod:`solvers.casadi.hessian_clip`), bit-identical to the numpy callback. The paths equal the
 interpreted form's (``tests/test_casadi_codegen.py`` holds them to the reference plans, 1e-6 m);
 :attr:`CasadiCompiled.form` says which form ran, and why when interpreted.
 """
@@ -181,10 +182,14 @@ class CasadiOptions:
         failed cold attempt.
     hessian_floor : float
         Eigenvalue floor (> 0) of the eigen-clipped exact Hessian of ``sqpmethod``.
-    convexify : {"callback", "eigen-clip", "eigen-reflect", "regularize"}
-        How ``sqpmethod`` (``casadi-sqp``) gets a positive definite Hessian: ``"callback"``
-        (default) eigen-clips the exact Hessian to ``hessian_floor`` in our numpy callback; the
-        others hand it over unclipped and set ``sqpmethod``'s own ``convexify_strategy`` to that
+    convexify : {"clip", "callback", "eigen-clip", "eigen-reflect", "regularize"}
+        How ``sqpmethod`` (``casadi-sqp``) gets a positive definite Hessian: ``"clip"`` (default)
+        eigen-clips the exact Hessian to ``hessian_floor``: in the compiled form as C that calls
+        numpy's own LAPACK/BLAS as numpy does (:mod:`solvers.casadi.hessian_clip`; no Python in
+        ``sqpmethod``'s iterations, results bit-identical to the callback's), in the interpreted
+        form, or without numpy's scipy-openblas, in the numpy callback; ``"callback"`` always
+        uses the numpy callback (the pinned variant, and the form before issue 24's second pass);
+        the hand it over unclipped and set ``sqpmethod``'s own ``convexify_strategy`` to that
         name with ``convexify_margin = hessian_floor`` (no Python in the solve loop): a measured
         variant. On CasADi 3.8.2 (compiled form, DAQP, no fallback, the four sub-problems of
         ``tests/test_solvers_casadi.py``) ``"eigen-clip"`` and ``"eigen-reflect"`` reach the
@@ -325,6 +330,8 @@ class CasadiCompiled(CompiledBase):
             self.nlp, self.form = nlp(None), f"interpreted ({str(exc)[:300]})"
         if self.nlp.codegen is not None:
             self.form = self.nlp.codegen.describe()
+            if self.plugin == "sqpmethod" and opt.convexify == "clip":
+                self.form += f" + Hessian eigen-clip: {self.nlp.clip_form}"
         base = {"print_time": False, "calc_lam_p": False, "expand": False}
         fname = self._fname
         if self.plugin == "ipopt":
@@ -478,18 +485,26 @@ class CasadiCompiled(CompiledBase):
                 # iteration from a degenerate warm start) is kept, but the next attempt may do
                 # better; the lowest objective among the feasible results wins
                 if feasible is None or self.last_objective < feasible[0]:
-                    feasible = (self.last_objective, run)
+                    feasible = (self.last_objective, run, viol)
                 if st == "optimal":
                     break
         if feasible is not None:
-            best = (0.0, feasible[1])
+            best = (feasible[2], feasible[1])
         assert best is not None
         x, status, early, _, return_status, lams = best[1]
         if len(notes) == 1:
             msg = "" if status == "optimal" else f"{self.plugin}: {return_status}"
         else:
             msg = f"{self.plugin}: " + "; ".join(notes)
-        sol = finish(sp, params, x, status, iters, t0, self.build_time_s, message + msg, clock=clock)
+        # the exact violation of x was just computed (SubProblem.violation, the judge's own
+        # formula): finish() takes it with the cost instead of evaluating x a second time
+        evaluated = None
+        if x.shape == (sp.nx,) and np.all(np.isfinite(x)):
+            with clock.check():
+                evaluated = (sp.cost(x, params), best[0])
+        sol = finish(
+            sp, params, x, status, iters, t0, self.build_time_s, message + msg, clock=clock, evaluated=evaluated
+        )
         if early and sol.feasible:
             sol = replace(sol, status="feasible")
         if np.all(np.isfinite(x)):
