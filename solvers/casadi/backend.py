@@ -8,9 +8,10 @@ Solving (:class:`CasadiCompiled`)
 Primal and dual warm start (``lam_g0``/``lam_x0`` of the previous solve, shifted one waypoint on when
 the warm start is the shifted previous path; a repeated last waypoint is first moved one step
 towards the goal). IPOPT uses a cold and a warm instance (``warm_start_init_point``,
-``mu_init`` 1e-6). ``sqpmethod`` uses the exact Hessian, eigen-clipped to positive definite (compiled C
-calling numpy's LAPACK, or a small numpy callback) (CasADi's ``regularize`` made convergence linear; its ``eigen-clip`` misbehaves
-in 3.8.2; BFGS needs ~5× more iterations), with DAQP as QP solver and a longer line search.
+``mu_init`` 1e-6). ``sqpmethod`` uses the exact Hessian, eigen-clipped to positive definite (compiled
+C calling numpy's LAPACK, or a small numpy callback; CasADi's ``regularize`` made convergence
+linear; its ``eigen-clip`` misbehaves in 3.8.2; BFGS needs ~5× more iterations), with DAQP as
+QP solver and a longer line search.
 A failed or early-stopped attempt is followed by a cold retry from the formulation's initial guess
 and, if still unsolved, by fallbacks of the same plug-in (IPOPT: monotone barrier, then L-BFGS;
 sqpmethod: BFGS); the lowest objective among exactly feasible results wins, and ``iterations`` sums
@@ -23,8 +24,9 @@ the Lagrangian Hessian) are generated as C by CasADi, compiled by the system com
 ``casadi.external`` functions (:mod:`solvers.casadi.codegen`; cached on disk by a hash of the code,
 CasADi's version, the compiler and its flags; one library set per shape serves both routes). The
 coefficient gather and the solvers stay as they are; ``casadi-sqp``'s eigen-clip is compiled too
-(option ``convexify``, :mod:`solvers.casadi.hessian_clip`), bit-identical to the numpy callback. The paths equal the
-interpreted form's (``tests/test_casadi_codegen.py`` holds them to the reference plans, 1e-6 m);
+(option ``convexify``, :mod:`solvers.casadi.hessian_clip`), bit-identical to the numpy callback.
+The paths equal the interpreted form's (``tests/test_casadi_codegen.py`` holds them to the
+reference plans, 1e-6 m);
 :attr:`CasadiCompiled.form` says which form ran, and why when interpreted.
 """
 
@@ -502,9 +504,9 @@ class CasadiCompiled(CompiledBase):
         if x.shape == (sp.nx,) and np.all(np.isfinite(x)):
             with clock.check():
                 evaluated = (sp.cost(x, params), best[0])
-        sol = finish(
-            sp, params, x, status, iters, t0, self.build_time_s, message + msg, clock=clock, evaluated=evaluated
-        )
+        msg = message + msg
+        build = self.build_time_s
+        sol = finish(sp, params, x, status, iters, t0, build, msg, clock=clock, evaluated=evaluated)
         if early and sol.feasible:
             sol = replace(sol, status="feasible")
         if np.all(np.isfinite(x)):

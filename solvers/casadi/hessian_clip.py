@@ -31,12 +31,12 @@ _TEMPLATE = r"""
 /* numpy's own LAPACK / BLAS ({lib}), called as numpy calls them */
 typedef long long rc_int;
 extern void {pre}dpotrf{suf}(const char* uplo, const rc_int* n, double* a, const rc_int* lda, rc_int* info);
-extern void {pre}dsyevd{suf}(const char* jobz, const char* uplo, const rc_int* n, double* a, const rc_int* lda,
-                          double* w, double* work, const rc_int* lwork, rc_int* iwork, const rc_int* liwork,
-                          rc_int* info);
-extern void {pre}cblas_dgemm{csuf}(int order, int transa, int transb, rc_int m, rc_int n, rc_int k, double alpha,
-                              const double* a, rc_int lda, const double* b, rc_int ldb, double beta, double* c,
-                              rc_int ldc);
+extern void {pre}dsyevd{suf}(const char* jobz, const char* uplo, const rc_int* n, double* a,
+                          const rc_int* lda, double* w, double* work, const rc_int* lwork,
+                          rc_int* iwork, const rc_int* liwork, rc_int* info);
+extern void {pre}cblas_dgemm{csuf}(int order, int transa, int transb, rc_int m, rc_int n, rc_int k,
+                              double alpha, const double* a, rc_int lda, const double* b,
+                              rc_int ldb, double beta, double* c, rc_int ldc);
 #define RC_NX {nx}
 #define RC_NNZ {nnz}
 #define RC_FLOOR {floor}
@@ -117,7 +117,9 @@ CASADI_SYMBOL_EXPORT const char* {name}_name_in(casadi_int i) {{ return {inner}_
 CASADI_SYMBOL_EXPORT const char* {name}_name_out(casadi_int i) {{ return i == 0 ? "H" : 0; }}
 static const casadi_int rc_dense_sp[3] = {{RC_NX, RC_NX, 1}};
 CASADI_SYMBOL_EXPORT const casadi_int* {name}_sparsity_in(casadi_int i) {{ return {inner}_sparsity_in(i); }}
-CASADI_SYMBOL_EXPORT const casadi_int* {name}_sparsity_out(casadi_int i) {{ return i == 0 ? rc_dense_sp : 0; }}
+CASADI_SYMBOL_EXPORT const casadi_int* {name}_sparsity_out(casadi_int i) {{
+  return i == 0 ? rc_dense_sp : 0;
+}}
 CASADI_SYMBOL_EXPORT int {name}_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw,
                                      casadi_int* sz_w) {{
   {inner}_work(sz_arg, sz_res, sz_iw, sz_w);
@@ -165,8 +167,11 @@ def numpy_lapack() -> tuple[NumpyLapack | None, str]:
     lib = NumpyLapack(str(found[0]), "scipy_", "_64_", "64_")
     try:
         handle = ctypes.CDLL(lib.path)
-        for sym in (f"{lib.prefix}dpotrf{lib.suffix}", f"{lib.prefix}dsyevd{lib.suffix}",
-                    f"{lib.prefix}cblas_dgemm{lib.cblas_suffix}"):
+        for sym in (
+            f"{lib.prefix}dpotrf{lib.suffix}",
+            f"{lib.prefix}dsyevd{lib.suffix}",
+            f"{lib.prefix}cblas_dgemm{lib.cblas_suffix}",
+        ):
             getattr(handle, sym)
     except (OSError, AttributeError) as exc:
         return None, f"numpy's LAPACK library {lib.path} lacks a symbol ({exc})"
