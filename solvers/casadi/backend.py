@@ -209,6 +209,13 @@ class CasadiOptions:
         warm never-monotone globalization 2508; every saving candidate plans seed 102 1.5 %
         cheaper (others +2.5 % on seed 101), so none passed and the defaults stay. Most of the
         iterations are the near-goal sub-problems that hit the 200 cap, then retry.
+        Where IPOPT's time goes (issue 24, random map 0, ``print_timing_statistics`` summed over
+        the plan's 46 solves, CPU s): whole algorithm 0.50, of which the barrier update 0.30 (the
+        adaptive ``mu_strategy``'s quality-function oracle, 0.07 of it the search itself), the
+        KKT back-solves 0.12 and symbolic factorisations 0.04 (MUMPS, the only linear solver
+        in this build), function evaluations 0.07 (compiled C). ``point_clearance=False``
+        (145 rows instead of 280) is not a way out: 10.4× the pure-Python A* against 12.1×
+        (median of maps 0-5), with more iterations on four maps and other paths.
     sqpmethod : mapping
         ``sqpmethod`` options merged over :data:`SQP_DEFAULTS` (``casadi-sqp`` only).
     qpsol : str
