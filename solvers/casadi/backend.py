@@ -8,9 +8,10 @@ Solving (:class:`CasadiCompiled`)
 Primal and dual warm start (``lam_g0``/``lam_x0`` of the previous solve, shifted one waypoint on when
 the warm start is the shifted previous path; a repeated last waypoint is first moved one step
 towards the goal). IPOPT uses a cold and a warm instance (``warm_start_init_point``,
-``mu_init`` 1e-6). ``sqpmethod`` uses the exact Hessian, eigen-clipped to positive definite in a
-small numpy callback (CasADi's ``regularize`` made convergence linear; its ``eigen-clip`` misbehaves
-in 3.8.2; BFGS needs ~5× more iterations), with DAQP as QP solver and a longer line search.
+``mu_init`` 1e-6). ``sqpmethod`` uses the exact Hessian, eigen-clipped to positive definite (compiled
+C calling numpy's LAPACK, or a small numpy callback; CasADi's ``regularize`` made convergence
+linear; its ``eigen-clip`` misbehaves in 3.8.2; BFGS needs ~5× more iterations), with DAQP as
+QP solver and a longer line search.
 A failed or early-stopped attempt is followed by a cold retry from the formulation's initial guess
 and, if still unsolved, by fallbacks of the same plug-in (IPOPT: monotone barrier, then L-BFGS;
 sqpmethod: BFGS); the lowest objective among exactly feasible results wins, and ``iterations`` sums
@@ -22,8 +23,10 @@ functions of the NLP (cost, constraints, cost + gradient, constraints + Jacobian
 the Lagrangian Hessian) are generated as C by CasADi, compiled by the system compiler and loaded as
 ``casadi.external`` functions (:mod:`solvers.casadi.codegen`; cached on disk by a hash of the code,
 CasADi's version, the compiler and its flags; one library set per shape serves both routes). The
-coefficient gather, the eigen-clip callback and the solvers stay as they are. The paths equal the
-interpreted form's (``tests/test_casadi_codegen.py`` holds them to the reference plans, 1e-6 m);
+coefficient gather and the solvers stay as they are; ``casadi-sqp``'s eigen-clip is compiled too
+(option ``convexify``, :mod:`solvers.casadi.hessian_clip`), bit-identical to the numpy callback.
+The paths equal the interpreted form's (``tests/test_casadi_codegen.py`` holds them to the
+reference plans, 1e-6 m);
 :attr:`CasadiCompiled.form` says which form ran, and why when interpreted.
 """
 
@@ -64,7 +67,7 @@ PLUGINS: dict[str, str] = {"ipopt": "ipopt", "sqp": "sqpmethod"}
 #: Warm-start modes of :class:`CasadiOptions`.
 WARM_STARTS = ("primal-dual", "primal", "none")
 #: How ``casadi-sqp`` makes its Hessian positive definite (:class:`CasadiOptions` ``convexify``).
-CONVEXIFY = ("callback", "eigen-clip", "eigen-reflect", "regularize")
+CONVEXIFY = ("clip", "callback", "eigen-clip", "eigen-reflect", "regularize")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -181,10 +184,14 @@ class CasadiOptions:
         failed cold attempt.
     hessian_floor : float
         Eigenvalue floor (> 0) of the eigen-clipped exact Hessian of ``sqpmethod``.
-    convexify : {"callback", "eigen-clip", "eigen-reflect", "regularize"}
-        How ``sqpmethod`` (``casadi-sqp``) gets a positive definite Hessian: ``"callback"``
-        (default) eigen-clips the exact Hessian to ``hessian_floor`` in our numpy callback; the
-        others hand it over unclipped and set ``sqpmethod``'s own ``convexify_strategy`` to that
+    convexify : {"clip", "callback", "eigen-clip", "eigen-reflect", "regularize"}
+        How ``sqpmethod`` (``casadi-sqp``) gets a positive definite Hessian: ``"clip"`` (default)
+        eigen-clips the exact Hessian to ``hessian_floor``: in the compiled form as C that calls
+        numpy's own LAPACK/BLAS as numpy does (:mod:`solvers.casadi.hessian_clip`; no Python in
+        ``sqpmethod``'s iterations, results bit-identical to the callback's), in the interpreted
+        form, or without numpy's scipy-openblas, in the numpy callback; ``"callback"`` always
+        uses the numpy callback (the pinned variant, and the form before issue 24's second pass);
+        the hand it over unclipped and set ``sqpmethod``'s own ``convexify_strategy`` to that
         name with ``convexify_margin = hessian_floor`` (no Python in the solve loop): a measured
         variant. On CasADi 3.8.2 (compiled form, DAQP, no fallback, the four sub-problems of
         ``tests/test_solvers_casadi.py``) ``"eigen-clip"`` and ``"eigen-reflect"`` reach the
@@ -202,6 +209,13 @@ class CasadiOptions:
         warm never-monotone globalization 2508; every saving candidate plans seed 102 1.5 %
         cheaper (others +2.5 % on seed 101), so none passed and the defaults stay. Most of the
         iterations are the near-goal sub-problems that hit the 200 cap, then retry.
+        Where IPOPT's time goes (issue 24, random map 0, ``print_timing_statistics`` summed over
+        the plan's 46 solves, CPU s): whole algorithm 0.50, of which the barrier update 0.30 (the
+        adaptive ``mu_strategy``'s quality-function oracle, 0.07 of it the search itself), the
+        KKT back-solves 0.12 and symbolic factorisations 0.04 (MUMPS, the only linear solver
+        in this build), function evaluations 0.07 (compiled C). ``point_clearance=False``
+        (145 rows instead of 280) is not a way out: 10.4× the pure-Python A* against 12.1×
+        (median of maps 0-5), with more iterations on four maps and other paths.
     sqpmethod : mapping
         ``sqpmethod`` options merged over :data:`SQP_DEFAULTS` (``casadi-sqp`` only).
     qpsol : str
@@ -228,7 +242,7 @@ class CasadiOptions:
     warm_start: str = "primal-dual"
     fallback: bool = True
     hessian_floor: float = 1e-6
-    convexify: str = "callback"
+    convexify: str = "clip"
     ipopt: Mapping[str, Any] = field(default_factory=dict)
     ipopt_warm: Mapping[str, Any] = field(default_factory=dict)
     sqpmethod: Mapping[str, Any] = field(default_factory=dict)
@@ -315,7 +329,8 @@ class CasadiCompiled(CompiledBase):
                 reach=reach,
                 compiler=compiler,
                 compile_flags=opt.compile_flags,
-                hessian_clip=opt.convexify == "callback",
+                hessian_clip=opt.convexify in ("clip", "callback"),
+                clip_in_c=self.plugin == "sqpmethod" and opt.convexify == "clip",
             )
 
         try:
@@ -324,6 +339,8 @@ class CasadiCompiled(CompiledBase):
             self.nlp, self.form = nlp(None), f"interpreted ({str(exc)[:300]})"
         if self.nlp.codegen is not None:
             self.form = self.nlp.codegen.describe()
+            if self.plugin == "sqpmethod" and opt.convexify == "clip":
+                self.form += f" + Hessian eigen-clip: {self.nlp.clip_form}"
         base = {"print_time": False, "calc_lam_p": False, "expand": False}
         fname = self._fname
         if self.plugin == "ipopt":
@@ -356,7 +373,7 @@ class CasadiCompiled(CompiledBase):
         else:
             sqp = {**SQP_DEFAULTS, **({} if opt.max_iter is None else {"max_iter": opt.max_iter})}
             qp_opts = {"error_on_fail": False, **opt.qpsol_options}
-            if opt.convexify != "callback":
+            if opt.convexify not in ("clip", "callback"):
                 sqp.update(convexify_strategy=opt.convexify, convexify_margin=opt.hessian_floor)
             sqp.update(qpsol=opt.qpsol, qpsol_options=qp_opts, **opt.sqpmethod)
             opts = {**base, **self.nlp.derivatives.get(self.plugin, {}), **sqp}
@@ -477,18 +494,26 @@ class CasadiCompiled(CompiledBase):
                 # iteration from a degenerate warm start) is kept, but the next attempt may do
                 # better; the lowest objective among the feasible results wins
                 if feasible is None or self.last_objective < feasible[0]:
-                    feasible = (self.last_objective, run)
+                    feasible = (self.last_objective, run, viol)
                 if st == "optimal":
                     break
         if feasible is not None:
-            best = (0.0, feasible[1])
+            best = (feasible[2], feasible[1])
         assert best is not None
         x, status, early, _, return_status, lams = best[1]
         if len(notes) == 1:
             msg = "" if status == "optimal" else f"{self.plugin}: {return_status}"
         else:
             msg = f"{self.plugin}: " + "; ".join(notes)
-        sol = finish(sp, params, x, status, iters, t0, self.build_time_s, message + msg, clock=clock)
+        # the exact violation of x was just computed (SubProblem.violation, the judge's own
+        # formula): finish() takes it with the cost instead of evaluating x a second time
+        evaluated = None
+        if x.shape == (sp.nx,) and np.all(np.isfinite(x)):
+            with clock.check():
+                evaluated = (sp.cost(x, params), best[0])
+        msg = message + msg
+        build = self.build_time_s
+        sol = finish(sp, params, x, status, iters, t0, build, msg, clock=clock, evaluated=evaluated)
         if early and sol.feasible:
             sol = replace(sol, status="feasible")
         if np.all(np.isfinite(x)):
