@@ -30,6 +30,20 @@ _GATHER_GIVE_UP_S = 60.0  # a walker who has not arrived by then picks another s
 _MIN_SPEED, _MAX_SPEED = 0.3, 2.5
 
 
+def _row_norms(d: np.ndarray, threshold: float | np.ndarray) -> np.ndarray:
+    """Euclidean norms of the 2-vectors ``d[..., :]`` (m, ``(..., 2)``), as ``np.linalg.norm`` of each alone.
+
+    All at once (``sqrt(dx² + dy²)``) a norm may differ from the one-vector ``np.linalg.norm`` (a
+    BLAS dot product, fused multiply-add on some CPUs) in its last bit; the norms are only compared
+    with ``threshold`` (m, broadcast against ``d[..., 0]``), so those within 1e-9 m of it are
+    recomputed the one-vector way and every comparison decides as the per-person loop did.
+    """
+    out = np.sqrt(d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1])
+    for idx in zip(*np.nonzero(np.abs(out - threshold) <= 1e-9), strict=True):
+        out[idx] = float(np.linalg.norm(d[idx]))
+    return out
+
+
 @dataclass(frozen=True)
 class ActiveInterval:
     """An attractor switched on over ``[on, off)`` (s)."""
@@ -168,7 +182,7 @@ class CrowdRun:
             rr = radius * math.sqrt(rng.uniform())
             th = rng.uniform(0, 2 * math.pi)
             q = c + rr * np.array([math.cos(th), math.sin(th)])
-            if self.free.contains(shapely.Point(q)):
+            if shapely.contains_xy(self.free.context, q[0], q[1]):
                 return q
         return None
 
@@ -314,26 +328,30 @@ class CrowdRun:
         self.sim.agent(aid).model.desired_speed = g.speed
         self.sim.switch_agent_journey(aid, journey, stage)
 
-    def _control_gather(self, t: float) -> None:
-        """Stop gatherers who arrived (or are blocked near the spot); send on who lingered or gave up."""
+    def _control_gather(self, t: float, agents: list) -> None:
+        """Stop gatherers who arrived (or are blocked near the spot); send on who lingered or gave up.
+
+        The three distances of every gatherer are computed at once (:func:`_row_norms`) from the
+        state at the start of the step (a gatherer's decision reads only its own state); the
+        decisions and their random draws then follow in JuPedSim's agent order, as one loop.
+        """
         gather = self.gather
         assert gather is not None
-        for a in self.sim.agents():
-            g = self.gatherers.get(a.id)
-            if g is None:
-                continue
-            pos = np.asarray(a.position, dtype=float)
-            step = float(np.linalg.norm(pos - g.last_pos))
-            g.last_pos = pos
+        todo = [(a, g) for a in agents if (g := self.gatherers.get(a.id)) is not None]
+        if not todo:
+            return
+        pos = np.array([a.position for a, _ in todo], dtype=float).reshape(-1, 2)
+        step = _row_norms(pos - np.array([g.last_pos for _, g in todo]), _GATHER_SLOW_MS * self.ctrl_dt)
+        arrived = _row_norms(pos - np.array([g.target for _, g in todo]), 0.5) < 0.5
+        near_r = gather.radius + _GATHER_BLOCKED_M
+        centres = np.asarray(self.gspots.centres, dtype=float)[[g.spot for _, g in todo]]
+        near = _row_norms(pos - centres, near_r) < near_r
+        slow = step < _GATHER_SLOW_MS * self.ctrl_dt
+        for i, (a, g) in enumerate(todo):
+            g.last_pos = pos[i]
             if g.release_at is None:
-                centre = self.gspots.centres[g.spot]
-                arrived = np.linalg.norm(pos - g.target) < 0.5
-                blocked = (
-                    np.linalg.norm(pos - centre) < gather.radius + _GATHER_BLOCKED_M
-                    and step < _GATHER_SLOW_MS * self.ctrl_dt
-                    and t - g.left_at > 1.0
-                )
-                if arrived or blocked:
+                blocked = near[i] and slow[i] and t - g.left_at > 1.0
+                if arrived[i] or blocked:
                     a.model.desired_speed = 0.0
                     dwell = max(
                         gather.dwell_min, float(self.rng_gat.normal(gather.dwell_mean, gather.dwell_sd))
@@ -363,18 +381,22 @@ class CrowdRun:
         elif t >= person.release_at:
             self._let_go(aid, person, t)
 
-    def _draw_in(self, aid: int, person: _Person, pos: np.ndarray, on: list[int], t: float) -> None:
-        """Consider a free person for each active attractor within reach, once; draw in at most one."""
-        for i in on:
+    def _draw_in(
+        self, aid: int, person: _Person, dist: np.ndarray, on: list[int], t: float
+    ) -> None:
+        """Consider a free person for each active attractor within reach, once; draw in at most one.
+
+        ``dist[j]`` is the person's distance (m) to attractor ``on[j]``."""
+        for j, i in enumerate(on):
             if i in person.considered:
                 continue
             a = self.scenario.attractors[i]
-            if np.linalg.norm(pos - a.position) > a.radius:
+            if dist[j] > a.radius:
                 continue
             person.considered.add(i)
             if self.rng_att.uniform() < a.probability:
-                p, j, s = self.spots[i][int(self.rng_att.integers(len(self.spots[i])))]
-                self.sim.switch_agent_journey(aid, j, s)
+                p, jr, s = self.spots[i][int(self.rng_att.integers(len(self.spots[i])))]
+                self.sim.switch_agent_journey(aid, jr, s)
                 person.holder = i
                 person.spot = p
                 person.drawn_at = t
@@ -383,22 +405,41 @@ class CrowdRun:
                 break
 
     def control(self, t: float) -> None:
-        """One control step at time ``t`` (s): releases, gatherers, attractors."""
+        """One control step at time ``t`` (s): releases, gatherers, attractors.
+
+        The agents are listed once per step (after the releases); the free people's distances to
+        the active attractors are computed at once (:func:`_row_norms`), and a free person out of
+        reach of every active attractor is skipped (the per-person step would do nothing). The
+        people are then visited in the order of ``self.people``, as are their random draws.
+        """
         self._release(t)
+        agents = list(self.sim.agents())
         if self.gather is not None:
-            self._control_gather(t)
+            self._control_gather(t, agents)
         if not self.scenario.attractors:
             return
-        alive = {a.id: a for a in self.sim.agents()}
+        alive = {a.id: a for a in agents}
         for aid in [a for a in self.people if a not in alive]:
             del self.people[aid]
         on = [i for i in range(len(self.scenario.attractors)) if self._active(i, t) and self.spots[i]]
-        for aid, person in self.people.items():
-            pos = np.asarray(alive[aid].position)
+        if not self.people:
+            return
+        items = list(self.people.items())
+        pos = np.array([alive[aid].position for aid, _ in items], dtype=float).reshape(-1, 2)
+        if on:
+            att = self.scenario.attractors
+            centres = np.array([att[i].position for i in on], dtype=float).reshape(-1, 2)
+            radii = np.array([att[i].radius for i in on], dtype=float)
+            dist = _row_norms(pos[:, None, :] - centres[None, :, :], radii[None, :])
+            reach = (dist <= radii[None, :]).any(axis=1)
+        else:
+            dist = np.zeros((len(items), 0))
+            reach = np.zeros(len(items), dtype=bool)
+        for k, (aid, person) in enumerate(items):
             if person.holder is not None:
-                self._hold(aid, person, alive[aid], pos, on, t)
-            else:
-                self._draw_in(aid, person, pos, on, t)
+                self._hold(aid, person, alive[aid], pos[k], on, t)
+            elif reach[k]:
+                self._draw_in(aid, person, dist[k], on, t)
 
     # ---- run -------------------------------------------------------------------------------
     def run(self, n_samples: int, n_ctrl: int, iters: int, sdt: float) -> tuple[list, list, list, list]:

@@ -172,12 +172,54 @@ def code_text(source: str | bytes) -> str:
     return ast.dump(tree, annotate_fields=False, include_attributes=False)
 
 
+#: Version of the on-disk memo of :func:`code_text` (``DIR/code/``); part of each memo's name.
+_CODE_MEMO_FORMAT = 1
+
+
+def _code_text_memo(source: bytes) -> str:
+    """:func:`code_text` of ``source``, memoised on disk beside the entries (``DIR/code/<sha256>.txt``).
+
+    Parsing and dumping the syntax trees of the modules of :data:`SIM_MODULES` and
+    :data:`OLM_MODULES` takes ~1.5 s, paid by every process that builds or loads an instance (each
+    ``rho-bench plan``, each sweep worker). The memo's name is the SHA-256 of the memo format, the
+    Python version (``ast.dump`` depends on it) and the source's bytes, so an edited source gets a
+    new memo and the text returned is always that of ``source``; a memo that cannot be read or
+    written is recomputed (a damaged one could only make entries miss, never match wrongly:
+    its text is checked against the SHA-256 stored in its first line).
+    """
+    d = cache_dir()
+    if d is None:
+        return code_text(source)
+    tag = f"code_text {_CODE_MEMO_FORMAT}; python {sys.version_info[:2]}\0".encode()
+    path = d / "code" / f"{hashlib.sha256(tag + source).hexdigest()}.txt"
+    try:
+        head, _, text = path.read_text(encoding="utf-8").partition("\n")
+        if head == hashlib.sha256(text.encode()).hexdigest():
+            return text
+    except (OSError, UnicodeDecodeError):
+        pass
+    text = code_text(source)
+    with contextlib.suppress(OSError):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem[:16]}-", suffix=".tmp", dir=path.parent)
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as f:
+                f.write(hashlib.sha256(text.encode()).hexdigest() + "\n" + text)
+            os.replace(tmp, path)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+            raise
+    return text
+
+
+@lru_cache(maxsize=64)
 def _module_source(name: str) -> bytes:
     spec = importlib.util.find_spec(name)
     if spec is None or spec.origin is None:
         return f"<missing {name}>".encode()
     try:
-        return code_text(Path(spec.origin).read_bytes()).encode()
+        return _code_text_memo(Path(spec.origin).read_bytes()).encode()
     except OSError:
         return f"<unreadable {name}>".encode()
 
@@ -204,9 +246,8 @@ def _code_version(modules: tuple[str, ...], sources: tuple[str, ...]) -> str:
 def code_version(modules: Sequence[str], functions: Sequence[Callable[..., Any]] = ()) -> str:
     """SHA-256 (hex) of the source of ``modules`` and ``functions``, :data:`LIBRARIES` versions,
     the Python version and :data:`FORMAT` (computed once per process)."""
-    return _code_version(
-        tuple(modules), tuple(code_text(textwrap.dedent(inspect.getsource(f))) for f in functions)
-    )
+    texts = tuple(_code_text_memo(textwrap.dedent(inspect.getsource(f)).encode()) for f in functions)
+    return _code_version(tuple(modules), texts)
 
 
 def entry_path(kind: str, key: Mapping[str, Any], directory: Path | None = None) -> Path | None:

@@ -123,7 +123,7 @@ def random_free_point(
     x0, x1, y0, y1 = rect
     for _ in range(tries):
         p = np.array([rng.uniform(x0, x1), rng.uniform(y0, y1)])
-        if not free.contains(shapely.Point(p)):
+        if not shapely.contains_xy(getattr(free, "context", free), p[0], p[1]):
             continue
         if others.shape[0] and np.min(np.sum((others - p) ** 2, axis=1)) < min_dist * min_dist:
             continue
