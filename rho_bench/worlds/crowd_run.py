@@ -140,6 +140,7 @@ class CrowdRun:
         self.spots: list[list[_Stand]] = [self._add_attractor_spots(a) for a in scenario.attractors]
 
         self.pending = self._releases()  # (release time, flow index, speed), by time
+        self._now: tuple[list[int], np.ndarray] = ([], np.zeros((0, 2)))  # the last step's agents, (N, 2) m
         self.people: dict[int, _Person] = {}
         self.gatherers: dict[int, _Gatherer] = {}
         self.episodes: list[list[float]] = []  # [jupedsim id, attractor, t_drawn, t_released]
@@ -328,7 +329,7 @@ class CrowdRun:
         self.sim.agent(aid).model.desired_speed = g.speed
         self.sim.switch_agent_journey(aid, journey, stage)
 
-    def _control_gather(self, t: float, agents: list) -> None:
+    def _control_gather(self, t: float, agents: list, ids: list[int], xy: np.ndarray) -> None:
         """Stop gatherers who arrived (or are blocked near the spot); send on who lingered or gave up.
 
         The three distances of every gatherer are computed at once (:func:`_row_norms`) from the
@@ -337,17 +338,18 @@ class CrowdRun:
         """
         gather = self.gather
         assert gather is not None
-        todo = [(a, g) for a in agents if (g := self.gatherers.get(a.id)) is not None]
+        todo = [(k, g) for k, aid in enumerate(ids) if (g := self.gatherers.get(aid)) is not None]
         if not todo:
             return
-        pos = np.array([a.position for a, _ in todo], dtype=float).reshape(-1, 2)
+        pos = xy[[k for k, _ in todo]]
         step = _row_norms(pos - np.array([g.last_pos for _, g in todo]), _GATHER_SLOW_MS * self.ctrl_dt)
         arrived = _row_norms(pos - np.array([g.target for _, g in todo]), 0.5) < 0.5
         near_r = gather.radius + _GATHER_BLOCKED_M
         centres = np.asarray(self.gspots.centres, dtype=float)[[g.spot for _, g in todo]]
         near = _row_norms(pos - centres, near_r) < near_r
         slow = step < _GATHER_SLOW_MS * self.ctrl_dt
-        for i, (a, g) in enumerate(todo):
+        for i, (k, g) in enumerate(todo):
+            a = agents[k]
             g.last_pos = pos[i]
             if g.release_at is None:
                 blocked = near[i] and slow[i] and t - g.left_at > 1.0
@@ -414,18 +416,21 @@ class CrowdRun:
         """
         self._release(t)
         agents = list(self.sim.agents())
+        ids = [a.id for a in agents]
+        xy = np.array([a.position for a in agents], dtype=float).reshape(-1, 2)
+        self._now = (ids, xy)  # what the sample recorded after this step holds (nothing moves between)
         if self.gather is not None:
-            self._control_gather(t, agents)
+            self._control_gather(t, agents, ids, xy)
         if not self.scenario.attractors:
             return
-        alive = {a.id: a for a in agents}
+        alive = {aid: k for k, aid in enumerate(ids)}
         for aid in [a for a in self.people if a not in alive]:
             del self.people[aid]
         on = [i for i in range(len(self.scenario.attractors)) if self._active(i, t) and self.spots[i]]
         if not self.people:
             return
         items = list(self.people.items())
-        pos = np.array([alive[aid].position for aid, _ in items], dtype=float).reshape(-1, 2)
+        pos = xy[[alive[aid] for aid, _ in items]]
         if on:
             att = self.scenario.attractors
             centres = np.array([att[i].position for i in on], dtype=float).reshape(-1, 2)
@@ -437,7 +442,7 @@ class CrowdRun:
             reach = np.zeros(len(items), dtype=bool)
         for k, (aid, person) in enumerate(items):
             if person.holder is not None:
-                self._hold(aid, person, alive[aid], pos[k], on, t)
+                self._hold(aid, person, agents[alive[aid]], pos[k], on, t)
             elif reach[k]:
                 self._draw_in(aid, person, dist[k], on, t)
 
@@ -447,13 +452,12 @@ class CrowdRun:
         iterations; returns the columns ``t`` (s), JuPedSim id, ``x``, ``y`` (m) of every sample."""
         rows: tuple[list, list, list, list] = ([], [], [], [])
 
-        def record(t: float) -> None:
-            for a in self.sim.agents():
-                x, y = a.position
-                rows[0].append(t)
-                rows[1].append(a.id)
-                rows[2].append(x)
-                rows[3].append(y)
+        def record(t: float) -> None:  # the agents and positions the control step just listed
+            ids, xy = self._now
+            rows[0].extend([t] * len(ids))
+            rows[1].extend(ids)
+            rows[2].extend(xy[:, 0].tolist())
+            rows[3].extend(xy[:, 1].tolist())
 
         self.control(0.0)
         record(0.0)
