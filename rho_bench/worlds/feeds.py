@@ -61,12 +61,16 @@ def feed_sensor(
     grid: Grid,
     times: Sequence[float] | np.ndarray,
     rng: np.random.Generator,
+    index: SampleIndex | None = None,
 ) -> int:
     """Scan at each of ``times`` (s, increasing; see :func:`scan_times`) and let every memory
-    observe each scan. Returns the number of scans. The same detections go to every memory."""
+    observe each scan. Returns the number of scans. The same detections go to every memory.
+
+    ``index``: the table's :class:`~rho_bench.worlds.trajectories.SampleIndex` if the caller keeps
+    one (an instance's runs feed the same table many times); default: built here."""
     mems = list(memories)
     fov_cache: dict[tuple, np.ndarray] = {}
-    index = SampleIndex(trajectories)
+    index = SampleIndex(trajectories) if index is None else index
     times = np.asarray(times, dtype=float).reshape(-1)
     for t in times:
         pose = sensor.pose_at(float(t))

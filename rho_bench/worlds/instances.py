@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import copy
 import math
+import weakref
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -40,6 +41,7 @@ from rho_bench.worlds.olm_fitting import fit_olm, simulate_cached
 from rho_bench.worlds.scenario import Scenario, load_scenario
 from rho_bench.worlds.sensor import Sensor
 from rho_bench.worlds.snapshot import World
+from rho_bench.worlds.trajectories import SampleIndex, check_table
 from rho_bench.worlds.truth import DEFAULT_SIGMA, truth_function
 
 __all__ = [
@@ -158,12 +160,13 @@ def make_instance(
     grid = scn.make_grid()
     obstacles = scenario_obstacles(scn, seed)
     df = simulate_cached(scn, seed, T, True, seed)
-    truth = truth_function(df, grid, sigma=sigma)
+    index = _index_of(df)
+    truth = truth_function(df, grid, sigma=sigma, index=index)
     mem = None
     if memory == "truth":
         density = truth(tp)
     else:
-        mem, density = _observed_memory(scn, seed, T, olm, memory, tp, df, grid, obstacles)
+        mem, density = _observed_memory(scn, seed, T, olm, memory, tp, df, grid, obstacles, index)
     s = np.asarray(scn.robot.start if start is None else start, dtype=float)
     g = np.asarray(scn.robot.goal if goal is None else goal, dtype=float)
     world = World(obstacles, density, s, g, d_safe=scn.robot.d_safe, t=tp, bounds=grid.bounds)
@@ -182,6 +185,29 @@ def make_instance(
         grid=grid,
         robot_speed=scn.robot.speed,
     )
+
+
+#: The sample index of each simulated table an instance was built on, by the table's ``id`` (with a
+#: weak reference to the table, so a new table at a recycled id is not mistaken for it): the runs of
+#: one world (every memory, every planning time) read the same memoised table
+#: (:func:`~rho_bench.worlds.olm_fitting.simulate_cached`, never modified), so it is checked and
+#: indexed once instead of once per instance and per feed (each pass deep-copies the table's attrs).
+_INDEXES: dict[int, tuple[weakref.ref, SampleIndex]] = {}
+_MAX_INDEXES = 8
+
+
+def _index_of(df: pd.DataFrame) -> SampleIndex:
+    """The checked table's :class:`SampleIndex`, built once per table (see :data:`_INDEXES`)."""
+    hit = _INDEXES.get(id(df))
+    if hit is not None and hit[0]() is df:
+        return hit[1]
+    check_table(df)
+    index = SampleIndex(df)
+    _INDEXES.pop(id(df), None)
+    _INDEXES[id(df)] = (weakref.ref(df), index)
+    while len(_INDEXES) > _MAX_INDEXES:
+        _INDEXES.pop(next(iter(_INDEXES)))
+    return index
 
 
 def regular_scenario(scn: Scenario) -> Scenario:
@@ -230,8 +256,11 @@ def _observed_memory(
     df: pd.DataFrame,
     grid: Grid,
     obstacles: Obstacles,
+    index: SampleIndex | None = None,
 ) -> tuple[object, DensityMap]:
-    """The memory after its observations up to ``tp`` (a copy the caller owns) and its estimate."""
+    """The memory after its observations up to ``tp`` (a copy the caller owns) and its estimate.
+
+    ``index``: the sample index of ``df`` (:func:`_index_of`), built here if not given."""
     ev = scn.evaluation
     t1 = min(ev.observe_at + ev.observe_for, tp)
     key = (scn, seed, T, olm, memory)
@@ -255,7 +284,7 @@ def _observed_memory(
                 noise = scn.sensor.noise_sd
                 feed_anomalous([feed.memory], df, grid, scans, feed.rng, noise, protocol=ev.protocol)
             else:
-                feed_sensor([feed.memory], sensor, df, grid, scans, feed.rng)
+                feed_sensor([feed.memory], sensor, df, grid, scans, feed.rng, index=index)
             feed.t_fed = float(scans[-1])
     out = copy.deepcopy(feed.memory), feed.memory.estimate(tp)
     feed.done[tp] = out

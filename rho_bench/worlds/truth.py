@@ -75,29 +75,41 @@ def normalized(dm: DensityMap) -> DensityMap:
 
 
 def truth_function(
-    trajectories: pd.DataFrame, grid: Grid, sigma: float = DEFAULT_SIGMA, mode: str = "nearest"
+    trajectories: pd.DataFrame,
+    grid: Grid,
+    sigma: float = DEFAULT_SIGMA,
+    mode: str = "nearest",
+    index: SampleIndex | None = None,
 ) -> Callable[[float], DensityMap]:
     """``truth(t) -> DensityMap`` (people/m²) of the true positions in ``trajectories`` at time t (s).
 
     ``mode``: ``"nearest"`` (the nearest sample time) or ``"linear"`` (per-person linear
-    interpolation between the bracketing samples).
+    interpolation between the bracketing samples). ``index``: the table's
+    :class:`~rho_bench.worlds.trajectories.SampleIndex`, built (and the table checked) by the
+    caller, who keeps it for the table's many instances (``"nearest"`` only); default: built here.
     """
-    check_table(trajectories)
     if mode not in ("nearest", "linear"):
         raise ValueError(f"mode: must be 'nearest' or 'linear', got {mode!r}")
+    if index is not None and mode == "nearest":
+        return _nearest_truth(index, grid, sigma)
+    check_table(trajectories)
     df = trajectories[["t", "id", "x", "y"]]
     if mode == "nearest":
         # the same rows in the same order as positions_at(df, t), without filtering the whole table
         # (and pandas deep-copying its attrs) on every call: a score asks for ~80 instants
-        index = SampleIndex(df)
-
-        def truth(t: float) -> DensityMap:
-            return density_from_points(index.nearest(float(t)), grid, sigma, float(t))
-
-        return truth
+        return _nearest_truth(SampleIndex(df), grid, sigma)
 
     def truth(t: float) -> DensityMap:
         return density_from_points(positions_at(df, float(t), mode), grid, sigma, float(t))
+
+    return truth
+
+
+def _nearest_truth(index: SampleIndex, grid: Grid, sigma: float) -> Callable[[float], DensityMap]:
+    """``truth(t)`` at the nearest sample time of ``index``."""
+
+    def truth(t: float) -> DensityMap:
+        return density_from_points(index.nearest(float(t)), grid, sigma, float(t))
 
     return truth
 
