@@ -328,3 +328,31 @@ def test_code_version_ignores_comments_and_docstrings_but_not_code():
     assert code_text(src) == code_text(words)
     assert code_text(src) != code_text(code)
     assert code_text("def (") == "def ("  # unparseable: as it is
+
+
+def test_code_text_memo_is_the_code_text_and_a_damaged_memo_is_recomputed(
+    cache: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    src = importlib.util.find_spec("rho_bench.worlds.crowd_run").origin
+    raw = Path(src).read_bytes()
+    want = dc.code_text(raw)
+    assert dc._code_text_memo(raw) == want  # computed and written
+    (memo,) = (cache / "code").glob("*.txt")
+    calls = []
+    real = dc.code_text
+    monkeypatch.setattr(dc, "code_text", lambda s: calls.append(1) or real(s))
+    assert dc._code_text_memo(raw) == want and not calls  # read back, not recomputed
+    memo.write_text(memo.read_text().replace("Name", "Nome", 1))  # damaged: fails its checksum
+    assert dc._code_text_memo(raw) == want and len(calls) == 1
+    assert dc._code_text_memo(raw + b"\nEDITED = 1\n") != want  # another source, another memo
+    # the code version is the same with the memo as without the cache
+    monkeypatch.setattr(dc, "code_text", real)
+    dc._module_source.cache_clear()
+    dc._code_version.cache_clear()
+    with_memo = dc.code_version(dc.SIM_MODULES + dc.OLM_MODULES, olm_fitting._FIT_CODE)
+    monkeypatch.setenv(dc.ENV_OFF, "1")
+    dc._module_source.cache_clear()
+    dc._code_version.cache_clear()
+    assert dc.code_version(dc.SIM_MODULES + dc.OLM_MODULES, olm_fitting._FIT_CODE) == with_memo
+    dc._module_source.cache_clear()
+    dc._code_version.cache_clear()
