@@ -156,6 +156,20 @@ def test_goals_are_called_met_only_when_measured_as_stated():
         "≤ 15 min: not met as measured (20.0 min (1 sweep summed) > 15 min), and not measured as such" in text
     )
 
+    # Sweeps one after another: the one before still holds its 2 workers in the next start's 1-min
+    # average (2 exp(-1/60) = 1.97 carried), so 2.9 at a start 1 s later is quiet; 2.9 after a 10 min
+    # gap (2 exp(-10) carried) or with no sweep before it is not.
+    back_to_back = [
+        _rec("case2-fidelity", 0.0, 300.0),
+        _rec("case1-fusion", 301.0, 100.0, load_avg_start=[2.9, 1.5, 0.7], cache_files_start={"sim": 9}),
+    ]
+    text = "\n".join(sweep_cost_lines(back_to_back))
+    assert "machine loaded (" not in text and "≤ 60 min: **met**, 6.7 min" in text
+    gap = [back_to_back[0], {**back_to_back[1], "started_at": 900.0, "finished_at": 1000.0}]
+    assert "machine loaded (load avg up to 2.9, 1 of 2 sweeps)" in "\n".join(sweep_cost_lines(gap))
+    alone = "\n".join(sweep_cost_lines([back_to_back[1]]))
+    assert "machine loaded (load avg up to 2.9" in alone
+
     warm = [_rec("case2-fidelity", 0.0, 300.0, cache_files_start={"sim": 7, "olm": 2})]
     text = "\n".join(sweep_cost_lines(warm))
     assert "not from an empty cache (case2-fidelity: 9 files at start)" in text and "**met**" not in text

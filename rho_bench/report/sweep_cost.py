@@ -9,8 +9,10 @@ measured as such; otherwise the line gives the figure and every reason it was no
   or its state was not recorded (a sweep stored before the records held it);
 - *on N workers*: a sweep ran with another number of workers than 2;
 - *machine loaded (load avg X)*: our rule, since the paper and the issue give none: a sweep started
-  at a 1-minute load average above :data:`QUIET_START` (something else was running), or ended above
-  its workers + :data:`QUIET_END_MARGIN` (more than its own workers were running);
+  at a 1-minute load average above :data:`QUIET_START` plus what a recorded sweep that ended just
+  before it still holds in that average (its workers × exp(−gap / 60 s): Linux's 1-minute average
+  decays with a 60 s time constant, so sweeps run one after another do not count each other), or
+  ended above its workers + :data:`QUIET_END_MARGIN` (more than its own workers were running);
 - *overlapped*: two sweeps ran at the same time (their wall times then do not add up to a sequence);
 - *interrupted / rows stored before*: a sweep that was stopped, or that found rows no recorded sweep
   had written (its cost is partly unrecorded).
@@ -22,6 +24,7 @@ come from ``case2-fidelity``, so both are held to the 15-minute goal, each on it
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -50,6 +53,8 @@ GOAL_WORKERS = 2
 QUIET_START = 1.0
 #: ... or that ends above its workers + this margin (our rule).
 QUIET_END_MARGIN = 1.0
+#: Time constant (s) of the kernel's 1-minute load average (an exponential moving average).
+LOAD_TIME_CONSTANT_S = 60.0
 #: Experiments held to the ``case2`` goal (our reading: the issue's name and the report's Case 2 sweep).
 CASE2_EXPERIMENTS = ("case2", "case2-fidelity")
 
@@ -121,11 +126,31 @@ def _commit(rec: dict[str, Any]) -> str:
     return str(c)[:10] + (" (dirty)" if rec.get("git_dirty") else "")
 
 
-def _loaded(rec: dict[str, Any]) -> float | None:
-    """The load average that makes a sweep 'loaded' by our rule, or ``None`` if it was quiet / unknown."""
+def _carried_load(rec: dict[str, Any], others: Sequence[dict[str, Any]]) -> float:
+    """What sweeps that ended before ``rec`` started still hold in its start's 1-minute load average.
+
+    Each contributes its workers × exp(−gap / :data:`LOAD_TIME_CONSTANT_S`), ``gap`` the seconds
+    between its end and ``rec``'s start (the kernel's 1-minute average decays with that constant).
+    """
+    t0 = float(rec.get("started_at") or 0)
+    carried = 0.0
+    for o in others:
+        end = o.get("finished_at")
+        if o is rec or end is None or float(end) > t0:
+            continue
+        carried += int(o.get("workers") or 1) * math.exp(-(t0 - float(end)) / LOAD_TIME_CONSTANT_S)
+    return carried
+
+
+def _loaded(rec: dict[str, Any], others: Sequence[dict[str, Any]] = ()) -> float | None:
+    """The load average that makes a sweep 'loaded' by our rule, or ``None`` if it was quiet / unknown.
+
+    ``others``: every recorded sweep of the store (those that ended before ``rec`` started are allowed
+    for in its start's load, :func:`_carried_load`).
+    """
     a, b = rec.get("load_avg_start"), rec.get("load_avg_end")
     workers = int(rec.get("workers") or 1)
-    if a and a[0] > QUIET_START:
+    if a and a[0] > QUIET_START + _carried_load(rec, others):
         return float(a[0])
     if b and b[0] > workers + QUIET_END_MARGIN:
         return float(b[0])
@@ -145,8 +170,14 @@ def _overlaps(sweeps: Sequence[dict[str, Any]]) -> list[tuple[str, str]]:
     return out
 
 
-def _goal(name: str, goal_min: float, sweeps: Sequence[dict[str, Any]]) -> str:
-    """One goal line: met / not met when measured as such, else the figure and why it is not."""
+def _goal(
+    name: str, goal_min: float, sweeps: Sequence[dict[str, Any]], store_sweeps: Sequence[dict[str, Any]] = ()
+) -> str:
+    """One goal line: met / not met when measured as such, else the figure and why it is not.
+
+    ``store_sweeps``: every recorded sweep of the store (for the load a sweep that ended just before
+    one of ``sweeps`` still holds in its start's average); default ``sweeps`` themselves.
+    """
     if not sweeps:
         return f"- {name} ≤ {goal_min:g} min: not measured (no recorded sweep)."
     wall = sum(float(r.get("wall_time_s") or 0) for r in sweeps)
@@ -168,7 +199,8 @@ def _goal(name: str, goal_min: float, sweeps: Sequence[dict[str, Any]]) -> str:
     for w in sorted({int(r.get("workers") or 0) for r in sweeps} - {GOAL_WORKERS}):
         names = sorted({str(r.get("experiment")) for r in sweeps if int(r.get("workers") or 0) == w})
         why.append(f"on {w} worker{'s' if w != 1 else ''} ({', '.join(names)})")
-    loaded = [(r, v) for r in sweeps if (v := _loaded(r)) is not None]
+    everyone = store_sweeps or sweeps
+    loaded = [(r, v) for r in sweeps if (v := _loaded(r, everyone)) is not None]
     if loaded:
         worst = max(v for _, v in loaded)
         why.append(f"machine loaded (load avg up to {worst:.1f}, {len(loaded)} of {len(sweeps)} sweeps)")
@@ -224,8 +256,9 @@ def sweep_cost_lines(sweeps: Sequence[dict[str, Any]]) -> list[str]:
         f"({_minutes(wall)}) summed; first start to last end {_minutes(t1 - t0)}.",
         "",
         "Goals (issue 24; each called met only when measured as stated; 'machine loaded' is our rule: "
-        f"1-min load above {QUIET_START:g} at a sweep's start or above its workers + {QUIET_END_MARGIN:g} "
-        "at its end):",
+        f"1-min load above {QUIET_START:g} at a sweep's start (plus what a sweep that ended just before it "
+        f"still holds in that average: its workers × exp(−gap / {LOAD_TIME_CONSTANT_S:g} s)) or above its "
+        f"workers + {QUIET_END_MARGIN:g} at its end):",
         "",
         _goal(
             f"Full report (every sweep above) on {GOAL_WORKERS} workers from an empty cache",
@@ -237,7 +270,8 @@ def sweep_cost_lines(sweeps: Sequence[dict[str, Any]]) -> list[str]:
         own = [r for r in sweeps if r.get("experiment") == name]
         if own or name == "case2":
             lines.append(
-                _goal(f"`{name}` alone on {GOAL_WORKERS} workers from an empty cache", CASE2_GOAL_MIN, own)
+                _goal(f"`{name}` alone on {GOAL_WORKERS} workers from an empty cache", CASE2_GOAL_MIN, own,
+                      sweeps)
             )
     return [*lines, ""]
 
