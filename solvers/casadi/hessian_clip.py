@@ -8,10 +8,12 @@ lam_g) -> H`` (dense ``(nx, nx)``) that calls the CasADi-generated upper-triangl
 makes it positive definite in place, the same rule as the numpy callback
 (:class:`solvers.casadi.nlp._EigenClip`, the ``"callback"`` variant): if ``H − floor·I`` has a
 Cholesky factor, ``H`` is returned unchanged (bit for bit the callback's answer); otherwise
-``V max(Λ, floor) Vᵀ`` from a cyclic Jacobi eigen-decomposition (LAPACK's ``dsyevd`` in the
-callback, so the clipped matrices agree to round-off, ~1e-15 relative, not bit for bit). No Python
-runs inside ``sqpmethod``'s iterations. A non-finite Hessian makes the evaluation fail (CasADi
-then reports it as the callback's exception would).
+``V max(Λ, floor) Vᵀ`` from LAPACK's ``dsyevd`` and ``cblas_dgemm`` in numpy's own library, called
+as numpy calls them, so the clipped matrices equal the callback's bit for bit (a hand-written Jacobi
+decomposition, tried first, agreed only to round-off and changed one plan's path). Where numpy's
+LAPACK is not a library this can link (:func:`numpy_lapack` finds none), the callback runs and
+``backend_form`` says why. No Python runs inside ``sqpmethod``'s iterations. A non-finite Hessian
+makes the evaluation fail (CasADi then reports it as the callback's exception would).
 """
 
 from __future__ import annotations
