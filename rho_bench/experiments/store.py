@@ -224,16 +224,7 @@ class ResultStore:
                 self._write_compacted(kept)
 
     def _write_compacted(self, df: pd.DataFrame) -> None:
-        self.root.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".parquet", dir=self.root)
-        os.close(fd)
-        try:
-            table = pa.Table.from_pandas(_arrow_safe(df.reset_index(drop=True)), preserve_index=False)
-            pq.write_table(table, tmp)
-            os.replace(tmp, self.compacted)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        write_parquet_atomic(self.compacted, df)
 
     def compact(self) -> pd.DataFrame:
         """Merge every part into ``results.parquet`` and remove the parts; returns the table."""
@@ -250,6 +241,23 @@ class ResultStore:
     def __len__(self) -> int:
         return len(self.done_keys())
 
+
+
+def write_parquet_atomic(path: Path, df: pd.DataFrame) -> None:
+    """Write ``df`` to ``path`` as Parquet all or nothing: a temporary file beside it, synced, then
+    renamed over it, so a reader (or a killed writer) never sees half a file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".parquet", dir=path.parent)
+    os.close(fd)
+    try:
+        table = pa.Table.from_pandas(_arrow_safe(df.reset_index(drop=True)), preserve_index=False)
+        pq.write_table(table, tmp)
+        with open(tmp, "rb") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 def read_results(path: str | Path) -> pd.DataFrame:
     """Read results from a store directory, a Parquet file or a CSV file.

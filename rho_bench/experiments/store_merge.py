@@ -30,7 +30,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from rho_bench.experiments.store import ResultStore, _arrow_safe, read_results
+from rho_bench.experiments.store import ResultStore, read_results, write_parquet_atomic
 from rho_bench.experiments.sweep_meta import read_sweeps, write_sweep
 
 __all__ = ["MERGED_FROM", "MergeSummary", "merge_stores", "merged_part_name"]
@@ -105,21 +105,6 @@ def _check(target: Path, sources: Sequence[Path]) -> dict[Path, pd.DataFrame]:
     return tables
 
 
-def _write_part(path: Path, df: pd.DataFrame) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".parquet", dir=path.parent)
-    os.close(fd)
-    try:
-        table = pa.Table.from_pandas(_arrow_safe(df.reset_index(drop=True)), preserve_index=False)
-        pq.write_table(table, tmp)
-        with open(tmp, "rb") as f:
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def _copy_maps(src: Path, target: Path) -> int:
     n = 0
     if not (src / "maps").is_dir():
@@ -180,7 +165,7 @@ def merge_stores(
         if old is not None and _fingerprint(old) == _fingerprint(df):
             summary.unchanged[key] = len(df)
         else:
-            _write_part(part, df)
+            write_parquet_atomic(part, df)
             summary.written[key] = len(df)
         summary.maps_copied += _copy_maps(src, target)
         for rec in read_sweeps(src):

@@ -27,7 +27,7 @@ import pandas as pd
 
 from rho_bench.experiments.store import SUCCESS_STATUSES
 
-__all__ = ["benchmark_rows", "read_benchmark_json"]
+__all__ = ["benchmark_rows", "load_benchmark_file", "read_benchmark_json"]
 
 
 def benchmark_rows(data: dict[str, Any]) -> pd.DataFrame:
@@ -98,13 +98,18 @@ def _num(v: Any) -> float | None:
     return float(v) if isinstance(v, int | float) and not isinstance(v, bool) else None
 
 
-def read_benchmark_json(path: str | Path) -> pd.DataFrame:
-    """:func:`benchmark_rows` of a ``--benchmark-json`` file."""
+def load_benchmark_file(path: str | Path, what: str = "benchmark json") -> Any:
+    """The parsed JSON of a ``--benchmark-json`` file; a ValueError starting with ``what`` if the file
+    is missing or not JSON."""
     p = Path(path)
     if not p.is_file():
-        raise ValueError(f"benchmark json: no such file {str(p)!r}")
+        raise ValueError(f"{what}: no such file {str(p)!r}")
     try:
-        data = json.loads(p.read_text(encoding="utf-8"))
+        return json.loads(p.read_text(encoding="utf-8"))
     except ValueError as exc:
-        raise ValueError(f"benchmark json: {str(p)!r} is not JSON: {exc}") from None
-    return benchmark_rows(data)
+        raise ValueError(f"{what}: {str(p)!r} is not JSON: {exc}") from None
+
+
+def read_benchmark_json(path: str | Path) -> pd.DataFrame:
+    """:func:`benchmark_rows` of a ``--benchmark-json`` file."""
+    return benchmark_rows(load_benchmark_file(path))

@@ -16,12 +16,12 @@ Without a file the section says how to make one.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
+from rho_bench.report.benchmark_json import load_benchmark_file
 from rho_bench.report.table_kit import Table
 
 __all__ = [
@@ -59,12 +59,7 @@ def read_throughput_json(path: str | Path) -> dict[str, Any]:
         If the file is missing, not JSON, or has no ``benchmarks`` list.
     """
     p = Path(path)
-    if not p.is_file():
-        raise ValueError(f"--benchmark-json: no such file {str(p)!r}")
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except ValueError as exc:
-        raise ValueError(f"--benchmark-json: {str(p)!r} is not JSON: {exc}") from None
+    data = load_benchmark_file(p, "--benchmark-json")
     if not isinstance(data, dict) or not isinstance(data.get("benchmarks"), list):
         raise ValueError(
             f"--benchmark-json: {str(p)!r} has no 'benchmarks' list; not a --benchmark-json file"
